@@ -1,0 +1,41 @@
+"""Evolution of prehension in an anthropomorphic neurorobotic arm (Massera et al., 2007).
+
+The physics, the network and the evaluation of genomes run in Rust (``prehension_rs._native``);
+this package holds the genetic algorithm, the run loop with its logs and checkpoints, and the
+command line. See ``prehension-rs --help``.
+"""
+
+from __future__ import annotations
+
+from prehension_rs._native import (
+    ConfigError,
+    Evaluator,
+    GenomeError,
+    PrehensionError,
+    __version__,
+    default_config_toml,
+    hill_muscle_force,
+    model_info,
+    resolve_config,
+)
+from prehension_rs.config import load_config
+from prehension_rs.errors import CheckpointError, RunDirError
+from prehension_rs.evolve import evolve
+from prehension_rs.ga import TruncationGA
+
+__all__ = [
+    "CheckpointError",
+    "ConfigError",
+    "Evaluator",
+    "GenomeError",
+    "PrehensionError",
+    "RunDirError",
+    "TruncationGA",
+    "__version__",
+    "default_config_toml",
+    "evolve",
+    "hill_muscle_force",
+    "load_config",
+    "model_info",
+    "resolve_config",
+]

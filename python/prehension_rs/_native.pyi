@@ -1,0 +1,76 @@
+"""Type stubs for the compiled core, ``prehension_rs._native`` (Rust, PyO3).
+
+Every physics step, every genome loop and every fitness sum happens in Rust; these
+functions release the GIL while they run. Configs cross the boundary as TOML text:
+Rust owns the schema (unknown keys, ranges and types are checked there).
+"""
+
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class PrehensionError(Exception):
+    """Base class of every error raised by prehension_rs."""
+
+class ConfigError(PrehensionError):
+    """A config key is unknown, of the wrong type or out of its allowed range."""
+
+class GenomeError(PrehensionError):
+    """A population or parameter array has the wrong dtype, shape or values."""
+
+def default_config_toml() -> str:
+    """The paper's defaults as a complete TOML document (every key present)."""
+
+def resolve_config(toml_text: str) -> str:
+    """Validate a (partial) TOML config, fill the defaults, return the complete TOML.
+
+    Raises ConfigError naming the offending key and its allowed values.
+    """
+
+def model_info(toml_text: str) -> dict[str, Any]:
+    """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind),
+    ``segments`` (list of dicts name/mass_kg), ``total_mass_kg``, ``n_sensors``,
+    ``n_motors``, ``n_params``, ``n_trials``."""
+
+def hill_muscle_force(
+    activation: npt.ArrayLike,
+    length: npt.ArrayLike,
+    velocity: npt.ArrayLike,
+    t_max: npt.ArrayLike,
+    config_toml: Optional[str] = None,
+) -> npt.NDArray[np.float64]:
+    """Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays."""
+
+class Evaluator:
+    """Evaluates populations of genomes on a rayon pool (GIL released).
+
+    ``threads=None`` uses every core. Results are bit-identical for any thread count.
+    """
+
+    def __init__(self, config_toml: str, threads: Optional[int] = None) -> None: ...
+    @property
+    def n_params(self) -> int: ...
+    @property
+    def n_trials(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    def decode(self, genes: npt.NDArray[np.uint16]) -> npt.NDArray[np.float64]:
+        """uint16 genes (n, n_params) -> parameter values (n, n_params)."""
+    def encode(self, params: npt.NDArray[np.float64]) -> npt.NDArray[np.uint16]:
+        """Parameter values -> nearest uint16 genes."""
+    def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
+        """Fitness (n,) of a population: uint16 genes or float64 parameters, (n, n_params)."""
+    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
+        """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
+        ``reach`` (sum of the reach term), ``grasp_steps`` (int), ``final_height_m``,
+        ``fell`` (bool), ``diverged`` (bool); plus ``total`` (n,)."""
+    def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, npt.NDArray[Any]]:
+        """Every control step of one trial: ``time_s`` (T,), ``joint_angles`` (T, 27),
+        ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
+        ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6), ``distance_m`` (T,),
+        ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
+    def bench(self, genes: npt.NDArray[Any], repeats: int = 1) -> dict[str, float]:
+        """Evaluate ``genes`` ``repeats`` times; returns ``seconds``, ``control_steps``."""

@@ -1,0 +1,360 @@
+"""The ``prehension-rs`` command: ``info``, ``figure muscle``, ``bench`` and ``evolve``.
+
+Every error a user can cause (bad option, bad config, unusable output directory) ends with
+one line ``prehension-rs: error: ...`` on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn, Optional
+
+import numpy as np
+
+from prehension_rs import _toml
+from prehension_rs._native import (
+    Evaluator,
+    PrehensionError,
+    __version__,
+    hill_muscle_force,
+    model_info,
+)
+from prehension_rs.config import PRESETS, load_config, merge_layers
+
+__all__ = ["build_parser", "main"]
+
+PROG = "prehension-rs"
+
+
+class _UsageError(Exception):
+    """Raised instead of argparse's print-usage-and-exit."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(message)
+
+
+def _int_at_least(lowest: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < lowest:
+            raise argparse.ArgumentTypeError(f"must be >= {lowest}, got {value}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> None:
+    if preset:
+        parser.add_argument(
+            "--preset",
+            default="paper",
+            metavar="NAME",
+            help=f"base config: {' or '.join(PRESETS)} (default: paper, SPEC.md section 6)",
+        )
+    parser.add_argument(
+        "--config",
+        metavar="FILE",
+        help="TOML config merged over the preset (keys as printed by `prehension-rs config`)",
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one key; VALUE is a TOML literal (3, 0.5, true, [1, 2]) or else a string; "
+        "repeatable",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the command (exposed for documentation and tests)."""
+    parser = _Parser(
+        prog=PROG,
+        description="Evolution of prehension in an anthropomorphic neurorobotic arm "
+        "(Massera, Cangelosi & Nolfi 2007), Rust physics with a Python front.",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", help="what to do")
+
+    info = commands.add_parser(
+        "info",
+        help="print the model: DOFs, segment masses, sensors, motors, parameters",
+        description="Print every DOF with its range, every segment's mass and the counts.",
+    )
+    info.add_argument("--json", action="store_true", help="print the model as JSON")
+    _add_config_options(info, preset=False)
+    info.set_defaults(func=_cmd_info)
+
+    config = commands.add_parser(
+        "config",
+        help="print the resolved config (every key with its value)",
+        description="Merge the preset, --config and --set, validate, and print the complete "
+        "TOML that a run would save as config.toml.",
+    )
+    _add_config_options(config, preset=True)
+    config.set_defaults(func=_cmd_config)
+
+    figure = commands.add_parser(
+        "figure", help="draw a figure of the paper", description="Draw a figure of the paper."
+    )
+    figures = figure.add_subparsers(dest="figure", metavar="FIGURE", help="which figure")
+    muscle = figures.add_parser(
+        "muscle",
+        help="Figure 2: muscle force against length for several activations",
+        description="Figure 2 of the paper: Hill muscle force (eq. 1) against length "
+        "1.3..3.7 for several activations, T_max = 300, at zero velocity.",
+    )
+    muscle.add_argument("--out", required=True, metavar="FILE.png", help="image file to write")
+    muscle.add_argument(
+        "--t-max", type=float, default=300.0, metavar="T", help="T_max of the muscle (default 300)"
+    )
+    _add_config_options(muscle, preset=False)
+    muscle.set_defaults(func=_cmd_figure_muscle)
+    figure.set_defaults(func=_cmd_figure_missing)
+
+    bench = commands.add_parser(
+        "bench",
+        help="measure control steps/s and evaluations/s on random genomes",
+        description="Evaluate random genomes and report throughput (it is measured, "
+        "never asserted).",
+    )
+    bench.add_argument(
+        "--threads", type=_int_at_least(1), metavar="N", help="worker threads (default: all cores)"
+    )
+    bench.add_argument(
+        "--genomes",
+        type=_int_at_least(1),
+        metavar="K",
+        help="random genomes per repeat (default: 2 per thread)",
+    )
+    bench.add_argument(
+        "--repeats", type=_int_at_least(1), default=1, metavar="R", help="timed repeats (default 1)"
+    )
+    bench.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the genomes")
+    bench.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    _add_config_options(bench, preset=False)
+    bench.set_defaults(func=_cmd_bench)
+
+    evolve = commands.add_parser(
+        "evolve",
+        help="run the paper's evolution (resumable)",
+        description="Run the truncation GA of SPEC.md section 6 for each replication, "
+        "writing history.csv, best genomes, checkpoints and a summary to --out. "
+        "Ctrl-C stops at the next generation boundary; --resume continues.",
+    )
+    _add_config_options(evolve, preset=True)
+    evolve.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    evolve.add_argument("--seed", type=_int_at_least(0), help="base seed (evolution.seed)")
+    evolve.add_argument(
+        "--replications", type=_int_at_least(1), metavar="N", help="evolution.replications"
+    )
+    evolve.add_argument(
+        "--generations", type=_int_at_least(1), metavar="N", help="evolution.generations"
+    )
+    evolve.add_argument(
+        "--threads", type=_int_at_least(1), metavar="N", help="worker threads (default: all cores)"
+    )
+    evolve.add_argument(
+        "--resume", action="store_true", help="continue the run saved in --out from its checkpoints"
+    )
+    evolve.add_argument(
+        "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
+    )
+    evolve.set_defaults(func=_cmd_evolve)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as exc:
+        return _fail(str(exc))
+    except SystemExit as exc:  # --help and --version
+        return exc.code if isinstance(exc.code, int) else 0
+    if args.command is None:
+        return _fail(
+            f"a command is required (info, config, figure, bench, evolve); see {PROG} --help"
+        )
+    try:
+        code: int = args.func(args)
+    except PrehensionError as exc:
+        return _fail(str(exc))
+    except OSError as exc:
+        where = f" {exc.filename!r}" if exc.filename else ""
+        return _fail(f"cannot access{where}: {exc.strerror or exc}")
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+def _path(value: Optional[str]) -> Optional[Path]:
+    # A --config value is a file name; a plain str would be read as TOML text.
+    return None if value is None else Path(value)
+
+
+def _fail(message: str) -> int:
+    line = " ".join(message.split())
+    print(f"{PROG}: error: {line}", file=sys.stderr)
+    return 2
+
+
+# --- commands -----------------------------------------------------------------------------
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    sys.stdout.write(load_config(args.preset, _path(args.config), args.overrides))
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    info = model_info(load_config("paper", _path(args.config), args.overrides))
+    if args.json:
+        print(json.dumps(info, indent=2, sort_keys=True))
+        return 0
+    dofs = info.get("dofs", [])
+    segments = info.get("segments", [])
+    lines = [f"{PROG} {__version__}: arm and hand model", "", f"DOFs ({len(dofs)}):"]
+    width = max((len(str(d.get("name", ""))) for d in dofs), default=4)
+    lines.append(f"  {'name':<{width}}  {'kind':<10} {'lo_deg':>8} {'hi_deg':>8}")
+    for d in dofs:
+        lo, hi = float(d.get("lo_deg", "nan")), float(d.get("hi_deg", "nan"))
+        lines.append(
+            f"  {d.get('name', '?'):<{width}}  {d.get('kind', '')!s:<10} {lo:8.1f} {hi:8.1f}"
+        )
+    width = max((len(str(s.get("name", ""))) for s in segments), default=4)
+    lines += ["", f"Segments ({len(segments)}):", f"  {'name':<{width}}  {'mass_g':>9}"]
+    for s in segments:
+        lines.append(
+            f"  {s.get('name', '?'):<{width}}  {1000.0 * float(s.get('mass_kg', 0.0)):9.3f}"
+        )
+    lines += [
+        "",
+        f"total mass: {1000.0 * float(info.get('total_mass_kg', 0.0)):.2f} g",
+        f"sensors: {info.get('n_sensors')}  motors: {info.get('n_motors')}  "
+        f"parameters: {info.get('n_params')}  trials: {info.get('n_trials')}",
+    ]
+    print("\n".join(lines))
+    return 0
+
+
+def _cmd_figure_missing(args: argparse.Namespace) -> int:
+    return _fail(f"figure needs a name: muscle; see {PROG} figure --help")
+
+
+def _cmd_figure_muscle(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    config = None
+    if args.config is not None or args.overrides:
+        config = load_config("paper", _path(args.config), args.overrides)
+    lengths = np.linspace(1.3, 3.7, 241)
+    activations = (0.0, 0.25, 0.5, 0.75, 1.0)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=150)
+    for a in activations:
+        force = hill_muscle_force(a, lengths, 0.0, args.t_max, config)
+        ax.plot(lengths, force, label=f"a = {a:g}" + (" (passive only)" if a == 0 else ""))
+    ax.axvline(2.5, color="0.6", linestyle=":", linewidth=1)
+    ax.annotate(
+        "rest length R_L",
+        (2.5, 0),
+        xytext=(4, 6),
+        textcoords="offset points",
+        fontsize=8,
+        color="0.4",
+    )
+    ax.set_xlim(1.3, 3.7)
+    ax.set_xlabel("muscle length x")
+    ax.set_ylabel("force T = T_A + T_P (N), zero velocity")
+    ax.set_title(f"Hill muscle force (eq. 1), T_max = {args.t_max:g}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(title="activation", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(args.out)
+    plt.close(fig)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    resolved = load_config("paper", _path(args.config), args.overrides)
+    trials = _toml.loads(resolved).get("trials", {})
+    evaluator = Evaluator(resolved, args.threads)
+    genomes = args.genomes or max(2, 2 * evaluator.threads)
+    rng = np.random.default_rng(args.seed)
+    genes = rng.integers(0, 1 << 16, size=(genomes, evaluator.n_params), dtype=np.uint16)
+    steps_per_evaluation = evaluator.n_trials * int(trials.get("steps", 400))
+    started = time.perf_counter()
+    for _ in range(args.repeats):
+        evaluator.evaluate(genes)
+    seconds = time.perf_counter() - started
+    evaluations = genomes * args.repeats
+    result = {
+        "threads": evaluator.threads,
+        "genomes": genomes,
+        "repeats": args.repeats,
+        "evaluations": evaluations,
+        "control_steps": evaluations * steps_per_evaluation,
+        "seconds": seconds,
+        "evaluations_per_s": evaluations / seconds,
+        "control_steps_per_s": evaluations * steps_per_evaluation / seconds,
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(
+            f"threads {result['threads']}, {evaluations} evaluations "
+            f"({evaluator.n_trials} trials x {trials.get('steps', 400)} steps) in {seconds:.2f} s\n"
+            f"control steps/s: {result['control_steps_per_s']:.0f}\n"
+            f"evaluations/s:   {result['evaluations_per_s']:.3f}"
+        )
+    return 0
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    from prehension_rs.evolve import evolve
+
+    doc = merge_layers(args.preset, _path(args.config), args.overrides)
+    summary = evolve(
+        doc,
+        args.out,
+        replications=args.replications,
+        generations=args.generations,
+        seed=args.seed,
+        threads=args.threads,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
+    best = summary.get("best") or {}
+    if summary.get("complete"):
+        print(
+            f"done: best fitness {best.get('fitness', float('nan')):.6f} "
+            f"(replication {best.get('replication')}); results in {args.out}"
+        )
+    else:
+        print(
+            f"stopped before the end; everything is saved in {args.out}. "
+            f"Continue with the same options and --resume."
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

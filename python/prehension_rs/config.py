@@ -1,0 +1,195 @@
+"""Experiment configs: a preset, then a user file, then ``section.key=value`` overrides.
+
+Rust owns the schema: :func:`load_config` merges the layers into one partial TOML document
+and hands it to ``resolve_config``, which rejects unknown keys and out-of-range values and
+returns the complete config text. That text is what every run saves beside its results.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any, Union
+
+from prehension_rs import _toml
+from prehension_rs._native import ConfigError, resolve_config
+
+__all__ = [
+    "PRESETS",
+    "ConfigSource",
+    "EvolutionSettings",
+    "apply_overrides",
+    "load_config",
+    "merge",
+    "merge_layers",
+    "parse_override",
+    "preset_text",
+    "to_dict",
+]
+
+#: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
+PRESETS: tuple[str, ...] = ("paper", "quick")
+
+#: A config given as TOML text, as nested dicts, or as the path of a TOML file.
+ConfigSource = Union[str, Mapping[str, Any], "os.PathLike[str]"]
+
+
+def preset_text(name: str) -> str:
+    """The TOML text of a preset; ConfigError naming the allowed values if unknown."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+    return (
+        resources.files("prehension_rs")
+        .joinpath("configs")
+        .joinpath(f"{name}.toml")
+        .read_text("utf-8")
+    )
+
+
+def _parse(text: str, origin: str) -> dict[str, Any]:
+    try:
+        return _toml.loads(text)
+    except _toml.TOMLDecodeError as exc:
+        raise ConfigError(f"{origin}: invalid TOML: {exc}") from None
+
+
+def _read_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {os.fspath(path)!r}: {exc.strerror}") from None
+    return _parse(text, os.fspath(path))
+
+
+def to_dict(source: ConfigSource) -> dict[str, Any]:
+    """A config source as nested dicts (a deep copy for mappings)."""
+    if isinstance(source, str):
+        return _parse(source, "config")
+    if isinstance(source, Mapping):
+        return merge({}, source)
+    return _read_file(source)
+
+
+def merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
+    """Deep merge: tables merge key by key, any other value in ``overlay`` replaces."""
+    out: dict[str, Any] = {
+        k: (merge({}, v) if isinstance(v, Mapping) else v) for k, v in base.items()
+    }
+    for key, value in overlay.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge(out[key], value)
+        elif isinstance(value, Mapping):
+            out[key] = merge({}, value)
+        else:
+            out[key] = value
+    return out
+
+
+def parse_override(item: str) -> tuple[list[str], Any]:
+    """``"section.key=value"`` -> (["section", "key"], value).
+
+    The value is read as a TOML literal (``3``, ``0.5``, ``true``, ``"x"``, ``[1, 2]``);
+    anything that is not one is kept as a plain string.
+    """
+    key, sep, raw = item.partition("=")
+    path = [part.strip() for part in key.strip().split(".")]
+    if not sep or not all(path):
+        raise ConfigError(f"--set expects section.key=value, got {item!r}")
+    raw = raw.strip()
+    try:
+        value: Any = _toml.loads(f"v = {raw}")["v"]
+    except _toml.TOMLDecodeError:
+        value = raw
+    return path, value
+
+
+def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """Apply ``section.key=value`` strings to a copy of ``doc``."""
+    out = merge({}, doc)
+    for item in overrides:
+        path, value = parse_override(item)
+        table: dict[str, Any] = out
+        for depth, part in enumerate(path[:-1]):
+            child = table.setdefault(part, {})
+            if not isinstance(child, dict):
+                where = ".".join(path[: depth + 1])
+                raise ConfigError(f"--set {item!r}: {where} is a value, not a section")
+            table = child
+        table[path[-1]] = value
+    return out
+
+
+def merge_layers(
+    preset: str = "paper",
+    config: ConfigSource | None = None,
+    overrides: Iterable[str] = (),
+) -> dict[str, Any]:
+    """The partial config of a preset, then a user config, then ``section.key=value`` strings."""
+    doc = _parse(preset_text(preset), f"preset {preset!r}")
+    if config is not None:
+        doc = merge(doc, to_dict(config))
+    return apply_overrides(doc, overrides)
+
+
+def load_config(
+    preset: str = "paper",
+    config: ConfigSource | None = None,
+    overrides: Iterable[str] = (),
+) -> str:
+    """:func:`merge_layers`, validated and completed by Rust: the resolved TOML text."""
+    return resolve_config(_toml.dumps(merge_layers(preset, config, overrides)))
+
+
+@dataclass(frozen=True)
+class EvolutionSettings:
+    """The ``[evolution]`` section of a resolved config (SPEC.md section 6)."""
+
+    population: int
+    parents: int
+    copies_per_parent: int
+    mutation_rate: float
+    generations: int
+    replications: int
+    seed: int
+
+    @classmethod
+    def from_toml(cls, resolved: str) -> EvolutionSettings:
+        """Read the section from resolved config text; check that the GA can run it."""
+        section = _toml.loads(resolved).get("evolution")
+        if not isinstance(section, Mapping):
+            raise ConfigError("the resolved config has no [evolution] section")
+        try:
+            settings = cls(
+                population=int(section["population"]),
+                parents=int(section["parents"]),
+                copies_per_parent=int(section["copies_per_parent"]),
+                mutation_rate=float(section["mutation_rate"]),
+                generations=int(section["generations"]),
+                replications=int(section["replications"]),
+                seed=int(section["seed"]),
+            )
+        except KeyError as exc:
+            raise ConfigError(f"the resolved config lacks evolution.{exc.args[0]}") from None
+        settings.check()
+        return settings
+
+    def check(self) -> None:
+        """ConfigError unless the numbers describe a runnable truncation GA."""
+        for name in ("population", "parents", "copies_per_parent", "generations", "replications"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"evolution.{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.mutation_rate <= 1.0:
+            raise ConfigError(
+                f"evolution.mutation_rate must be in [0, 1], got {self.mutation_rate}"
+            )
+        if self.seed < 0:
+            raise ConfigError(f"evolution.seed must be >= 0, got {self.seed}")
+        if self.parents * self.copies_per_parent != self.population:
+            raise ConfigError(
+                "evolution.population must equal parents x copies_per_parent "
+                f"({self.parents} x {self.copies_per_parent} = "
+                f"{self.parents * self.copies_per_parent}), got {self.population}"
+            )

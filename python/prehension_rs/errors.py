@@ -1,0 +1,13 @@
+"""Errors raised by the Python layer, all under the native ``PrehensionError`` base."""
+
+from __future__ import annotations
+
+from prehension_rs._native import PrehensionError
+
+
+class RunDirError(PrehensionError):
+    """An output directory cannot be used: it holds other results, or nothing to resume."""
+
+
+class CheckpointError(PrehensionError):
+    """A checkpoint is missing, truncated, corrupted or belongs to another run."""

@@ -1,0 +1,191 @@
+"""The paper's truncation genetic algorithm on 16-bit genes, as an ask/tell optimiser.
+
+SPEC.md section 6: a random initial population; each generation the ``parents`` best
+genomes reproduce with ``copies_per_parent`` copies each, the first copy intact and the
+others mutated, where every bit of a mutated copy is replaced by a random bit with
+probability ``mutation_rate`` (so it flips with half that probability).
+
+Evaluation is deterministic, so an intact copy keeps its parent's fitness and is not sent
+for evaluation again: :meth:`TruncationGA.ask` returns only the genomes whose fitness is
+unknown. The generator's state is plain data, so a checkpoint restores a run exactly.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["BITS_PER_GENE", "GAState", "TruncationGA", "make_rng", "mutate", "rank"]
+
+#: Each parameter is one uint16 gene (SPEC.md section 6).
+BITS_PER_GENE = 16
+
+_BIT_WEIGHTS = (np.uint16(1) << np.arange(BITS_PER_GENE, dtype=np.uint16)).astype(np.uint16)
+
+
+def make_rng(seed: int, replication: int) -> np.random.Generator:
+    """A PCG64 generator for one replication; distinct replications get independent streams."""
+    return np.random.Generator(
+        np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(replication,)))
+    )
+
+
+def rank(fitness: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
+    """Indices from best to worst; equal fitness keeps the lower index first (stable sort)."""
+    order: npt.NDArray[np.intp] = np.argsort(-np.asarray(fitness, dtype=np.float64), kind="stable")
+    return order
+
+
+def mutate(
+    genes: npt.NDArray[np.uint16], rate: float, rng: np.random.Generator
+) -> npt.NDArray[np.uint16]:
+    """Replace each bit of ``genes`` by a random bit with probability ``rate`` (a new array).
+
+    One draw decides which bits are replaced; a second supplies the new bits, so a replaced
+    bit keeps its value half the time.
+    """
+    genes = np.asarray(genes, dtype=np.uint16)
+    replace = rng.random((*genes.shape, BITS_PER_GENE)) < rate
+    mask = (replace * _BIT_WEIGHTS).sum(axis=-1, dtype=np.uint16)
+    fresh = rng.integers(0, 1 << BITS_PER_GENE, size=genes.shape, dtype=np.uint16)
+    out: npt.NDArray[np.uint16] = (genes & ~mask) | (fresh & mask)
+    return out
+
+
+@dataclass
+class GAState:
+    """Everything needed to continue a run: arrays plus the generator state as JSON text."""
+
+    population: npt.NDArray[np.uint16]
+    fitness: npt.NDArray[np.float64]
+    generation: int
+    rng_state_json: str
+
+
+class TruncationGA:
+    """Ask/tell truncation GA (SPEC.md section 6).
+
+    ``ask()`` returns the genomes (rows of ``population``) still lacking a fitness; once the
+    whole generation is told, the next ``ask()`` first breeds the next generation.
+    ``generation`` is the index of the current population, 0 for the random one.
+    """
+
+    def __init__(
+        self,
+        n_params: int,
+        *,
+        population: int,
+        parents: int,
+        copies_per_parent: int,
+        mutation_rate: float,
+        rng: np.random.Generator,
+        reuse_parent_fitness: bool = True,
+    ) -> None:
+        if n_params <= 0:
+            raise ValueError(f"n_params must be >= 1, got {n_params}")
+        if parents <= 0 or copies_per_parent <= 0 or parents * copies_per_parent != population:
+            raise ValueError(
+                f"population ({population}) must equal parents ({parents}) "
+                f"x copies_per_parent ({copies_per_parent})"
+            )
+        if not 0.0 <= mutation_rate <= 1.0:
+            raise ValueError(f"mutation_rate must be in [0, 1], got {mutation_rate}")
+        self.n_params = n_params
+        self.population_size = population
+        self.parents = parents
+        self.copies_per_parent = copies_per_parent
+        self.mutation_rate = mutation_rate
+        self.reuse_parent_fitness = reuse_parent_fitness
+        self.rng = rng
+        self.generation = 0
+        self.population: npt.NDArray[np.uint16] = rng.integers(
+            0, 1 << BITS_PER_GENE, size=(population, n_params), dtype=np.uint16
+        )
+        self.fitness: npt.NDArray[np.float64] = np.full(population, np.nan)
+
+    @property
+    def pending(self) -> npt.NDArray[np.intp]:
+        """Indices of the current population whose fitness is not known yet."""
+        idx: npt.NDArray[np.intp] = np.flatnonzero(np.isnan(self.fitness))
+        return idx
+
+    @property
+    def complete(self) -> bool:
+        """True when every genome of the current generation has a fitness."""
+        return not bool(np.isnan(self.fitness).any())
+
+    def ask(self) -> npt.NDArray[np.uint16]:
+        """Genomes to evaluate, shape (k, n_params); breeds a new generation if needed."""
+        if self.complete:
+            self._breed()
+        genes: npt.NDArray[np.uint16] = np.ascontiguousarray(self.population[self.pending])
+        return genes
+
+    def tell(self, fitness: npt.ArrayLike) -> None:
+        """Fitness of the genomes returned by the last ``ask()``, in the same order."""
+        values = np.asarray(fitness, dtype=np.float64)
+        pending = self.pending
+        if values.shape != pending.shape:
+            raise ValueError(f"expected {pending.size} fitness values, got shape {values.shape}")
+        if not np.isfinite(values).all():
+            raise ValueError("fitness values must be finite")
+        self.fitness[pending] = values
+
+    def ranking(self) -> npt.NDArray[np.intp]:
+        """Indices of the current (complete) generation from best to worst."""
+        if not self.complete:
+            raise ValueError("the current generation is not fully evaluated")
+        return rank(self.fitness)
+
+    def best(self) -> int:
+        """Index of the best genome of the current (complete) generation."""
+        return int(self.ranking()[0])
+
+    def _breed(self) -> None:
+        chosen = self.ranking()[: self.parents]
+        children = np.repeat(self.population[chosen], self.copies_per_parent, axis=0)
+        intact = np.zeros(self.population_size, dtype=bool)
+        intact[:: self.copies_per_parent] = True
+        children[~intact] = mutate(children[~intact], self.mutation_rate, self.rng)
+        fitness = np.full(self.population_size, np.nan)
+        if self.reuse_parent_fitness:
+            fitness[intact] = self.fitness[chosen]
+        self.population = children
+        self.fitness = fitness
+        self.generation += 1
+
+    def get_state(self) -> GAState:
+        """A copy of the run's state, for a checkpoint."""
+        return GAState(
+            population=self.population.copy(),
+            fitness=self.fitness.copy(),
+            generation=self.generation,
+            rng_state_json=json.dumps(self.rng.bit_generator.state),
+        )
+
+    def set_state(self, state: GAState) -> None:
+        """Restore a state from :meth:`get_state`; ValueError if it does not fit this GA."""
+        population = np.asarray(state.population)
+        fitness = np.asarray(state.fitness)
+        if population.dtype != np.uint16 or population.shape != (
+            self.population_size,
+            self.n_params,
+        ):
+            raise ValueError(
+                f"population must be uint16 of shape ({self.population_size}, {self.n_params}), "
+                f"got {population.dtype} {population.shape}"
+            )
+        if fitness.shape != (self.population_size,) or fitness.dtype != np.float64:
+            raise ValueError(f"fitness must be float64 of shape ({self.population_size},)")
+        rng_state: dict[str, Any] = json.loads(state.rng_state_json)
+        bit_generator = self.rng.bit_generator
+        if rng_state.get("bit_generator") != type(bit_generator).__name__:
+            raise ValueError(f"RNG state is for {rng_state.get('bit_generator')!r}")
+        bit_generator.state = rng_state
+        self.population = population.copy()
+        self.fitness = fitness.copy()
+        self.generation = int(state.generation)
