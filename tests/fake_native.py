@@ -137,7 +137,11 @@ class Evaluator:
         genes = np.asarray(genes)
         if genes.ndim != 2 or genes.shape[1] != N_PARAMS or genes.shape[0] == 0:
             raise GenomeError(f"expected (n >= 1, {N_PARAMS}), got {genes.shape}")
-        return self.decode(genes) if genes.dtype == np.uint16 else genes.astype(np.float64)
+        if genes.dtype not in (np.uint16, np.float64):
+            raise GenomeError(f"expected uint16 or float64, got {genes.dtype}")
+        if genes.dtype == np.float64 and not np.isfinite(genes).all():
+            raise GenomeError("parameters must be finite")
+        return self.decode(genes) if genes.dtype == np.uint16 else genes
 
     def evaluate(self, genes):  # type: ignore[no-untyped-def]
         params = self._check(genes)

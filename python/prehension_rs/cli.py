@@ -267,13 +267,13 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
         config = load_config("paper", _path(args.config), args.overrides)
     lengths = np.linspace(1.3, 3.7, 241)
     activations = (0.0, 0.25, 0.5, 0.75, 1.0)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=150)
+    fig, ax = plt.subplots(figsize=(7.6, 4.4), dpi=150)
     for a in activations:
         force = hill_muscle_force(a, lengths, 0.0, args.t_max, config)
-        ax.plot(lengths, force, label=f"a = {a:g}" + (" (passive only)" if a == 0 else ""))
+        ax.plot(lengths, force, label=f"{a:g}" + (" (passive)" if a == 0 else ""))
     ax.axvline(2.5, color="0.6", linestyle=":", linewidth=1)
     ax.annotate(
-        "rest length R_L",
+        r"rest length $R_L$",
         (2.5, 0),
         xytext=(4, 6),
         textcoords="offset points",
@@ -281,11 +281,11 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
         color="0.4",
     )
     ax.set_xlim(1.3, 3.7)
-    ax.set_xlabel("muscle length x")
-    ax.set_ylabel("force T = T_A + T_P (N), zero velocity")
-    ax.set_title(f"Hill muscle force (eq. 1), T_max = {args.t_max:g}")
+    ax.set_xlabel("muscle length x (1.3 = shortest, 3.7 = longest)")
+    ax.set_ylabel(r"force $T = T_A + T_P$ (N)")
+    ax.set_title(rf"Hill muscle force (eq. 1), $T_{{max}}$ = {args.t_max:g}, zero velocity")
     ax.grid(True, alpha=0.3)
-    ax.legend(title="activation", fontsize=8)
+    ax.legend(title="activation a", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(args.out)
     plt.close(fig)

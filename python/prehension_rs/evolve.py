@@ -139,9 +139,10 @@ def evolve(
         for replication in range(settings.replications):
             result = run.replication(replication, resume=resume, stop=stop)
             results.append(result)
-            if not result["complete"]:
+            if not result["complete"] or stop.requested:
                 break
-    summary = _summary(settings, results, interrupted=stop.requested or not results[-1]["complete"])
+    finished = len(results) == settings.replications and all(r["complete"] for r in results)
+    summary = _summary(settings, results, interrupted=not finished)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -462,7 +463,7 @@ def _summary(
     return {
         "prehension_rs_version": __version__,
         "config": "config.toml",
-        "complete": not interrupted and len(results) == settings.replications,
+        "complete": not interrupted,
         "interrupted": interrupted,
         "seed": settings.seed,
         "generations": settings.generations,

@@ -1,0 +1,752 @@
+//! The typed experiment config: every physical, neural and evolutionary parameter, with the
+//! paper's values as defaults.
+//!
+//! One TOML document holds every section. Unknown keys are rejected with their dotted path,
+//! every number is checked for finiteness and range by [`Config::validate`], and
+//! [`Config::to_toml`] writes the complete resolved config that is saved beside results.
+//! Readings of the paper that are ours are marked `SPEC.md (decision)` on their field.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{config_err, CoreError, Result};
+
+/// The complete experiment configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Time stepping and contact parameters of the Rapier simulation.
+    pub physics: PhysicsConfig,
+    /// Joint ranges and the total mass of the arm and hand.
+    pub body: BodyConfig,
+    /// Hill muscle constants (eq. 1).
+    pub muscle: MuscleConfig,
+    /// How muscle forces become joint torques, and the PD ablation.
+    pub arm: ArmConfig,
+    /// Finger coupling and the compliant velocity servo.
+    pub hand: HandConfig,
+    /// Table, torso and objects.
+    pub scene: SceneConfig,
+    /// Sensor encodings and ablation switches.
+    pub sensors: SensorConfig,
+    /// The neural controller's topology and constants.
+    pub network: NetworkConfig,
+    /// The 18 trials: length, scoring window, starting postures, objects.
+    pub trials: TrialConfig,
+    /// The genetic algorithm (run by the Python driver; validated here).
+    pub evolution: EvolutionConfig,
+}
+
+/// Time stepping and contact handling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// Control period in seconds: sensors, network and motors update once per period
+    /// (paper: 10 ms).
+    pub control_dt_s: f64,
+    /// Rapier steps per control period; muscle torques are recomputed before each one.
+    pub steps_per_control: usize,
+    /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`).
+    pub substeps: usize,
+    /// Gravitational acceleration, m/s^2, pointing to -z.
+    pub gravity_m_s2: f64,
+    /// Friction coefficient of the robot's segments.
+    pub robot_friction: f64,
+    /// Contact constraint natural frequency (Rapier's contact softness), Hz.
+    pub contact_natural_frequency: f64,
+    /// Contact constraint damping ratio (Rapier's contact softness).
+    pub contact_damping_ratio: f64,
+    /// Distance under which Rapier creates (predictive) contact points, m.
+    pub prediction_distance_m: f64,
+    /// A manifold point counts as a real contact when its signed distance is at most this, m
+    /// (SPEC.md section 4: never count speculative contacts).
+    pub contact_distance_m: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            control_dt_s: 0.01,
+            steps_per_control: 1,
+            substeps: 4,
+            gravity_m_s2: 9.81,
+            robot_friction: 1.0,
+            contact_natural_frequency: 30.0,
+            contact_damping_ratio: 10.0,
+            prediction_distance_m: 0.002,
+            contact_distance_m: 0.001,
+        }
+    }
+}
+
+/// Joint ranges (paper, "The robot") and mass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BodyConfig {
+    /// Total mass of arm and hand in kg (paper: 520.47 g), spread by volume at one density
+    /// (SPEC.md section 2, decision).
+    pub total_mass_kg: f64,
+    /// Radius of the upper-arm capsule, m (not in the paper; decision).
+    pub upper_arm_radius_m: f64,
+    /// Radius of the forearm capsule, m (not in the paper; decision).
+    pub forearm_radius_m: f64,
+    /// Ranges of the arm joints A..G in degrees, `[lo, hi]` each.
+    pub arm_ranges_deg: [[f64; 2]; 7],
+    /// MP flexion range of the four fingers, degrees.
+    pub mp_flexion_deg: [f64; 2],
+    /// MP abduction ranges of index, middle, ring, pinky, degrees.
+    pub mp_abduction_deg: [[f64; 2]; 4],
+    /// PIP and DIP flexion range, degrees.
+    pub ip_flexion_deg: [f64; 2],
+    /// Thumb MP-A supination/pronation range, degrees.
+    pub thumb_supination_deg: [f64; 2],
+    /// Thumb MP-A abduction/adduction range, degrees.
+    pub thumb_abduction_deg: [f64; 2],
+    /// Thumb MP-B and PIP flexion range, degrees.
+    pub thumb_flexion_deg: [f64; 2],
+    /// Angle between the open thumb and the fingers, in the palm plane, degrees (decision).
+    pub thumb_rest_angle_deg: f64,
+}
+
+impl Default for BodyConfig {
+    fn default() -> Self {
+        Self {
+            total_mass_kg: 0.52047,
+            upper_arm_radius_m: 0.022,
+            forearm_radius_m: 0.018,
+            arm_ranges_deg: [
+                [-140.0, 60.0],
+                [-90.0, 90.0],
+                [-60.0, 90.0],
+                [-170.0, 0.0],
+                [-90.0, 90.0],
+                [-30.0, 30.0],
+                [-90.0, 90.0],
+            ],
+            mp_flexion_deg: [-90.0, 0.0],
+            mp_abduction_deg: [[-7.0, 0.0], [-2.0, 2.0], [-2.0, 5.0], [0.0, 7.0]],
+            ip_flexion_deg: [-90.0, 0.0],
+            thumb_supination_deg: [-120.0, 0.0],
+            thumb_abduction_deg: [-15.0, 90.0],
+            thumb_flexion_deg: [-90.0, 0.0],
+            thumb_rest_angle_deg: 40.0,
+        }
+    }
+}
+
+/// Hill muscle constants of eq. 1 (identical for all 14 muscles but `t_max`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MuscleConfig {
+    /// Passive shape factor K_sh.
+    pub k_sh: f64,
+    /// Resting length R_L.
+    pub rest_length: f64,
+    /// Maximum length L_max.
+    pub max_length: f64,
+    /// Minimum length reached at the end of a joint's range (SPEC.md section 3: 1.3).
+    pub min_length: f64,
+    /// Viscosity b of T_V = b dx/dt.
+    pub viscosity: f64,
+    /// Maximum force T_max of each joint's two muscles, joints A..G.
+    pub t_max: [f64; 7],
+}
+
+impl Default for MuscleConfig {
+    fn default() -> Self {
+        Self {
+            k_sh: 3.0,
+            rest_length: 2.5,
+            max_length: 3.7,
+            min_length: 1.3,
+            viscosity: 0.9,
+            t_max: [300.0, 3000.0, 300.0, 300.0, 300.0, 200.0, 200.0],
+        }
+    }
+}
+
+/// Arm actuation: muscles (the paper) or PD position motors (ablation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArmActuator {
+    /// 14 Hill muscles in antagonist pairs (the paper).
+    Muscle,
+    /// A PD position servo per joint whose target is the joint angle at which the two motor
+    /// neurons' muscles would balance (ablation: no elasticity, no force-length curve).
+    Pd,
+}
+
+/// From muscle forces to joint torques.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ArmConfig {
+    /// `muscle` (paper) or `pd` (ablation).
+    pub actuator: ArmActuator,
+    /// N·m per muscle force unit, joints A..G (SPEC.md section 3, decision): the net torque
+    /// is `(F_antagonist - F_agonist) * scale`. Chosen so that the arm lifts itself and the
+    /// object at moderate activation: joint B holds ~1.1 N·m of gravity on the extended arm
+    /// with 3 N·m peak; the elbow gets 3x the 1 mm/unit of the others because 1 mm gives
+    /// it only 1.07x margin; the wrist joints carry only the hand.
+    pub torque_scale_nm: [f64; 7],
+    /// Passive viscous damping of each arm joint, N·m·s/rad, integrated implicitly by
+    /// Rapier (tissue viscosity; eq. 1's T_V alone gives < 0.01 N·m·s/rad).
+    pub joint_damping_nms: [f64; 7],
+    /// PD ablation: proportional gain, N·m/rad.
+    pub pd_stiffness_nm_rad: [f64; 7],
+    /// PD ablation: derivative gain, N·m·s/rad.
+    pub pd_damping_nms: [f64; 7],
+}
+
+impl Default for ArmConfig {
+    fn default() -> Self {
+        Self {
+            actuator: ArmActuator::Muscle,
+            torque_scale_nm: [0.002, 0.001, 0.001, 0.003, 0.001, 0.0005, 0.0005],
+            joint_damping_nms: [0.15, 0.15, 0.05, 0.08, 0.02, 0.01, 0.01],
+            pd_stiffness_nm_rad: [8.0, 12.0, 3.0, 4.0, 1.0, 0.3, 0.3],
+            pd_damping_nms: [0.4, 0.6, 0.1, 0.2, 0.03, 0.01, 0.01],
+        }
+    }
+}
+
+/// The hand's two control variables and its compliant servo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandConfig {
+    /// Maximum joint speed of the finger servo, rad/s (paper: 0.30).
+    pub max_velocity_rad_s: f64,
+    /// Velocity-proportional gain: commanded speed = gain * (target - angle), 1/s.
+    pub gain_per_s: f64,
+    /// Torque cap of each flexion servo, N·m: above it the finger yields.
+    pub max_torque_nm: f64,
+    /// Torque cap of the servos holding the abduction DOFs at 0, N·m.
+    pub abduction_max_torque_nm: f64,
+    /// `true`: compliant fingers (paper); `false`: stiff fingers (ablation), whose servo
+    /// torque cap is multiplied by 1000.
+    pub compliant: bool,
+    /// Target of the distal joint (DIP; thumb PIP) as a multiple of theta (paper: 2/3).
+    pub distal_ratio: f64,
+    /// Thumb MP-A abduction target as a multiple of the thumb's theta. SPEC.md reads the
+    /// paper's "-(2.0/3.0)/theta" as -(2/3) theta; that value lies in [0, 60] degrees, inside
+    /// this DOF's [-15, 90] and outside supination's [-120, 0] (decision: it drives abduction).
+    pub thumb_abduction_ratio: f64,
+    /// Thumb MP-A supination target as a multiple of theta (decision: 1, the "theta" of MP-A).
+    pub thumb_supination_ratio: f64,
+}
+
+impl Default for HandConfig {
+    fn default() -> Self {
+        Self {
+            max_velocity_rad_s: 0.30,
+            gain_per_s: 5.0,
+            max_torque_nm: 0.05,
+            abduction_max_torque_nm: 0.05,
+            compliant: true,
+            distal_ratio: 2.0 / 3.0,
+            thumb_abduction_ratio: -2.0 / 3.0,
+            thumb_supination_ratio: 1.0,
+        }
+    }
+}
+
+/// Fixed table and torso, free objects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneConfig {
+    /// Height of the table top, m, in the frame whose origin is the shoulder centre
+    /// (x forward, y to the body's left, z up). Decision, SPEC.md section 2.
+    pub table_top_z_m: f64,
+    /// Centre of the table top, x and y, m.
+    pub table_centre_xy_m: [f64; 2],
+    /// Half extents of the table top, x and y, m.
+    pub table_half_extents_m: [f64; 2],
+    /// Friction coefficient of the table.
+    pub table_friction: f64,
+    /// Include the fixed torso box beside the shoulder (a touchable obstacle).
+    pub torso: bool,
+    /// Where the object starts on the table, x and y, m.
+    pub object_xy_m: [f64; 2],
+    /// Sphere radius, m (SPEC.md section 6: 2 cm).
+    pub sphere_radius_m: f64,
+    /// Cylinder radius, m.
+    pub cylinder_radius_m: f64,
+    /// Cylinder height, m (standing on its base).
+    pub cylinder_height_m: f64,
+    /// Object density, kg/m^3 (SPEC.md: 500 gives the paper's 37.70 g cylinder).
+    pub object_density_kg_m3: f64,
+    /// Friction coefficient of the objects.
+    pub object_friction: f64,
+}
+
+impl Default for SceneConfig {
+    fn default() -> Self {
+        Self {
+            table_top_z_m: -0.26,
+            table_centre_xy_m: [0.30, 0.05],
+            table_half_extents_m: [0.25, 0.35],
+            table_friction: 0.5,
+            torso: true,
+            object_xy_m: [0.30, 0.05],
+            sphere_radius_m: 0.02,
+            cylinder_radius_m: 0.02,
+            cylinder_height_m: 0.06,
+            object_density_kg_m3: 500.0,
+            object_friction: 1.0,
+        }
+    }
+}
+
+/// Sensor encodings (paper, "The sensors") and ablation switches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Slope of the logistic applied to contact counts (paper: 0.2).
+    pub touch_slope: f64,
+    /// Range of the vision sensors, m: each axis is clipped to +-range then divided by it.
+    pub vision_range_m: f64,
+    /// Ablation: `false` feeds zeros to the touch sensors.
+    pub touch: bool,
+    /// Ablation: `false` feeds zeros to the vision sensors.
+    pub vision: bool,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self { touch_slope: 0.2, vision_range_m: 0.8, touch: true, vision: true }
+    }
+}
+
+/// Neuron groups of the controller, the nodes of its block topology.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    /// 3 vision sensors.
+    Vision,
+    /// 7 arm proprioceptors.
+    ArmProprio,
+    /// 5 hand proprioceptors.
+    HandProprio,
+    /// 6 touch sensors (leaky).
+    Touch,
+    /// The internal (recurrent) neurons.
+    Internal,
+    /// 14 arm motor neurons.
+    ArmMotors,
+    /// 2 hand motor neurons (leaky).
+    HandMotors,
+}
+
+/// One fully connected block of weights, `from` every neuron of one group to every neuron
+/// of another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Block {
+    /// Source group.
+    pub from: Group,
+    /// Target group (internal, arm_motors or hand_motors).
+    pub to: Group,
+}
+
+/// The controller (paper, "The neural controller"; SPEC.md section 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// Number of internal neurons (paper: 5).
+    pub internal: usize,
+    /// Logistic slope of the internal neurons (paper: 0.5).
+    pub internal_slope: f64,
+    /// Logistic slope of the motor neurons (paper: 1.0).
+    pub motor_slope: f64,
+    /// Weights and biases lie in [-range, range] (paper: 10).
+    pub weight_range: f64,
+    /// The connection blocks (SPEC.md section 5, decision: 366 weights by default).
+    pub blocks: Vec<Block>,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        use Group::*;
+        let b = |from, to| Block { from, to };
+        Self {
+            internal: 5,
+            internal_slope: 0.5,
+            motor_slope: 1.0,
+            weight_range: 10.0,
+            blocks: vec![
+                b(Vision, ArmMotors),
+                b(ArmProprio, ArmMotors),
+                b(Touch, ArmMotors),
+                b(Touch, HandMotors),
+                b(HandProprio, Internal),
+                b(Internal, Internal),
+                b(Internal, ArmMotors),
+                b(Internal, HandMotors),
+            ],
+        }
+    }
+}
+
+/// Which object a trial uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectKind {
+    /// The sphere.
+    Sphere,
+    /// The upright cylinder.
+    Cylinder,
+}
+
+/// The evaluation protocol (paper, "The adaptive process"; SPEC.md section 6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrialConfig {
+    /// Control steps per trial (paper: 400 = 4 s).
+    pub steps: usize,
+    /// First scored step, 0-based (paper: steps 201..400, i.e. index 200).
+    pub score_from_step: usize,
+    /// Number of trials per evaluation (paper: 18); trial i uses posture i.
+    pub count: usize,
+    /// Starting arm postures, joints A..G in degrees, hand open (SPEC.md, decision).
+    pub postures_deg: Vec<[f64; 7]>,
+    /// Objects cycled over the trials (decision: sphere, cylinder alternate).
+    pub objects: Vec<ObjectKind>,
+    /// "Elevated": the object's lowest point is at least this far above the table, m, and
+    /// it touches no table (SPEC.md section 6, decision).
+    pub grasp_min_height_m: f64,
+    /// Reach term coefficient per centimetre (eq. 3: 0.25).
+    pub reach_coefficient_per_cm: f64,
+    /// Weight of the grasp term (eq. 3: 500).
+    pub grasp_weight: f64,
+}
+
+/// The 18 default starting postures (degrees, joints A..G): hand open above the table, spread
+/// over shoulder flexion (B), elbow (D), abduction (A) and forearm twist (E).
+pub fn default_postures_deg() -> Vec<[f64; 7]> {
+    let mut out = Vec::with_capacity(18);
+    for &(a, e) in &[(-10.0, 0.0), (5.0, 45.0)] {
+        for &b in &[25.0, 45.0, 65.0] {
+            for &d in &[-40.0, -70.0, -100.0] {
+                out.push([a, b, 0.0, d, e, 0.0, 0.0]);
+            }
+        }
+    }
+    out
+}
+
+impl Default for TrialConfig {
+    fn default() -> Self {
+        Self {
+            steps: 400,
+            score_from_step: 200,
+            count: 18,
+            postures_deg: default_postures_deg(),
+            objects: vec![ObjectKind::Sphere, ObjectKind::Cylinder],
+            grasp_min_height_m: 0.01,
+            reach_coefficient_per_cm: 0.25,
+            grasp_weight: 500.0,
+        }
+    }
+}
+
+/// The genetic algorithm (paper, "The adaptive process").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvolutionConfig {
+    /// Genomes per generation (paper: 100).
+    pub population: usize,
+    /// Best genomes that reproduce (paper: 20).
+    pub parents: usize,
+    /// Copies per parent, the first intact (paper: 5).
+    pub copies_per_parent: usize,
+    /// Probability that a bit of a mutated copy is replaced by a random bit (paper: 0.015).
+    pub mutation_rate: f64,
+    /// Generations per replication (paper: 400).
+    pub generations: usize,
+    /// Replications (paper: 10).
+    pub replications: usize,
+    /// Base seed; replication k uses a seed derived from (seed, k).
+    pub seed: u64,
+}
+
+impl Default for EvolutionConfig {
+    fn default() -> Self {
+        Self {
+            population: 100,
+            parents: 20,
+            copies_per_parent: 5,
+            mutation_rate: 0.015,
+            generations: 400,
+            replications: 10,
+            seed: 1,
+        }
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(config_err(key, v, "must be a finite number"))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<()> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(config_err(key, v, "must be > 0"))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<()> {
+    finite(key, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(config_err(key, v, "must be >= 0"))
+    }
+}
+
+fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    finite(key, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(config_err(key, v, &format!("must be in [{lo}, {hi}]")))
+    }
+}
+
+fn at_least(key: &str, v: usize, lo: usize) -> Result<()> {
+    if v >= lo {
+        Ok(())
+    } else {
+        Err(config_err(key, v, &format!("must be an integer >= {lo}")))
+    }
+}
+
+fn range(key: &str, r: [f64; 2]) -> Result<()> {
+    finite(key, r[0])?;
+    finite(key, r[1])?;
+    if r[0] <= r[1] {
+        Ok(())
+    } else {
+        Err(config_err(key, format!("[{}, {}]", r[0], r[1]), "must be [lo, hi] with lo <= hi"))
+    }
+}
+
+impl Config {
+    /// Parses a (possibly partial) TOML document; missing keys take the paper's defaults.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            CoreError::Config(format!("invalid TOML: {}", one_line(e.message())))
+        })?;
+        let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let msg = one_line(e.inner().message());
+            CoreError::Config(format!("{path}: {msg}"))
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The complete config as TOML (every key written).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a validated config always serialises")
+    }
+
+    /// Checks every value against its allowed range; the error names the key.
+    pub fn validate(&self) -> Result<()> {
+        let p = &self.physics;
+        positive("physics.control_dt_s", p.control_dt_s)?;
+        at_least("physics.steps_per_control", p.steps_per_control, 1)?;
+        at_least("physics.substeps", p.substeps, 1)?;
+        non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
+        non_negative("physics.robot_friction", p.robot_friction)?;
+        positive("physics.contact_natural_frequency", p.contact_natural_frequency)?;
+        positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
+        non_negative("physics.prediction_distance_m", p.prediction_distance_m)?;
+        non_negative("physics.contact_distance_m", p.contact_distance_m)?;
+
+        let b = &self.body;
+        positive("body.total_mass_kg", b.total_mass_kg)?;
+        within("body.upper_arm_radius_m", b.upper_arm_radius_m, 0.005, 0.05)?;
+        within("body.forearm_radius_m", b.forearm_radius_m, 0.005, 0.05)?;
+        for (i, r) in b.arm_ranges_deg.iter().enumerate() {
+            range(&format!("body.arm_ranges_deg[{i}]"), *r)?;
+        }
+        range("body.mp_flexion_deg", b.mp_flexion_deg)?;
+        for (i, r) in b.mp_abduction_deg.iter().enumerate() {
+            range(&format!("body.mp_abduction_deg[{i}]"), *r)?;
+        }
+        range("body.ip_flexion_deg", b.ip_flexion_deg)?;
+        range("body.thumb_supination_deg", b.thumb_supination_deg)?;
+        range("body.thumb_abduction_deg", b.thumb_abduction_deg)?;
+        range("body.thumb_flexion_deg", b.thumb_flexion_deg)?;
+        within("body.thumb_rest_angle_deg", b.thumb_rest_angle_deg, 0.0, 90.0)?;
+
+        let m = &self.muscle;
+        positive("muscle.k_sh", m.k_sh)?;
+        positive("muscle.rest_length", m.rest_length)?;
+        positive("muscle.min_length", m.min_length)?;
+        finite("muscle.max_length", m.max_length)?;
+        if !(m.min_length < m.rest_length && m.rest_length < m.max_length) {
+            return Err(config_err(
+                "muscle.max_length",
+                m.max_length,
+                "must satisfy min_length < rest_length < max_length",
+            ));
+        }
+        non_negative("muscle.viscosity", m.viscosity)?;
+        for (i, t) in m.t_max.iter().enumerate() {
+            positive(&format!("muscle.t_max[{i}]"), *t)?;
+        }
+
+        let a = &self.arm;
+        for i in 0..7 {
+            positive(&format!("arm.torque_scale_nm[{i}]"), a.torque_scale_nm[i])?;
+            non_negative(&format!("arm.joint_damping_nms[{i}]"), a.joint_damping_nms[i])?;
+            non_negative(&format!("arm.pd_stiffness_nm_rad[{i}]"), a.pd_stiffness_nm_rad[i])?;
+            non_negative(&format!("arm.pd_damping_nms[{i}]"), a.pd_damping_nms[i])?;
+        }
+
+        let h = &self.hand;
+        positive("hand.max_velocity_rad_s", h.max_velocity_rad_s)?;
+        positive("hand.gain_per_s", h.gain_per_s)?;
+        positive("hand.max_torque_nm", h.max_torque_nm)?;
+        positive("hand.abduction_max_torque_nm", h.abduction_max_torque_nm)?;
+        within("hand.distal_ratio", h.distal_ratio, -2.0, 2.0)?;
+        within("hand.thumb_abduction_ratio", h.thumb_abduction_ratio, -2.0, 2.0)?;
+        within("hand.thumb_supination_ratio", h.thumb_supination_ratio, -2.0, 2.0)?;
+
+        let s = &self.scene;
+        within("scene.table_top_z_m", s.table_top_z_m, -1.0, 0.5)?;
+        finite("scene.table_centre_xy_m", s.table_centre_xy_m[0])?;
+        finite("scene.table_centre_xy_m", s.table_centre_xy_m[1])?;
+        positive("scene.table_half_extents_m", s.table_half_extents_m[0])?;
+        positive("scene.table_half_extents_m", s.table_half_extents_m[1])?;
+        non_negative("scene.table_friction", s.table_friction)?;
+        finite("scene.object_xy_m", s.object_xy_m[0])?;
+        finite("scene.object_xy_m", s.object_xy_m[1])?;
+        within("scene.sphere_radius_m", s.sphere_radius_m, 0.003, 0.2)?;
+        within("scene.cylinder_radius_m", s.cylinder_radius_m, 0.003, 0.2)?;
+        within("scene.cylinder_height_m", s.cylinder_height_m, 0.006, 0.5)?;
+        positive("scene.object_density_kg_m3", s.object_density_kg_m3)?;
+        non_negative("scene.object_friction", s.object_friction)?;
+
+        positive("sensors.touch_slope", self.sensors.touch_slope)?;
+        positive("sensors.vision_range_m", self.sensors.vision_range_m)?;
+
+        let n = &self.network;
+        at_least("network.internal", n.internal, 0)?;
+        positive("network.internal_slope", n.internal_slope)?;
+        positive("network.motor_slope", n.motor_slope)?;
+        positive("network.weight_range", n.weight_range)?;
+        for (i, blk) in n.blocks.iter().enumerate() {
+            if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
+                return Err(config_err(
+                    &format!("network.blocks[{i}].to"),
+                    format!("{:?}", blk.to),
+                    "must be one of internal, arm_motors, hand_motors",
+                ));
+            }
+            if n.blocks[..i].contains(blk) {
+                return Err(config_err(
+                    &format!("network.blocks[{i}]"),
+                    format!("{:?} -> {:?}", blk.from, blk.to),
+                    "each block may appear only once",
+                ));
+            }
+        }
+
+        let t = &self.trials;
+        at_least("trials.steps", t.steps, 1)?;
+        if t.score_from_step >= t.steps {
+            return Err(config_err(
+                "trials.score_from_step",
+                t.score_from_step,
+                &format!("must be < trials.steps ({})", t.steps),
+            ));
+        }
+        at_least("trials.count", t.count, 1)?;
+        if t.count > t.postures_deg.len() {
+            return Err(config_err(
+                "trials.count",
+                t.count,
+                &format!("must be <= the number of postures ({})", t.postures_deg.len()),
+            ));
+        }
+        for (i, pst) in t.postures_deg.iter().enumerate() {
+            for (j, v) in pst.iter().enumerate() {
+                let [lo, hi] = b.arm_ranges_deg[j];
+                within(&format!("trials.postures_deg[{i}][{j}]"), *v, lo, hi)?;
+            }
+        }
+        if t.objects.is_empty() {
+            return Err(config_err("trials.objects", "[]", "must list at least one of sphere, cylinder"));
+        }
+        non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
+        non_negative("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm)?;
+        non_negative("trials.grasp_weight", t.grasp_weight)?;
+
+        let e = &self.evolution;
+        at_least("evolution.population", e.population, 1)?;
+        at_least("evolution.parents", e.parents, 1)?;
+        at_least("evolution.copies_per_parent", e.copies_per_parent, 1)?;
+        if e.parents * e.copies_per_parent != e.population {
+            return Err(config_err(
+                "evolution.population",
+                e.population,
+                &format!(
+                    "must equal parents * copies_per_parent ({} * {})",
+                    e.parents, e.copies_per_parent
+                ),
+            ));
+        }
+        within("evolution.mutation_rate", e.mutation_rate, 0.0, 1.0)?;
+        at_least("evolution.generations", e.generations, 1)?;
+        at_least("evolution.replications", e.replications, 1)?;
+        Ok(())
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml() {
+        let c = Config::default();
+        c.validate().unwrap();
+        let back = Config::from_toml(&c.to_toml()).unwrap();
+        assert_eq!(c, back);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = Config::from_toml("[physics]\nsubstep = 3\n").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("physics") && m.contains("substep"), "{m}");
+        assert!(!m.contains('\n'));
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        for (text, key) in [
+            ("[physics]\nsubsteps = 0", "physics.substeps"),
+            ("[body]\ntotal_mass_kg = -1.0", "body.total_mass_kg"),
+            ("[body]\nmp_flexion_deg = [10.0, -10.0]", "body.mp_flexion_deg"),
+            ("[physics]\ncontrol_dt_s = nan", "physics.control_dt_s"),
+            ("[muscle]\nviscosity = inf", "muscle.viscosity"),
+            ("[arm]\nactuator = \"spring\"", "arm.actuator"),
+            ("[evolution]\npopulation = 0", "evolution.population"),
+        ] {
+            let m = Config::from_toml(text).unwrap_err().to_string();
+            assert!(m.contains(key), "{text}: {m}");
+            assert!(!m.contains('\n'), "{m}");
+        }
+    }
+}

@@ -1,0 +1,635 @@
+//! The Rapier world: the robot as one reduced-coordinate multibody rooted at a fixed shoulder
+//! mount, the fixed table and torso, and one free object; built once per object kind as a
+//! template, copied for every trial, stepped one control period at a time.
+//!
+//! Every 2-DOF joint is two revolute joints with a massless spacer link between them
+//! (RAPIER_NOTES.md: 2-DOF multibody joints are not implemented). Nothing sleeps, the robot
+//! does not collide with itself, joint limits are Rapier's.
+
+use rapier::prelude::*;
+
+use crate::body::{ArmHand, DofRole, Shape, TouchPart, V3, N_DOFS};
+use crate::config::{ArmActuator, Config, ObjectKind};
+use crate::hand;
+use crate::muscle::HillMuscle;
+
+/// Number of touch sensors: thumb, index, middle, ring, pinky, palm+wrist.
+pub const N_TOUCH: usize = 6;
+const NOT_ROBOT: u8 = u8::MAX;
+
+/// How the arm is driven during one control period.
+#[derive(Debug, Clone, Copy)]
+pub enum ArmCommand {
+    /// Activations of the 14 muscles in [0, 1]: joint j's agonist is `2j`, antagonist `2j+1`.
+    Muscles([f64; 14]),
+    /// PD position servo (Rapier's implicit motor) to these joint angles, radians.
+    Targets([f64; 7]),
+}
+
+/// Everything Rapier holds, cloneable (the pipeline is kept apart).
+#[derive(Clone)]
+struct Sets {
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+}
+
+/// Handles into [`Sets`], identical in every template (same insertion order).
+#[derive(Debug, Clone)]
+struct Layout {
+    mount: RigidBodyHandle,
+    links: Vec<RigidBodyHandle>,
+    multibody: MultibodyIndex,
+    link_ids: Vec<usize>,
+    dof_index: Vec<usize>,
+    table: ColliderHandle,
+    torso: Option<ColliderHandle>,
+    object_body: RigidBodyHandle,
+    object_collider: ColliderHandle,
+    /// Touch sensor of each collider, indexed by the collider handle's slot.
+    touch_of_collider: Vec<u8>,
+}
+
+/// Raw contact readings of one moment.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactReadings {
+    /// Real contact points (signed distance <= threshold) on each touch part, with anything
+    /// outside the robot.
+    pub counts: [u32; N_TOUCH],
+    /// The object touches the hand (any touch part).
+    pub object_hand: bool,
+    /// The object touches the table.
+    pub object_table: bool,
+    /// Deepest penetration of any contact point seen (positive = overlap), m.
+    pub max_penetration_m: f64,
+}
+
+/// One simulated experiment scene, reused across trials.
+pub struct World {
+    /// The robot description the world was built from.
+    pub body: ArmHand,
+    cfg: Config,
+    muscle: HillMuscle,
+    templates: Vec<(ObjectKind, Sets)>,
+    sets: Sets,
+    layout: Layout,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    gravity: Vector,
+    object: ObjectKind,
+    hand_links: Vec<usize>,
+    hand_targets: [Option<f64>; N_DOFS],
+    time_s: f64,
+}
+
+fn v(a: V3) -> Vector {
+    Vector::new(a[0], a[1], a[2])
+}
+
+fn ellipsoid_points(radii: V3, centre: Vector) -> Vec<Vector> {
+    let (n_lat, n_lon) = (6, 10);
+    let mut pts = Vec::with_capacity(n_lat * n_lon + 2);
+    pts.push(centre + Vector::new(0.0, 0.0, radii[2]));
+    pts.push(centre - Vector::new(0.0, 0.0, radii[2]));
+    for i in 1..=n_lat {
+        let th = std::f64::consts::PI * i as f64 / (n_lat + 1) as f64;
+        for j in 0..n_lon {
+            let ph = 2.0 * std::f64::consts::PI * j as f64 / n_lon as f64;
+            pts.push(
+                centre
+                    + Vector::new(
+                        radii[0] * th.sin() * ph.cos(),
+                        radii[1] * th.sin() * ph.sin(),
+                        radii[2] * th.cos(),
+                    ),
+            );
+        }
+    }
+    pts
+}
+
+/// Collider for `shape`, positioned relative to a body whose origin is `origin` (zero posture,
+/// identity orientation), with mass `mass`.
+fn collider_for(shape: &Shape, origin: V3, mass: f64, friction: f64) -> ColliderBuilder {
+    let o = v(origin);
+    let b = match shape {
+        Shape::Ball { centre, radius } => {
+            ColliderBuilder::ball(*radius).translation(v(*centre) - o)
+        }
+        Shape::Capsule { a, b, radius } => {
+            ColliderBuilder::capsule_from_endpoints(v(*a) - o, v(*b) - o, *radius)
+        }
+        Shape::Cuboid { centre, half, rot_y } => ColliderBuilder::cuboid(half[0], half[1], half[2])
+            .position(Pose::from_parts(v(*centre) - o, Rotation::from_rotation_y(*rot_y))),
+        Shape::Ellipsoid { centre, radii } => {
+            ColliderBuilder::convex_hull(&ellipsoid_points(*radii, v(*centre) - o))
+                .expect("an ellipsoid's points span a volume")
+        }
+    };
+    b.mass(mass).friction(friction)
+}
+
+impl World {
+    /// Builds the scene templates (one per object kind) and prepares the first trial's world
+    /// with the first object in the zero posture.
+    pub fn new(cfg: &Config) -> Self {
+        let body = ArmHand::new(cfg);
+        let mut templates = Vec::new();
+        let mut layout = None;
+        for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
+            let (sets, lay) = build(cfg, &body, kind);
+            layout.get_or_insert(lay);
+            templates.push((kind, sets));
+        }
+        let layout = layout.expect("two templates were built");
+        let mut params = IntegrationParameters::default();
+        params.dt = cfg.physics.control_dt_s / cfg.physics.steps_per_control as f64;
+        params.num_solver_iterations = cfg.physics.substeps;
+        params.contact_softness = SpringCoefficients::new(
+            cfg.physics.contact_natural_frequency,
+            cfg.physics.contact_damping_ratio,
+        );
+        params.normalized_prediction_distance = cfg.physics.prediction_distance_m;
+        params.contact_recycling = false;
+        let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
+        let sets = templates[0].1.clone();
+        Self {
+            muscle: HillMuscle::new(&cfg.muscle),
+            cfg: cfg.clone(),
+            templates,
+            sets,
+            layout,
+            pipeline: PhysicsPipeline::new(),
+            params,
+            gravity: Vector::new(0.0, 0.0, -cfg.physics.gravity_m_s2),
+            object: ObjectKind::Sphere,
+            hand_links,
+            hand_targets: [None; N_DOFS],
+            time_s: 0.0,
+            body,
+        }
+    }
+
+    /// The config the world was built from.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Resets the world to a fresh copy of `object`'s template, with the arm at `arm_deg`
+    /// (joints A..G, degrees), the hand open and everything at rest. Independent of anything
+    /// simulated before: the result is bit-identical whatever ran first.
+    pub fn reset(&mut self, object: ObjectKind, arm_deg: &[f64; 7]) {
+        let t = &self.templates.iter().find(|(k, _)| *k == object).expect("both kinds").1;
+        self.sets.islands.clone_from(&t.islands);
+        self.sets.broad_phase.clone_from(&t.broad_phase);
+        self.sets.narrow_phase.clone_from(&t.narrow_phase);
+        self.sets.bodies.clone_from(&t.bodies);
+        self.sets.colliders.clone_from(&t.colliders);
+        self.sets.impulse_joints.clone_from(&t.impulse_joints);
+        self.sets.multibody_joints.clone_from(&t.multibody_joints);
+        self.sets.soft_bodies.clone_from(&t.soft_bodies);
+        self.sets.ccd.clone_from(&t.ccd);
+        self.pipeline = PhysicsPipeline::new();
+        self.object = object;
+        self.time_s = 0.0;
+        let mut q = [0.0; N_DOFS];
+        for (j, d) in arm_deg.iter().enumerate() {
+            q[j] = d.to_radians();
+        }
+        self.set_joint_angles(&q);
+        self.hand_targets = [None; N_DOFS];
+    }
+
+    /// Overwrites every joint angle (radians, DOF order) with zero velocity, and moves the
+    /// link bodies there. For resets and scripted set-ups, not for use mid-trial.
+    pub fn set_joint_angles(&mut self, q: &[f64; N_DOFS]) {
+        let lay = &self.layout;
+        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibody).expect("robot");
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (i, &qi) in q.iter().enumerate() {
+            let id = lay.link_ids[i];
+            let cur = mb.link(id).expect("link").joint.coords()[3];
+            disp[lay.dof_index[i]] = qi - cur;
+        }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&self.sets.bodies, false);
+        mb.update_rigid_bodies(&mut self.sets.bodies, true);
+        for &h in &lay.links {
+            let rb = &mut self.sets.bodies[h];
+            rb.set_linvel(Vector::ZERO, true);
+            rb.set_angvel(Vector::ZERO, true);
+        }
+    }
+
+    /// Simulated time since the last reset, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The object of the current trial.
+    pub fn object_kind(&self) -> ObjectKind {
+        self.object
+    }
+
+    /// Joint angles (radians, DOF order) into `out`.
+    pub fn joint_angles(&self, out: &mut [f64; N_DOFS]) {
+        let mb = self.multibody();
+        for i in 0..N_DOFS {
+            out[i] = mb.link(self.layout.link_ids[i]).expect("link").joint.coords()[3];
+        }
+    }
+
+    /// Joint speeds (rad/s, DOF order) into `out`.
+    pub fn joint_velocities(&self, out: &mut [f64; N_DOFS]) {
+        let mb = self.multibody();
+        let gv = mb.generalized_velocity();
+        for i in 0..N_DOFS {
+            out[i] = gv[self.layout.dof_index[i]];
+        }
+    }
+
+    fn multibody(&self) -> &Multibody {
+        self.sets.multibody_joints.get_multibody(self.layout.multibody).expect("robot")
+    }
+
+    /// Mass-weighted centre of the hand's links (palm, thumb, fingers), world frame, m.
+    pub fn hand_barycentre(&self) -> Vector {
+        let mut m = 0.0;
+        let mut c = Vector::ZERO;
+        for &i in &self.hand_links {
+            let rb = &self.sets.bodies[self.layout.links[i]];
+            let mi = rb.mass();
+            m += mi;
+            c += rb.center_of_mass() * mi;
+        }
+        c / m
+    }
+
+    /// The object's centre of mass, world frame, m.
+    pub fn object_position(&self) -> Vector {
+        self.sets.bodies[self.layout.object_body].center_of_mass()
+    }
+
+    /// The object's pose (translation, rotation).
+    pub fn object_pose(&self) -> Pose {
+        *self.sets.bodies[self.layout.object_body].position()
+    }
+
+    /// The object's lowest point (its bounding box's bottom), m.
+    pub fn object_bottom_z(&self) -> f64 {
+        self.sets.colliders[self.layout.object_collider].compute_aabb().mins.z
+    }
+
+    /// Poses of the 27 link bodies, DOF order.
+    pub fn link_poses(&self) -> impl Iterator<Item = Pose> + '_ {
+        self.layout.links.iter().map(|&h| *self.sets.bodies[h].position())
+    }
+
+    /// Whether every body's position and velocity is finite.
+    pub fn is_finite(&self) -> bool {
+        self.sets.bodies.iter().all(|(_, rb)| {
+            let p = rb.translation();
+            let lv = rb.linvel();
+            let av = rb.angvel();
+            p.is_finite() && lv.is_finite() && av.is_finite()
+        })
+    }
+
+    /// Counts real contacts of the robot with the world outside it (table, torso, object) and
+    /// the object's contacts: only manifold points within `physics.contact_distance_m`,
+    /// never Rapier's speculative ones. Scans only the pairs of the few external colliders.
+    pub fn contacts(&self) -> ContactReadings {
+        let mut r = ContactReadings::default();
+        let thr = self.cfg.physics.contact_distance_m;
+        let lay = &self.layout;
+        let np = &self.sets.narrow_phase;
+        let touch = |c: ColliderHandle| {
+            let slot = c.0.into_raw_parts().0 as usize;
+            lay.touch_of_collider.get(slot).copied().unwrap_or(NOT_ROBOT)
+        };
+        let externals = [Some(lay.table), lay.torso, Some(lay.object_collider)];
+        for (k, ext) in externals.iter().enumerate() {
+            let Some(ext) = *ext else { continue };
+            for pair in np.contact_pairs_with(ext) {
+                let other = if pair.collider1 == ext { pair.collider2 } else { pair.collider1 };
+                let mut n = 0u32;
+                for m in pair.manifolds() {
+                    for p in &m.points {
+                        if p.dist <= thr {
+                            n += 1;
+                            r.max_penetration_m = r.max_penetration_m.max(-p.dist);
+                        }
+                    }
+                }
+                if n == 0 {
+                    continue;
+                }
+                let g = touch(other);
+                if g != NOT_ROBOT {
+                    r.counts[g as usize] += n;
+                    if k == 2 {
+                        r.object_hand = true;
+                    }
+                } else if k == 0 && other == lay.object_collider {
+                    r.object_table = true;
+                }
+            }
+        }
+        r
+    }
+
+    /// Advances one control period: the hand servos move towards the coupled targets of
+    /// `theta` = (fingers, thumb) radians, the arm follows `arm`; muscle torques are
+    /// recomputed before each of the `physics.steps_per_control` Rapier steps.
+    pub fn step_control(&mut self, arm: &ArmCommand, theta: [f64; 2]) {
+        let mut q = [0.0; N_DOFS];
+        let mut qd = [0.0; N_DOFS];
+        hand::joint_targets(&self.body, &self.cfg.hand, theta[0], theta[1], &mut self.hand_targets);
+        for _ in 0..self.cfg.physics.steps_per_control {
+            self.joint_angles(&mut q);
+            self.joint_velocities(&mut qd);
+            self.apply_actuators(arm, &q, &qd);
+            self.pipeline.step(
+                self.gravity,
+                &self.params,
+                &mut self.sets.islands,
+                &mut self.sets.broad_phase,
+                &mut self.sets.narrow_phase,
+                &mut self.sets.bodies,
+                &mut self.sets.colliders,
+                &mut self.sets.impulse_joints,
+                &mut self.sets.multibody_joints,
+                &mut self.sets.soft_bodies,
+                &mut self.sets.ccd,
+                &(),
+                &(),
+            );
+            self.time_s += self.params.dt;
+        }
+    }
+
+    /// Net muscle torque of arm joint `j` (N·m) for activations `act` at the given state.
+    pub fn muscle_torque(&self, j: usize, act: &[f64; 14], q: f64, qd: f64) -> f64 {
+        let r = self.body.links[j].range;
+        self.muscle.pair_torque(
+            act[2 * j],
+            act[2 * j + 1],
+            self.cfg.muscle.t_max[j],
+            q,
+            qd,
+            r[0],
+            r[1],
+            self.cfg.arm.torque_scale_nm[j],
+        )
+    }
+
+    fn apply_actuators(&mut self, arm: &ArmCommand, q: &[f64; N_DOFS], qd: &[f64; N_DOFS]) {
+        let lay = &self.layout;
+        for &h in &lay.links {
+            self.sets.bodies[h].reset_torques(false);
+        }
+        let mut torques = [0.0; 7];
+        let mut pd_targets = None;
+        match (arm, self.cfg.arm.actuator) {
+            (ArmCommand::Muscles(act), ArmActuator::Muscle) => {
+                for (j, t) in torques.iter_mut().enumerate() {
+                    *t = self.muscle_torque(j, act, q[j], qd[j]);
+                }
+            }
+            (ArmCommand::Muscles(act), ArmActuator::Pd) => {
+                let mut tg = [0.0; 7];
+                for (j, t) in tg.iter_mut().enumerate() {
+                    let r = self.body.links[j].range;
+                    *t = self.muscle.equilibrium_angle(
+                        act[2 * j],
+                        act[2 * j + 1],
+                        self.cfg.muscle.t_max[j],
+                        r[0],
+                        r[1],
+                    );
+                }
+                pd_targets = Some(tg);
+            }
+            (ArmCommand::Targets(tg), _) => pd_targets = Some(*tg),
+        }
+        // Muscle torques as equal and opposite torques about the joint's world axis on the
+        // child and parent links; Rapier maps them onto the joint (J^T).
+        for (j, &tau) in torques.iter().enumerate() {
+            if tau == 0.0 {
+                continue;
+            }
+            let link = &self.body.links[j];
+            let child = lay.links[j];
+            let parent = link.parent.map(|p| lay.links[p]).unwrap_or(lay.mount);
+            let axis = self.sets.bodies[child].rotation() * v(link.axis);
+            self.sets.bodies[child].add_torque(axis * tau, false);
+            self.sets.bodies[parent].add_torque(-axis * tau, false);
+        }
+        let cfg = &self.cfg;
+        let mb = self
+            .sets
+            .multibody_joints
+            .get_multibody_mut(lay.multibody)
+            .expect("robot");
+        for j in 0..7 {
+            let link = mb.link_mut(lay.link_ids[j]).expect("link");
+            match pd_targets {
+                Some(tg) => {
+                    link.joint.data.set_motor_position(
+                        JointAxis::AngX,
+                        tg[j],
+                        cfg.arm.pd_stiffness_nm_rad[j],
+                        cfg.arm.pd_damping_nms[j],
+                    );
+                }
+                None => {
+                    link.joint.data.set_motor_position(JointAxis::AngX, 0.0, 0.0, 0.0);
+                }
+            }
+        }
+        for i in 7..N_DOFS {
+            let Some(target) = self.hand_targets[i] else { continue };
+            let vel = hand::servo_velocity(&cfg.hand, target, q[i]);
+            let link = mb.link_mut(lay.link_ids[i]).expect("link");
+            link.joint.data.set_motor_velocity(JointAxis::AngX, vel, 0.0);
+        }
+    }
+}
+
+fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let mut mbs = MultibodyJointSet::new();
+    let friction = cfg.physics.robot_friction;
+
+    let mount = bodies.insert(RigidBodyBuilder::fixed().can_sleep(false));
+    let mut links = Vec::with_capacity(N_DOFS);
+    let mut touch_of_collider = Vec::new();
+    let set_touch = |h: ColliderHandle, t: u8, tc: &mut Vec<u8>| {
+        let slot = h.0.into_raw_parts().0 as usize;
+        if tc.len() <= slot {
+            tc.resize(slot + 1, NOT_ROBOT);
+        }
+        tc[slot] = t;
+    };
+    for link in &body.links {
+        let rb = bodies.insert(
+            RigidBodyBuilder::dynamic().translation(v(link.anchor)).can_sleep(false),
+        );
+        let volume: f64 = link.shapes.iter().map(Shape::volume).sum();
+        for s in &link.shapes {
+            let mass = link.mass_kg * s.volume() / volume;
+            let h = colliders.insert_with_parent(
+                collider_for(s, link.anchor, mass, friction),
+                rb,
+                &mut bodies,
+            );
+            let t = match link.touch {
+                TouchPart::Sensor(k) => k as u8,
+                TouchPart::Arm => NOT_ROBOT - 1,
+            };
+            set_touch(h, t, &mut touch_of_collider);
+        }
+        links.push(rb);
+    }
+    // Arm colliders are robot parts but feed no sensor: drop them from the map (the touch
+    // scan only needs hand parts; arm-table contacts are not "hand" contacts).
+    for t in touch_of_collider.iter_mut() {
+        if *t == NOT_ROBOT - 1 {
+            *t = NOT_ROBOT;
+        }
+    }
+
+    for (i, link) in body.links.iter().enumerate() {
+        let parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
+        let parent = link.parent.map(|p| links[p]).unwrap_or(mount);
+        let axis = v(link.axis).normalize();
+        let mut joint = RevoluteJointBuilder::new(axis)
+            .local_anchor1(v(link.anchor) - v(parent_anchor))
+            .local_anchor2(Vector::ZERO)
+            .limits(link.range)
+            .build();
+        if matches!(link.role, DofRole::Arm(_)) {
+            // PD targets are in N·m/rad and N·m·s/rad, independent of the link's inertia.
+            joint.set_motor_model(MotorModel::ForceBased);
+        } else {
+            joint.set_motor_velocity(0.0, 0.0);
+            joint.set_motor_max_force(hand::servo_max_torque(&cfg.hand, link.role));
+        }
+        mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
+    }
+
+    let link0 = mbs.rigid_body_link(links[0]).expect("robot link");
+    let multibody = link0.multibody;
+    let link_ids: Vec<usize> =
+        links.iter().map(|&h| mbs.rigid_body_link(h).expect("robot link").id).collect();
+    let dof_index: Vec<usize> = {
+        let mb = mbs.get_multibody_mut(multibody).expect("robot");
+        mb.set_self_contacts_enabled(false);
+        mb.forward_kinematics(&bodies, true);
+        link_ids.iter().map(|&id| mb.link(id).expect("link").assembly_id()).collect()
+    };
+    {
+        let mb = mbs.get_multibody_mut(multibody).expect("robot");
+        let damping = mb.damping_mut();
+        for (i, link) in body.links.iter().enumerate() {
+            damping[dof_index[i]] = match link.role {
+                DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
+                _ => 1e-4,
+            };
+        }
+    }
+
+    // Table: a fixed slab whose top is at table_top_z_m.
+    let s = &cfg.scene;
+    let thick = 0.02;
+    let table_body = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
+        s.table_centre_xy_m[0],
+        s.table_centre_xy_m[1],
+        s.table_top_z_m - thick,
+    )));
+    let table = colliders.insert_with_parent(
+        ColliderBuilder::cuboid(s.table_half_extents_m[0], s.table_half_extents_m[1], thick)
+            .friction(s.table_friction),
+        table_body,
+        &mut bodies,
+    );
+    let torso = if s.torso {
+        let tb = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.03, 0.2, -0.2)));
+        Some(colliders.insert_with_parent(
+            ColliderBuilder::cuboid(0.09, 0.15, 0.28).friction(0.5),
+            tb,
+            &mut bodies,
+        ))
+    } else {
+        None
+    };
+
+    let (shape, half_h, rot) = match object {
+        ObjectKind::Sphere => (ColliderBuilder::ball(s.sphere_radius_m), s.sphere_radius_m, Rotation::IDENTITY),
+        ObjectKind::Cylinder => {
+            let border = 0.002f64.min(s.cylinder_radius_m * 0.25);
+            (
+                ColliderBuilder::round_cylinder(
+                    s.cylinder_height_m / 2.0 - border,
+                    s.cylinder_radius_m - border,
+                    border,
+                ),
+                s.cylinder_height_m / 2.0,
+                // Rapier's cylinders stand along y; turn it to stand on the table (z).
+                Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2),
+            )
+        }
+    };
+    let volume = match object {
+        ObjectKind::Sphere => 4.0 / 3.0 * std::f64::consts::PI * s.sphere_radius_m.powi(3),
+        ObjectKind::Cylinder => {
+            std::f64::consts::PI * s.cylinder_radius_m.powi(2) * s.cylinder_height_m
+        }
+    };
+    let object_body = bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .pose(Pose::from_parts(
+                Vector::new(s.object_xy_m[0], s.object_xy_m[1], s.table_top_z_m + half_h),
+                rot,
+            ))
+            .can_sleep(false),
+    );
+    let object_collider = colliders.insert_with_parent(
+        shape.mass(volume * s.object_density_kg_m3).friction(s.object_friction),
+        object_body,
+        &mut bodies,
+    );
+
+    let sets = Sets {
+        islands: IslandManager::new(),
+        broad_phase: BroadPhaseBvh::new(),
+        narrow_phase: NarrowPhase::new(),
+        bodies,
+        colliders,
+        impulse_joints: ImpulseJointSet::new(),
+        multibody_joints: mbs,
+        soft_bodies: SoftBodySet::new(),
+        ccd: CCDSolver::new(),
+    };
+    let layout = Layout {
+        mount,
+        links,
+        multibody,
+        link_ids,
+        dof_index,
+        table,
+        torso,
+        object_body,
+        object_collider,
+        touch_of_collider,
+    };
+    (sets, layout)
+}
