@@ -47,6 +47,11 @@ pub struct PhysicsConfig {
     pub steps_per_control: usize,
     /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`).
     pub substeps: usize,
+    /// Projected Gauss-Seidel iterations inside each substep
+    /// (`IntegrationParameters::num_internal_pgs_iterations`). The arm and hand are one
+    /// multibody whose joint constraints are coupled through its mass matrix; too few
+    /// iterations let the stiff arm constraints leak into the light fingers.
+    pub pgs_iterations: usize,
     /// Gravitational acceleration, m/s^2, pointing to -z.
     pub gravity_m_s2: f64,
     /// Friction coefficient of the robot's segments.
@@ -67,7 +72,8 @@ impl Default for PhysicsConfig {
         Self {
             control_dt_s: 0.01,
             steps_per_control: 1,
-            substeps: 4,
+            substeps: 1,
+            pgs_iterations: 16,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
             contact_natural_frequency: 30.0,
@@ -103,7 +109,9 @@ pub struct BodyConfig {
     pub thumb_abduction_deg: [f64; 2],
     /// Thumb MP-B and PIP flexion range, degrees.
     pub thumb_flexion_deg: [f64; 2],
-    /// Angle between the open thumb and the fingers, in the palm plane, degrees (decision).
+    /// Angle between the open thumb and the fingers, in the palm plane, degrees (decision:
+    /// 90, the thumb spread perpendicular to the fingers; at 40 to 60 degrees it closed
+    /// beside the index finger instead of opposite it and no scripted grasp held the sphere).
     pub thumb_rest_angle_deg: f64,
 }
 
@@ -128,7 +136,7 @@ impl Default for BodyConfig {
             thumb_supination_deg: [-120.0, 0.0],
             thumb_abduction_deg: [-15.0, 90.0],
             thumb_flexion_deg: [-90.0, 0.0],
-            thumb_rest_angle_deg: 40.0,
+            thumb_rest_angle_deg: 90.0,
         }
     }
 }
@@ -225,11 +233,18 @@ pub struct HandConfig {
     pub compliant: bool,
     /// Target of the distal joint (DIP; thumb PIP) as a multiple of theta (paper: 2/3).
     pub distal_ratio: f64,
-    /// Thumb MP-A abduction target as a multiple of the thumb's theta. SPEC.md reads the
-    /// paper's "-(2.0/3.0)/theta" as -(2/3) theta; that value lies in [0, 60] degrees, inside
-    /// this DOF's [-15, 90] and outside supination's [-120, 0] (decision: it drives abduction).
+    /// Thumb MP-A abduction target as a multiple of the thumb's theta (decision: -1, the
+    /// "theta" of MP-A's flexion part, signed so that closing lifts the thumb out of the
+    /// palm plane: theta in [-90, 0] gives [0, 90] degrees, inside the DOF's [-15, 90]).
+    /// With the thumb at rest perpendicular to the fingers (`body.thumb_rest_angle_deg`),
+    /// this and the MP-B/PIP flexion sweep the thumb across the palm on the wrist side of
+    /// the object, opposing the fingers: the scripted grasps lift both objects with it.
     pub thumb_abduction_ratio: f64,
-    /// Thumb MP-A supination target as a multiple of theta (decision: 1, the "theta" of MP-A).
+    /// Thumb MP-A supination target as a multiple of theta: the paper's "-(2.0/3.0)/theta",
+    /// read as -(2/3) theta (SPEC.md section 3). That is >= 0 and the DOF's range is
+    /// [-120, 0], so the range holds supination at 0, the posture in which the thumb opposes
+    /// the fingers. (Driving supination with +theta turns the thumb's flexion plane away
+    /// from the fingers; no scripted grasp lifted the sphere or the cylinder that way.)
     pub thumb_supination_ratio: f64,
 }
 
@@ -242,8 +257,8 @@ impl Default for HandConfig {
             abduction_max_torque_nm: 0.05,
             compliant: true,
             distal_ratio: 2.0 / 3.0,
-            thumb_abduction_ratio: -2.0 / 3.0,
-            thumb_supination_ratio: 1.0,
+            thumb_abduction_ratio: -1.0,
+            thumb_supination_ratio: -2.0 / 3.0,
         }
     }
 }
@@ -281,11 +296,11 @@ impl Default for SceneConfig {
     fn default() -> Self {
         Self {
             table_top_z_m: -0.26,
-            table_centre_xy_m: [0.30, 0.05],
+            table_centre_xy_m: [0.30, 0.0],
             table_half_extents_m: [0.25, 0.35],
             table_friction: 0.5,
             torso: true,
-            object_xy_m: [0.30, 0.05],
+            object_xy_m: [0.30, 0.0],
             sphere_radius_m: 0.02,
             cylinder_radius_m: 0.02,
             cylinder_height_m: 0.06,
@@ -560,6 +575,7 @@ impl Config {
         positive("physics.control_dt_s", p.control_dt_s)?;
         at_least("physics.steps_per_control", p.steps_per_control, 1)?;
         at_least("physics.substeps", p.substeps, 1)?;
+        at_least("physics.pgs_iterations", p.pgs_iterations, 1)?;
         non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
         non_negative("physics.robot_friction", p.robot_friction)?;
         positive("physics.contact_natural_frequency", p.contact_natural_frequency)?;

@@ -73,8 +73,9 @@ mod tests {
         }
         assert_eq!(t[body.dof(DofRole::ThumbMpb)], Some(tt));
         assert!((t[body.dof(DofRole::ThumbPip)].unwrap() - 2.0 / 3.0 * tt).abs() < 1e-12);
-        assert!((t[body.dof(DofRole::ThumbAbduction)].unwrap() + 2.0 / 3.0 * tt).abs() < 1e-12);
-        assert_eq!(t[body.dof(DofRole::ThumbSupination)], Some(tt));
+        assert_eq!(t[body.dof(DofRole::ThumbAbduction)], Some(-tt));
+        // -(2/3) theta >= 0 is clamped to the top of supination's [-120, 0] range.
+        assert_eq!(t[body.dof(DofRole::ThumbSupination)], Some(0.0));
         assert!(t[..7].iter().all(Option::is_none));
     }
 

@@ -11,6 +11,7 @@ pub mod config;
 pub mod error;
 pub mod hand;
 pub mod muscle;
+pub mod network;
 pub mod script;
 pub mod world;
 

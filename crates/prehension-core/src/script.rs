@@ -86,6 +86,51 @@ pub fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
 
+/// How the script approaches the object: the hand comes from the robot's side with the palm
+/// facing the object and the fingers pointing forward (tilted down by `tilt_rad`), so that
+/// the fingers wrap the far side of the object and the thumb closes on it from above.
+#[derive(Debug, Clone, Copy)]
+pub struct Approach {
+    /// `true`: the palm faces down onto the object (fingers forward, thumb to the left);
+    /// `false`: the palm faces the object from the right (fingers forward, thumb up).
+    pub palm_down: bool,
+    /// Fingers' downward tilt from the horizontal, radians.
+    pub tilt_rad: f64,
+    /// Object centre in the palm's frame: across the palm (+ towards the thumb), m.
+    pub across_m: f64,
+    /// Object centre in the palm's frame: along the fingers from the wrist joint, m.
+    pub along_m: f64,
+    /// Gap between the palm's face and the object at the grasp posture, m (negative
+    /// presses the palm into it).
+    pub gap_m: f64,
+    /// Lift height, m.
+    pub lift_m: f64,
+    /// Time the hand reaches the object, s.
+    pub reach_s: f64,
+    /// Time spent closing at the object before lifting, s.
+    pub close_s: f64,
+    /// Hand variables (fingers, thumb) when closed, radians.
+    pub theta_closed: [f64; 2],
+}
+
+impl Approach {
+    /// The default approach for `kind`: the sphere from above (the fingers curl under it and
+    /// the thumb closes behind it), the cylinder from the side (a power grasp around it).
+    pub fn for_object(kind: ObjectKind) -> Self {
+        Self {
+            palm_down: kind == ObjectKind::Sphere,
+            tilt_rad: 0.0,
+            across_m: 0.0,
+            along_m: 0.05,
+            gap_m: 0.0,
+            lift_m: 0.06,
+            reach_s: 1.6,
+            close_s: 3.5,
+            theta_closed: [-90f64.to_radians(), -90f64.to_radians()],
+        }
+    }
+}
+
 /// A reach-grasp-lift script: key arm postures and their times, and the hand's closing.
 #[derive(Debug, Clone)]
 pub struct ScriptedGrasp {
@@ -95,33 +140,52 @@ pub struct ScriptedGrasp {
     pub close_at_s: f64,
     /// Finger and thumb targets when closed, radians.
     pub theta_closed: [f64; 2],
+    /// Largest inverse-kinematics position error of the key postures, m.
+    pub ik_error_m: f64,
 }
 
 impl ScriptedGrasp {
-    /// Plans the default script for the world's current object from the start posture
-    /// `start` (joints A..G, radians): approach from above and behind, descend so the object
-    /// sits in front of the palm, close, lift by `lift_m`.
-    pub fn plan(world: &mut World, start: [f64; 7], lift_m: f64) -> Self {
+    /// Plans the script for the world's current object from the start posture `start`
+    /// (joints A..G, radians): a pre-grasp posture beside the object, the grasp posture with
+    /// the object against the palm, a wait while the hand closes, and the lift. Leaves the
+    /// world in `start` with the hand open.
+    pub fn plan(world: &mut World, start: [f64; 7], ap: &Approach) -> Self {
         let obj = world.object_position();
-        let kind = world.object_kind();
-        let (normal, fingers, offset) = match kind {
-            ObjectKind::Sphere => (Vector::new(0.0, 0.0, -1.0), Vector::new(1.0, 0.0, 0.0), 0.019),
-            ObjectKind::Cylinder => (Vector::new(0.0, 0.0, -1.0), Vector::new(1.0, 0.0, 0.0), 0.029),
+        let radius = match world.object_kind() {
+            ObjectKind::Sphere => world.config().scene.sphere_radius_m,
+            ObjectKind::Cylinder => world.config().scene.cylinder_radius_m,
         };
-        let local = grasp_point_local(offset);
-        let seed = [0.0, 0.6, 0.0, -1.2, 1.5, 0.0, 0.0];
+        let (c, s) = (ap.tilt_rad.cos(), ap.tilt_rad.sin());
+        let fingers = Vector::new(c, 0.0, -s);
+        let (normal, pre) = if ap.palm_down {
+            (Vector::new(-s, 0.0, -c), Vector::new(-0.02, 0.0, 0.05))
+        } else {
+            (Vector::new(0.0, 1.0, 0.0), Vector::new(-0.02, -0.04, 0.03))
+        };
+        let local = Vector::new(ap.across_m, 0.006 + radius + ap.gap_m, -ap.along_m);
+        let seed = [0.3, 0.5, 0.3, -1.0, 1.2, 0.0, 0.0];
         let at = |p: Vector| HandGoal { point: p, normal, fingers };
-        let (q_grasp, _) = solve_ik(world, &at(obj), local, &seed);
-        let (q_pre, _) = solve_ik(world, &at(obj + Vector::new(0.0, 0.0, 0.05)), local, &q_grasp);
-        let (q_lift, _) =
-            solve_ik(world, &at(obj + Vector::new(0.0, 0.0, lift_m)), local, &q_grasp);
+        let (q_grasp, e1) = solve_ik(world, &at(obj), local, &seed);
+        let (q_pre, e2) =
+            solve_ik(world, &at(obj + pre), local, &q_grasp);
+        let (q_lift, e3) =
+            solve_ik(world, &at(obj + Vector::new(0.0, 0.0, ap.lift_m)), local, &q_grasp);
         let mut full = [0.0; N_DOFS];
         full[..7].copy_from_slice(&start);
         world.set_joint_angles(&full);
+        let t_pre = ap.reach_s * 0.6;
+        let t_hold = ap.reach_s + ap.close_s;
         Self {
-            keys: vec![(0.0, start), (1.0, q_pre), (1.6, q_grasp), (4.2, q_grasp), (5.2, q_lift)],
-            close_at_s: 0.8,
-            theta_closed: [-90f64.to_radians(), -90f64.to_radians()],
+            keys: vec![
+                (0.0, start),
+                (t_pre, q_pre),
+                (ap.reach_s, q_grasp),
+                (t_hold, q_grasp),
+                (t_hold + 1.0, q_lift),
+            ],
+            close_at_s: ap.reach_s - 0.2,
+            theta_closed: ap.theta_closed,
+            ik_error_m: e1.max(e2).max(e3),
         }
     }
 

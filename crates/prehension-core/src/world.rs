@@ -88,7 +88,8 @@ pub struct World {
     time_s: f64,
 }
 
-fn v(a: V3) -> Vector {
+/// A body-data point as a Rapier vector.
+pub fn vec3(a: V3) -> Vector {
     Vector::new(a[0], a[1], a[2])
 }
 
@@ -117,18 +118,18 @@ fn ellipsoid_points(radii: V3, centre: Vector) -> Vec<Vector> {
 /// Collider for `shape`, positioned relative to a body whose origin is `origin` (zero posture,
 /// identity orientation), with mass `mass`.
 fn collider_for(shape: &Shape, origin: V3, mass: f64, friction: f64) -> ColliderBuilder {
-    let o = v(origin);
+    let o = vec3(origin);
     let b = match shape {
         Shape::Ball { centre, radius } => {
-            ColliderBuilder::ball(*radius).translation(v(*centre) - o)
+            ColliderBuilder::ball(*radius).translation(vec3(*centre) - o)
         }
         Shape::Capsule { a, b, radius } => {
-            ColliderBuilder::capsule_from_endpoints(v(*a) - o, v(*b) - o, *radius)
+            ColliderBuilder::capsule_from_endpoints(vec3(*a) - o, vec3(*b) - o, *radius)
         }
         Shape::Cuboid { centre, half, rot_y } => ColliderBuilder::cuboid(half[0], half[1], half[2])
-            .position(Pose::from_parts(v(*centre) - o, Rotation::from_rotation_y(*rot_y))),
+            .position(Pose::from_parts(vec3(*centre) - o, Rotation::from_rotation_y(*rot_y))),
         Shape::Ellipsoid { centre, radii } => {
-            ColliderBuilder::convex_hull(&ellipsoid_points(*radii, v(*centre) - o))
+            ColliderBuilder::convex_hull(&ellipsoid_points(*radii, vec3(*centre) - o))
                 .expect("an ellipsoid's points span a volume")
         }
     };
@@ -151,6 +152,7 @@ impl World {
         let mut params = IntegrationParameters::default();
         params.dt = cfg.physics.control_dt_s / cfg.physics.steps_per_control as f64;
         params.num_solver_iterations = cfg.physics.substeps;
+        params.num_internal_pgs_iterations = cfg.physics.pgs_iterations;
         params.contact_softness = SpringCoefficients::new(
             cfg.physics.contact_natural_frequency,
             cfg.physics.contact_damping_ratio,
@@ -428,7 +430,7 @@ impl World {
             let link = &self.body.links[j];
             let child = lay.links[j];
             let parent = link.parent.map(|p| lay.links[p]).unwrap_or(lay.mount);
-            let axis = self.sets.bodies[child].rotation() * v(link.axis);
+            let axis = self.sets.bodies[child].rotation() * vec3(link.axis);
             self.sets.bodies[child].add_torque(axis * tau, false);
             self.sets.bodies[parent].add_torque(-axis * tau, false);
         }
@@ -481,7 +483,7 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
     };
     for link in &body.links {
         let rb = bodies.insert(
-            RigidBodyBuilder::dynamic().translation(v(link.anchor)).can_sleep(false),
+            RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false),
         );
         let volume: f64 = link.shapes.iter().map(Shape::volume).sum();
         for s in &link.shapes {
@@ -510,9 +512,9 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
     for (i, link) in body.links.iter().enumerate() {
         let parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
         let parent = link.parent.map(|p| links[p]).unwrap_or(mount);
-        let axis = v(link.axis).normalize();
+        let axis = vec3(link.axis).normalize();
         let mut joint = RevoluteJointBuilder::new(axis)
-            .local_anchor1(v(link.anchor) - v(parent_anchor))
+            .local_anchor1(vec3(link.anchor) - vec3(parent_anchor))
             .local_anchor2(Vector::ZERO)
             .limits(link.range)
             .build();
@@ -562,9 +564,9 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         &mut bodies,
     );
     let torso = if s.torso {
-        let tb = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.03, 0.2, -0.2)));
+        let tb = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.06, 0.22, -0.2)));
         Some(colliders.insert_with_parent(
-            ColliderBuilder::cuboid(0.09, 0.15, 0.28).friction(0.5),
+            ColliderBuilder::cuboid(0.08, 0.14, 0.28).friction(0.5),
             tb,
             &mut bodies,
         ))
