@@ -190,10 +190,12 @@ pub struct ArmConfig {
     /// `muscle` (paper) or `pd` (ablation).
     pub actuator: ArmActuator,
     /// N·m per muscle force unit, joints A..G (SPEC.md section 3, decision): the net torque
-    /// is `(F_antagonist - F_agonist) * scale`. Chosen so that the arm lifts itself and the
-    /// object at moderate activation: joint B holds ~1.1 N·m of gravity on the extended arm
-    /// with 3 N·m peak; the elbow gets 3x the 1 mm/unit of the others because 1 mm gives
-    /// it only 1.07x margin; the wrist joints carry only the hand.
+    /// is `(F_antagonist - F_agonist) * scale`. Joint B's peak is 3000 * 0.002 = 6 N·m
+    /// against ~1.1 N·m of gravity on the extended arm; the others are set so that the pair's
+    /// passive and co-contraction stiffness dominates the gravity torque on its joint, which
+    /// gives the equilibrium-point property (the same activations settle to the same
+    /// posture, within 2 degrees, from starts 20-60 degrees apart; tests/robot.rs). With half
+    /// these scales the shoulder rotation (C) kept two gravity-made equilibria.
     pub torque_scale_nm: [f64; 7],
     /// Passive viscous damping of each arm joint, N·m·s/rad, integrated implicitly by
     /// Rapier (tissue viscosity; eq. 1's T_V alone gives < 0.01 N·m·s/rad).
@@ -208,7 +210,7 @@ impl Default for ArmConfig {
     fn default() -> Self {
         Self {
             actuator: ArmActuator::Muscle,
-            torque_scale_nm: [0.002, 0.001, 0.001, 0.003, 0.001, 0.0005, 0.0005],
+            torque_scale_nm: [0.006, 0.002, 0.004, 0.006, 0.002, 0.001, 0.001],
             joint_damping_nms: [0.15, 0.15, 0.05, 0.08, 0.02, 0.01, 0.01],
             pd_stiffness_nm_rad: [8.0, 12.0, 3.0, 4.0, 1.0, 0.3, 0.3],
             pd_damping_nms: [0.4, 0.6, 0.1, 0.2, 0.03, 0.01, 0.01],

@@ -8,11 +8,14 @@
 
 pub mod body;
 pub mod config;
+pub mod evaluate;
 pub mod error;
 pub mod hand;
 pub mod muscle;
 pub mod network;
 pub mod script;
+pub mod sensors;
+pub mod trial;
 pub mod world;
 
 pub use config::Config;

@@ -284,6 +284,16 @@ impl World {
         *self.sets.bodies[self.layout.object_body].position()
     }
 
+    /// Places the object's centre at `p` (orientation kept) at rest: for tests and analysis
+    /// (the evaluation protocol always starts it at `scene.object_xy_m` on the table).
+    pub fn set_object_position(&mut self, p: Vector) {
+        let rb = &mut self.sets.bodies[self.layout.object_body];
+        let rot = rb.position().rotation;
+        rb.set_position(Pose::from_parts(p, rot), true);
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(Vector::ZERO, true);
+    }
+
     /// The object's lowest point (its bounding box's bottom), m.
     pub fn object_bottom_z(&self) -> f64 {
         self.sets.colliders[self.layout.object_collider].compute_aabb().mins.z
@@ -352,12 +362,10 @@ impl World {
     /// recomputed before each of the `physics.steps_per_control` Rapier steps.
     pub fn step_control(&mut self, arm: &ArmCommand, theta: [f64; 2]) {
         let mut q = [0.0; N_DOFS];
-        let mut qd = [0.0; N_DOFS];
         hand::joint_targets(&self.body, &self.cfg.hand, theta[0], theta[1], &mut self.hand_targets);
         for _ in 0..self.cfg.physics.steps_per_control {
             self.joint_angles(&mut q);
-            self.joint_velocities(&mut qd);
-            self.apply_actuators(arm, &q, &qd);
+            self.apply_actuators(arm, &q);
             self.pipeline.step(
                 self.gravity,
                 &self.params,
@@ -380,11 +388,13 @@ impl World {
     /// Net muscle torque of arm joint `j` (N·m) for activations `act` at the given state.
     pub fn muscle_torque(&self, j: usize, act: &[f64; 14], q: f64, qd: f64) -> f64 {
         let r = self.body.links[j].range;
+        // Muscle lengths exist only over the joint's range (SPEC.md section 3); beyond it
+        // the joint limit acts, not an exponentially growing passive force.
         self.muscle.pair_torque(
             act[2 * j],
             act[2 * j + 1],
             self.cfg.muscle.t_max[j],
-            q,
+            q.clamp(r[0], r[1]),
             qd,
             r[0],
             r[1],
@@ -392,36 +402,67 @@ impl World {
         )
     }
 
-    fn apply_actuators(&mut self, arm: &ArmCommand, q: &[f64; N_DOFS], qd: &[f64; N_DOFS]) {
+    /// The static torque of joint `j`'s muscle pair at angle `q` (N·m), its stiffness
+    /// `-d tau / dq` and its damping `-d tau / d qdot` (N·m/rad, N·m·s/rad).
+    fn muscle_linearisation(&self, j: usize, act: &[f64; 14], q: f64) -> (f64, f64, f64) {
+        let r = self.body.links[j].range;
+        let h = 1e-6 * (r[1] - r[0]);
+        let tau0 = self.muscle_torque(j, act, q, 0.0);
+        let k = -(self.muscle_torque(j, act, q + h, 0.0) - self.muscle_torque(j, act, q - h, 0.0))
+            / (2.0 * h);
+        // T_V = b dx/dt on both muscles, dx/dq = +-(L_max - L_min) / range.
+        let dxdq = (self.cfg.muscle.max_length - self.cfg.muscle.min_length) / (r[1] - r[0]);
+        let c = 2.0 * self.cfg.muscle.viscosity * dxdq * dxdq * self.cfg.arm.torque_scale_nm[j];
+        (tau0, k, c)
+    }
+
+    fn apply_actuators(&mut self, arm: &ArmCommand, q: &[f64; N_DOFS]) {
         let lay = &self.layout;
         for &h in &lay.links {
             self.sets.bodies[h].reset_torques(false);
         }
+        // Each arm joint gets an explicit torque and/or Rapier's implicit joint motor.
         let mut torques = [0.0; 7];
-        let mut pd_targets = None;
+        let mut springs: [Option<(f64, f64, f64)>; 7] = [None; 7];
         match (arm, self.cfg.arm.actuator) {
             (ArmCommand::Muscles(act), ArmActuator::Muscle) => {
-                for (j, t) in torques.iter_mut().enumerate() {
-                    *t = self.muscle_torque(j, act, q[j], qd[j]);
+                // eq. 1 through the antagonist pair, integrated implicitly: the pair's torque
+                // is linearised at the current state, tau ~ tau0 - K (q' - q) - C q', and
+                // handed to the joint's force-based motor (stiffness K, damping C, target
+                // q + tau0 / K), which Rapier integrates implicitly. An explicit torque is
+                // unstable here: the forearm twist (E) moves only ~3e-5 kg m^2 of inertia
+                // against ~0.07 N m/rad, and co-contracted wrists diverged within 0.1 s.
+                // Where the pair's stiffness is not positive the static torque stays explicit.
+                for j in 0..7 {
+                    let (tau0, k, c) = self.muscle_linearisation(j, act, q[j]);
+                    if k > 0.0 {
+                        springs[j] = Some((q[j] + tau0 / k, k, c));
+                    } else {
+                        torques[j] = tau0;
+                        springs[j] = Some((q[j], 0.0, c));
+                    }
                 }
             }
             (ArmCommand::Muscles(act), ArmActuator::Pd) => {
-                let mut tg = [0.0; 7];
-                for (j, t) in tg.iter_mut().enumerate() {
+                for (j, s) in springs.iter_mut().enumerate() {
                     let r = self.body.links[j].range;
-                    *t = self.muscle.equilibrium_angle(
+                    let tg = self.muscle.equilibrium_angle(
                         act[2 * j],
                         act[2 * j + 1],
                         self.cfg.muscle.t_max[j],
                         r[0],
                         r[1],
                     );
+                    *s = Some((tg, self.cfg.arm.pd_stiffness_nm_rad[j], self.cfg.arm.pd_damping_nms[j]));
                 }
-                pd_targets = Some(tg);
             }
-            (ArmCommand::Targets(tg), _) => pd_targets = Some(*tg),
+            (ArmCommand::Targets(tg), _) => {
+                for (j, s) in springs.iter_mut().enumerate() {
+                    *s = Some((tg[j], self.cfg.arm.pd_stiffness_nm_rad[j], self.cfg.arm.pd_damping_nms[j]));
+                }
+            }
         }
-        // Muscle torques as equal and opposite torques about the joint's world axis on the
+        // Explicit torques as equal and opposite torques about the joint's world axis on the
         // child and parent links; Rapier maps them onto the joint (J^T).
         for (j, &tau) in torques.iter().enumerate() {
             if tau == 0.0 {
@@ -440,20 +481,14 @@ impl World {
             .multibody_joints
             .get_multibody_mut(lay.multibody)
             .expect("robot");
-        for j in 0..7 {
+        for (j, s) in springs.iter().enumerate() {
             let link = mb.link_mut(lay.link_ids[j]).expect("link");
-            match pd_targets {
-                Some(tg) => {
-                    link.joint.data.set_motor_position(
-                        JointAxis::AngX,
-                        tg[j],
-                        cfg.arm.pd_stiffness_nm_rad[j],
-                        cfg.arm.pd_damping_nms[j],
-                    );
+            match *s {
+                Some((target, k, c)) => {
+                    link.joint.data.set_motor_position(JointAxis::AngX, target, k, c);
                 }
-                None => {
-                    link.joint.data.set_motor_position(JointAxis::AngX, 0.0, 0.0, 0.0);
-                }
+                // No motor at all: a motor with zero gains would be a rigid velocity lock.
+                None => link.joint.data.motor_axes.remove(JointAxesMask::ANG_X),
             }
         }
         for i in 7..N_DOFS {

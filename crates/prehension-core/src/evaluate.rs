@@ -1,0 +1,172 @@
+//! Whole populations x trials on a rayon pool, bit-identical whatever the thread count.
+//!
+//! Every (genome, trial) pair is one task, so the work is balanced over the threads even
+//! when a population is smaller than the pool. A task borrows a [`World`] from a shared
+//! stack (built once, reused: a reset copies the scene template, so a trial never depends
+//! on what the world simulated before) and its own copy of the network. Outcomes are
+//! collected in (genome, trial) order and the fitness of a genome is summed over its trials
+//! in trial order, so no result depends on scheduling.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::error::{CoreError, Result};
+use crate::network::Network;
+use crate::trial::{run_trial, Trace, TrialOutcome};
+use crate::world::World;
+
+/// Evaluates genomes of one config.
+pub struct Evaluator {
+    cfg: Config,
+    net: Network,
+    pool: rayon::ThreadPool,
+    worlds: Mutex<Vec<World>>,
+}
+
+impl std::fmt::Debug for Evaluator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Evaluator")
+            .field("n_params", &self.n_params())
+            .field("n_trials", &self.n_trials())
+            .field("threads", &self.threads())
+            .finish()
+    }
+}
+
+/// Total fitness F of each genome (eq. 3): the sum of its trials' shares, in trial order.
+pub fn total_fitness(outcomes: &[TrialOutcome], n_trials: usize) -> Vec<f64> {
+    outcomes.chunks(n_trials.max(1)).map(|c| c.iter().map(|o| o.fitness).sum()).collect()
+}
+
+impl Evaluator {
+    /// An evaluator for `cfg` (validated) on `threads` threads (`None`: every core).
+    pub fn new(cfg: Config, threads: Option<usize>) -> Result<Self> {
+        cfg.validate()?;
+        if threads == Some(0) {
+            return Err(CoreError::Config("threads = 0: must be an integer >= 1".into()));
+        }
+        let net = Network::new(&cfg.network)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.unwrap_or(0))
+            .build()
+            .map_err(|e| CoreError::Config(format!("threads: cannot start the pool: {e}")))?;
+        Ok(Self { cfg, net, pool, worlds: Mutex::new(Vec::new()) })
+    }
+
+    /// The (validated) config.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Free parameters per genome.
+    pub fn n_params(&self) -> usize {
+        self.net.n_params()
+    }
+
+    /// Trials per evaluation.
+    pub fn n_trials(&self) -> usize {
+        self.cfg.trials.count
+    }
+
+    /// Threads of the pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The network (parameter layout, decoding and encoding).
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
+    fn check_rows(&self, len: usize, n: usize) -> Result<()> {
+        let p = self.n_params();
+        if n == 0 {
+            return Err(CoreError::Genome(format!(
+                "empty population: expected at least 1 genome of {p} parameters"
+            )));
+        }
+        if len != n * p {
+            return Err(CoreError::Genome(format!(
+                "expected {n} genomes x {p} parameters = {} values, got {len}",
+                n * p
+            )));
+        }
+        Ok(())
+    }
+
+    /// Evaluates `n` genomes of 16-bit genes (row-major, `n x n_params`): `n * n_trials`
+    /// outcomes, genome-major.
+    pub fn evaluate_genes(&self, genes: &[u16], n: usize) -> Result<Vec<TrialOutcome>> {
+        self.check_rows(genes.len(), n)?;
+        let p = self.n_params();
+        let mut params = Vec::with_capacity(genes.len());
+        for row in genes.chunks(p) {
+            params.extend(self.net.decode(row)?);
+        }
+        self.evaluate_params(&params, n)
+    }
+
+    /// Evaluates `n` genomes of parameter values (row-major, `n x n_params`).
+    pub fn evaluate_params(&self, params: &[f64], n: usize) -> Result<Vec<TrialOutcome>> {
+        self.check_rows(params.len(), n)?;
+        let p = self.n_params();
+        // Validate every genome before simulating any.
+        let mut probe = self.net.clone();
+        for (g, row) in params.chunks(p).enumerate() {
+            probe
+                .set_params(row)
+                .map_err(|e| CoreError::Genome(format!("genome {g}: {}", error_text(&e))))?;
+        }
+        let nt = self.n_trials();
+        let out = self.pool.install(|| {
+            (0..n * nt)
+                .into_par_iter()
+                .map(|task| {
+                    let (g, t) = (task / nt, task % nt);
+                    let mut net = self.net.clone();
+                    net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
+                    let mut world = self.take_world();
+                    let o = run_trial(&mut world, &mut net, t, None);
+                    self.give_world(world);
+                    o
+                })
+                .collect()
+        });
+        Ok(out)
+    }
+
+    /// Runs trial `trial` of one genome of parameter values and records every step.
+    pub fn record(&self, params: &[f64], trial: usize) -> Result<Trace> {
+        if trial >= self.n_trials() {
+            return Err(CoreError::Index(format!(
+                "trial = {trial}: must be in [0, {})",
+                self.n_trials()
+            )));
+        }
+        self.check_rows(params.len(), 1)?;
+        let mut net = self.net.clone();
+        net.set_params(params)?;
+        let mut world = self.take_world();
+        let mut trace = Trace::default();
+        trace.outcome = run_trial(&mut world, &mut net, trial, Some(&mut trace));
+        self.give_world(world);
+        Ok(trace)
+    }
+
+    fn take_world(&self) -> World {
+        let spare = self.worlds.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        spare.unwrap_or_else(|| World::new(&self.cfg))
+    }
+
+    fn give_world(&self, w: World) {
+        self.worlds.lock().unwrap_or_else(|e| e.into_inner()).push(w);
+    }
+}
+
+fn error_text(e: &CoreError) -> String {
+    match e {
+        CoreError::Config(m) | CoreError::Genome(m) | CoreError::Index(m) => m.clone(),
+    }
+}

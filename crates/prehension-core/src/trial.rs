@@ -1,0 +1,177 @@
+//! One trial of the evaluation protocol (paper, "The adaptive process"; SPEC.md section 6):
+//! reset the world to the trial's posture and object, then for each 10 ms control step
+//! sense -> network -> act -> physics, and accumulate the fitness terms of eq. 3.
+//!
+//! # Order inside a control step
+//!
+//! 1. **Sense** the state left by the previous step (after a reset: the start posture, no
+//!    contacts): vision, proprioception and the touch counts of the last physics step.
+//! 2. **Think**: one network update ([`Network::step`]).
+//! 3. **Act**: the 14 arm motor outputs are muscle activations; the hand motor outputs
+//!    `o` in [0, 1] become the hand's control variables `theta = -90 deg * o` (0 open,
+//!    1 closed). Then the world advances one control period.
+//! 4. **Score** the new state: from step `score_from_step` on, add
+//!    `1 / (1 + 0.25 * dist_cm) + 500 * grasp` (eq. 3), where `dist_cm` is the distance from
+//!    the hand's barycentre to the object and `grasp` is 1 when the object touches the hand,
+//!    touches no table and its lowest point is at least `grasp_min_height_m` above the table.
+//!
+//! A trial whose state stops being finite ends at once with zero fitness and `diverged`.
+
+use std::f64::consts::FRAC_PI_2;
+
+use crate::body::N_DOFS;
+use crate::config::{Config, ObjectKind};
+use crate::network::{Network, N_MOTORS, N_SENSORS};
+use crate::sensors;
+use crate::world::{ArmCommand, ContactReadings, World, N_TOUCH};
+
+/// What one trial produced.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrialOutcome {
+    /// This trial's share of the normalised fitness F (eq. 3): its score divided by
+    /// `n_trials * scored_steps * (1 + grasp_weight)`. Summing over the trials gives F.
+    pub fitness: f64,
+    /// Sum over the scored steps of the reach term `1 / (1 + 0.25 * dist_cm)`.
+    pub reach: f64,
+    /// Scored steps in which the object was grasped.
+    pub grasp_steps: u32,
+    /// Height of the object's lowest point above the table top at the end, m.
+    pub final_height_m: f64,
+    /// The object ended below the table top (it fell off the table).
+    pub fell: bool,
+    /// The simulation stopped being finite; the trial's fitness is 0.
+    pub diverged: bool,
+}
+
+/// Every control step of one trial, for analysis and replay. Arrays are step-major.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Number of control steps recorded.
+    pub steps: usize,
+    /// The trial's outcome.
+    pub outcome: TrialOutcome,
+    /// Names of the 27 links, the order of `joint_angles` and `link_poses`.
+    pub link_names: Vec<String>,
+    /// Time at the end of each step, s.
+    pub time_s: Vec<f64>,
+    /// Joint angles, steps x 27, rad.
+    pub joint_angles: Vec<f64>,
+    /// Link poses, steps x 27 x 7 (x y z qx qy qz qw), m.
+    pub link_poses: Vec<f64>,
+    /// Object pose, steps x 7.
+    pub object_pose: Vec<f64>,
+    /// Sensor values the network read at each step, steps x 21.
+    pub sensors: Vec<f64>,
+    /// Motor outputs of each step, steps x 16.
+    pub motors: Vec<f64>,
+    /// Contact points per touch part after each step, steps x 6.
+    pub contacts: Vec<u32>,
+    /// Distance from the hand's barycentre to the object after each step, m.
+    pub distance_m: Vec<f64>,
+    /// Whether the object was grasped after each step.
+    pub grasp: Vec<bool>,
+}
+
+fn push_pose(out: &mut Vec<f64>, p: &rapier::prelude::Pose) {
+    let t = p.translation;
+    let r = p.rotation;
+    out.extend_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
+}
+
+/// The posture (degrees) and object of trial `index`: posture `index`, objects cycled.
+pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectKind) {
+    let t = &cfg.trials;
+    (t.postures_deg[index % t.postures_deg.len()], t.objects[index % t.objects.len()])
+}
+
+/// The normaliser of eq. 3: the score of a perfect evaluation (SPEC.md: 1803600 for the
+/// paper's 18 trials x 200 scored steps x 501).
+pub fn fitness_norm(cfg: &Config) -> f64 {
+    let t = &cfg.trials;
+    t.count as f64 * t.steps.saturating_sub(t.score_from_step) as f64 * (1.0 + t.grasp_weight)
+}
+
+/// The reach term of eq. 3 for a hand-object distance in metres.
+#[inline]
+pub fn reach_term(dist_m: f64, coefficient_per_cm: f64) -> f64 {
+    1.0 / (1.0 + coefficient_per_cm * dist_m * 100.0)
+}
+
+/// Whether the object counts as grasped (SPEC.md section 6, decision).
+#[inline]
+pub fn is_grasp(c: &ContactReadings, object_bottom_z: f64, cfg: &Config) -> bool {
+    c.object_hand
+        && !c.object_table
+        && object_bottom_z >= cfg.scene.table_top_z_m + cfg.trials.grasp_min_height_m
+}
+
+/// Runs trial `index` with `net` (parameters already set) in `world`, optionally recording
+/// every step into `trace`.
+pub fn run_trial(
+    world: &mut World,
+    net: &mut Network,
+    index: usize,
+    mut trace: Option<&mut Trace>,
+) -> TrialOutcome {
+    // A copy: the world is borrowed mutably below (a few small vectors per trial).
+    let cfg = world.config().clone();
+    let norm = fitness_norm(&cfg);
+    let tc = &cfg.trials;
+    let (posture, object) = trial_setup(&cfg, index);
+    world.reset(object, &posture);
+    net.reset();
+    let hand_dofs = sensors::hand_proprio_dofs(world);
+    let mut q = [0.0; N_DOFS];
+    let mut s = [0.0; N_SENSORS];
+    let mut m = [0.0; N_MOTORS];
+    let mut act = [0.0; 14];
+    let mut contacts = ContactReadings::default();
+    let mut out = TrialOutcome::default();
+    let mut score = 0.0;
+    if let Some(tr) = trace.as_deref_mut() {
+        *tr = Trace { link_names: world.body.links.iter().map(|l| l.name.clone()).collect(), ..Trace::default() };
+    }
+    for step in 0..tc.steps {
+        world.joint_angles(&mut q);
+        sensors::read(world, &cfg.sensors, &hand_dofs, &q, &contacts, &mut s);
+        net.step(&s, &mut m);
+        act.copy_from_slice(&m[..14]);
+        // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
+        let theta = [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]];
+        world.step_control(&ArmCommand::Muscles(act), theta);
+        if !world.is_finite() {
+            return TrialOutcome { diverged: true, ..TrialOutcome::default() };
+        }
+        contacts = world.contacts();
+        let dist = (world.object_position() - world.hand_barycentre()).length();
+        let grasp = is_grasp(&contacts, world.object_bottom_z(), &cfg);
+        if step >= tc.score_from_step {
+            let r = reach_term(dist, tc.reach_coefficient_per_cm);
+            out.reach += r;
+            if grasp {
+                out.grasp_steps += 1;
+            }
+            score += r + if grasp { tc.grasp_weight } else { 0.0 };
+        }
+        if let Some(tr) = trace.as_deref_mut() {
+            tr.steps += 1;
+            tr.time_s.push(world.time_s());
+            world.joint_angles(&mut q);
+            tr.joint_angles.extend_from_slice(&q);
+            for p in world.link_poses() {
+                push_pose(&mut tr.link_poses, &p);
+            }
+            push_pose(&mut tr.object_pose, &world.object_pose());
+            tr.sensors.extend_from_slice(&s);
+            tr.motors.extend_from_slice(&m);
+            tr.contacts.extend_from_slice(&contacts.counts[..N_TOUCH]);
+            tr.distance_m.push(dist);
+            tr.grasp.push(grasp);
+        }
+    }
+    let table = cfg.scene.table_top_z_m;
+    out.final_height_m = world.object_bottom_z() - table;
+    out.fell = world.object_position().z < table;
+    out.fitness = score / norm;
+    out
+}

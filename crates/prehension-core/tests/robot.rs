@@ -1,0 +1,243 @@
+//! Physical properties of the simulated robot (issue 2): falling arm, equilibrium points,
+//! objects at rest, touch, compliant fingers, the scripted grasp, bitwise repeatability.
+
+use prehension_core::body::{DofRole, N_DOFS};
+use prehension_core::config::{Config, ObjectKind};
+use prehension_core::muscle::HillMuscle;
+use prehension_core::script::{Approach, ScriptedGrasp};
+use prehension_core::trial::is_grasp;
+use prehension_core::world::{ArmCommand, World};
+use rapier::prelude::Vector;
+
+const START: [f64; 7] = [-10.0, 45.0, 0.0, -70.0, 0.0, 0.0, 0.0];
+
+fn deg(q: &[f64]) -> Vec<f64> {
+    q.iter().map(|x| x.to_degrees()).collect()
+}
+
+fn hold(w: &World) -> ArmCommand {
+    let mut q = [0.0; N_DOFS];
+    w.joint_angles(&mut q);
+    let mut t = [0.0; 7];
+    t.copy_from_slice(&q[..7]);
+    ArmCommand::Targets(t)
+}
+
+fn stiff_pd() -> Config {
+    let mut cfg = Config::default();
+    cfg.arm.pd_stiffness_nm_rad = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
+    cfg.arm.pd_damping_nms = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
+    cfg
+}
+
+#[test]
+fn inactive_arm_falls_and_comes_to_rest_within_its_ranges() {
+    let cfg = Config::default();
+    let mut w = World::new(&cfg);
+    w.reset(ObjectKind::Sphere, &START);
+    let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+    let mut worst_excess: f64 = 0.0;
+    for _ in 0..300 {
+        w.step_control(&ArmCommand::Muscles([0.0; 14]), [0.0, 0.0]);
+        assert!(w.is_finite());
+        w.joint_angles(&mut q);
+        for (i, link) in w.body.links.iter().enumerate() {
+            worst_excess = worst_excess.max(link.range[0] - q[i]).max(q[i] - link.range[1]);
+        }
+    }
+    w.joint_velocities(&mut qd);
+    assert!(worst_excess.to_degrees() <= 2.0, "a joint left its range by {worst_excess} rad");
+    // The shoulder (B) fell from 45 degrees towards hanging.
+    assert!(q[1].to_degrees() < 20.0, "B = {} deg", q[1].to_degrees());
+    let speed = qd[..7].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(speed < 0.05, "arm still moving at {speed} rad/s after 3 s");
+}
+
+/// Activations whose static equilibrium (no gravity) is `target` on joint `j`.
+fn activations_for(cfg: &Config, w: &World, target: &[f64; 7]) -> [f64; 14] {
+    let m = HillMuscle::new(&cfg.muscle);
+    let mut act = [0.0; 14];
+    for j in 0..7 {
+        let r = w.body.links[j].range;
+        // Co-contraction 1.0 in total; bisect on the agonist's share.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..50 {
+            let a = 0.5 * (lo + hi);
+            let q = m.equilibrium_angle(a, 1.0 - a, cfg.muscle.t_max[j], r[0], r[1]);
+            if q > target[j] {
+                lo = a; // more agonist drives q down
+            } else {
+                hi = a;
+            }
+        }
+        act[2 * j] = 0.5 * (lo + hi);
+        act[2 * j + 1] = 1.0 - act[2 * j];
+    }
+    act
+}
+
+#[test]
+fn equilibrium_point_is_independent_of_the_start_posture() {
+    let cfg = Config::default();
+    let mut w = World::new(&cfg);
+    let target = [-10.0f64, 45.0, 0.0, -80.0, 0.0, 0.0, 0.0].map(f64::to_radians);
+    let act = activations_for(&cfg, &w, &target);
+    let mut finals = Vec::new();
+    let offset = [10.0, 15.0, 20.0, 25.0, 30.0, 15.0, 30.0];
+    for sign in [1.0, -1.0] {
+        let start: [f64; 7] = std::array::from_fn(|j| target[j].to_degrees() + sign * offset[j]);
+        w.reset(ObjectKind::Sphere, &start);
+        for _ in 0..200 {
+            w.step_control(&ArmCommand::Muscles(act), [0.0, 0.0]);
+        }
+        let mut q = [0.0; N_DOFS];
+        w.joint_angles(&mut q);
+        finals.push(q);
+    }
+    for j in 0..7 {
+        let d = (finals[0][j] - finals[1][j]).abs().to_degrees();
+        assert!(d <= 2.0, "joint {j}: {:?} vs {:?}", deg(&finals[0][..7]), deg(&finals[1][..7]));
+    }
+}
+
+#[test]
+fn objects_rest_on_the_table() {
+    for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
+        let cfg = stiff_pd();
+        let mut w = World::new(&cfg);
+        w.reset(kind, &START);
+        let p0 = w.object_position();
+        for _ in 0..200 {
+            let c = hold(&w);
+            w.step_control(&c, [0.0, 0.0]);
+        }
+        let moved = (w.object_position() - p0).length();
+        assert!(moved < 1e-3, "{kind:?} moved {moved} m");
+        let c = w.contacts();
+        assert!(c.object_table && !c.object_hand, "{c:?}");
+        assert!(c.max_penetration_m < 2e-3, "{c:?}");
+    }
+}
+
+#[test]
+fn a_sphere_5_mm_above_the_table_touches_nothing() {
+    let cfg = stiff_pd();
+    let mut w = World::new(&cfg);
+    w.reset(ObjectKind::Sphere, &START);
+    let r = cfg.scene.sphere_radius_m;
+    let [x, y] = cfg.scene.object_xy_m;
+    w.set_object_position(Vector::new(x, y, cfg.scene.table_top_z_m + r + 0.005));
+    let c = hold(&w);
+    w.step_control(&c, [0.0, 0.0]);
+    let c = w.contacts();
+    assert!(!c.object_table, "{c:?}");
+    assert_eq!(c.counts, [0; 6]);
+    assert!(!is_grasp(&c, w.object_bottom_z(), &cfg));
+}
+
+#[test]
+fn free_fingers_close_at_the_servo_speed() {
+    let cfg = stiff_pd();
+    let mut w = World::new(&cfg);
+    w.reset(ObjectKind::Sphere, &START);
+    let pip = w.body.dof(DofRole::FingerPip(1));
+    let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+    let closed = -std::f64::consts::FRAC_PI_2;
+    for step in 0..100 {
+        let c = hold(&w);
+        w.step_control(&c, [closed, closed]);
+        if step >= 20 {
+            w.joint_velocities(&mut qd);
+            assert!((qd[pip] + 0.30).abs() < 0.01, "step {step}: {} rad/s", qd[pip]);
+        }
+    }
+    w.joint_angles(&mut q);
+    assert!((q[pip] + 0.30).abs() < 0.02, "1 s of closing gave {} rad", q[pip]);
+}
+
+/// Brings the open hand beside a heavy cylinder (3.8 kg: the table's friction resists
+/// ~18 N) and closes only the fingers on it, thumb open. Returns the middle finger's MP
+/// angle and speed at the end, and how far the cylinder was pushed.
+fn close_on_heavy_cylinder(compliant: bool) -> (f64, f64, f64) {
+    let mut cfg = stiff_pd();
+    cfg.hand.compliant = compliant;
+    cfg.scene.object_density_kg_m3 = 50_000.0;
+    let p = cfg.trials.postures_deg[4];
+    let mut w = World::new(&cfg);
+    w.reset(ObjectKind::Cylinder, &p);
+    let s = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(ObjectKind::Cylinder));
+    w.reset(ObjectKind::Cylinder, &p);
+    let t_hold = s.keys[3].0;
+    let p0 = w.object_position();
+    let closed = -std::f64::consts::FRAC_PI_2;
+    for i in 0..600 {
+        let t = i as f64 * 0.01;
+        let (cmd, _) = s.command(t.min(t_hold));
+        let theta = if t >= s.close_at_s { [closed, 0.0] } else { [0.0, 0.0] };
+        w.step_control(&cmd, theta);
+    }
+    let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+    w.joint_angles(&mut q);
+    w.joint_velocities(&mut qd);
+    let mp = w.body.dof(DofRole::FingerMp(1));
+    (q[mp], qd[mp], (w.object_position() - p0).length())
+}
+
+#[test]
+fn a_finger_closing_on_an_obstacle_stops_while_its_servo_still_commands_full_speed() {
+    let (q, qd, moved) = close_on_heavy_cylinder(true);
+    // Stopped short of its -90 degree target...
+    assert!(q.to_degrees() > -80.0, "MP at {} deg", q.to_degrees());
+    assert!(qd.abs() < 0.05, "MP still moving at {qd} rad/s");
+    // ...while its servo still asks for the full 0.30 rad/s: the force limit holds it.
+    let cfg = Config::default();
+    let v = prehension_core::hand::servo_velocity(&cfg.hand, -std::f64::consts::FRAC_PI_2, q);
+    assert_eq!(v, -cfg.hand.max_velocity_rad_s);
+    // The limited force does not shove the 3.8 kg cylinder.
+    assert!(moved < 0.005, "cylinder pushed {moved} m");
+}
+
+fn scripted_grasp(kind: ObjectKind, posture: usize) -> (u32, Vec<[f64; N_DOFS]>) {
+    let cfg = stiff_pd();
+    let mut w = World::new(&cfg);
+    let p = cfg.trials.postures_deg[posture];
+    w.reset(kind, &p);
+    let s = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(kind));
+    w.reset(kind, &p);
+    let mut grasp = 0;
+    let mut states = Vec::new();
+    let n = (s.duration_s() / cfg.physics.control_dt_s) as usize;
+    for i in 0..n {
+        let (cmd, theta) = s.command(i as f64 * cfg.physics.control_dt_s);
+        w.step_control(&cmd, theta);
+        if is_grasp(&w.contacts(), w.object_bottom_z(), &cfg) {
+            grasp += 1;
+        }
+        let mut q = [0.0; N_DOFS];
+        w.joint_angles(&mut q);
+        states.push(q);
+    }
+    (grasp, states)
+}
+
+#[test]
+fn scripted_grasp_lifts_the_sphere() {
+    let (grasp, _) = scripted_grasp(ObjectKind::Sphere, 4);
+    assert!(grasp >= 100, "sphere grasped for {grasp} steps");
+}
+
+#[test]
+fn scripted_grasp_lifts_the_cylinder() {
+    let (grasp, _) = scripted_grasp(ObjectKind::Cylinder, 4);
+    assert!(grasp >= 100, "cylinder grasped for {grasp} steps");
+}
+
+#[test]
+fn the_same_scripted_trial_is_bit_identical() {
+    let (g1, s1) = scripted_grasp(ObjectKind::Cylinder, 13);
+    let (g2, s2) = scripted_grasp(ObjectKind::Cylinder, 13);
+    assert_eq!(g1, g2);
+    for (a, b) in s1.iter().zip(&s2) {
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+    }
+}

@@ -1,0 +1,272 @@
+//! `Evaluator`: the core's population evaluator, with numpy in and out.
+
+use std::time::Instant;
+
+use numpy::ndarray::ArrayD;
+use numpy::{Element, IntoPyArray, PyArray1, PyArrayDyn};
+use prehension_core::body::N_DOFS;
+use prehension_core::evaluate::{total_fitness, Evaluator};
+use prehension_core::network::{N_MOTORS, N_SENSORS};
+use prehension_core::trial::TrialOutcome;
+use prehension_core::world::N_TOUCH;
+use prehension_core::{Config, Result as CoreResult};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{genomes, Genomes, Values};
+use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
+
+/// Evaluates populations of genomes on a rayon pool (GIL released).
+#[pyclass(frozen, name = "Evaluator", module = "prehension_rs._native")]
+pub struct PyEvaluator {
+    inner: Evaluator,
+    /// The process that started the pool: after a fork its threads do not exist.
+    pid: u32,
+}
+
+fn run(ev: &Evaluator, g: &Genomes) -> CoreResult<Vec<TrialOutcome>> {
+    match &g.values {
+        Values::Genes(genes) => ev.evaluate_genes(genes, g.rows),
+        Values::Params(params) => ev.evaluate_params(params, g.rows),
+    }
+}
+
+/// A core array of `shape` (row-major) as numpy, without a copy.
+fn table<'py, T: Element>(
+    py: Python<'py>,
+    values: Vec<T>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
+    let len = values.len();
+    ArrayD::from_shape_vec(shape, values)
+        .map(|a| a.into_pyarray(py))
+        .map_err(|_| {
+            PrehensionError::new_err(format!(
+                "internal: {len} values do not fill shape {shape:?}"
+            ))
+        })
+}
+
+/// One field of every outcome as an (n, n_trials) array.
+fn per_trial<'py, T: Element>(
+    py: Python<'py>,
+    outcomes: &[TrialOutcome],
+    shape: (usize, usize),
+    field: impl Fn(&TrialOutcome) -> T,
+) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
+    table(
+        py,
+        outcomes.iter().map(field).collect(),
+        &[shape.0, shape.1],
+    )
+}
+
+impl PyEvaluator {
+    fn population(&self, obj: &Bound<'_, PyAny>, two_d: bool) -> PyResult<Genomes> {
+        if std::process::id() != self.pid {
+            return Err(PrehensionError::new_err(
+                "this Evaluator was created in another process (before a fork); \
+                 create a new one in this process",
+            ));
+        }
+        genomes(obj, self.inner.n_params(), two_d)
+    }
+}
+
+#[pymethods]
+impl PyEvaluator {
+    #[new]
+    #[pyo3(signature = (config_toml, threads=None))]
+    fn new(py: Python<'_>, config_toml: &str, threads: Option<i64>) -> PyResult<Self> {
+        let threads = match threads {
+            None => None,
+            Some(t) => Some(usize::try_from(t).ok().filter(|&t| t >= 1).ok_or_else(|| {
+                ConfigError::new_err(format!(
+                    "threads = {t}: must be an integer >= 1, or None for every core"
+                ))
+            })?),
+        };
+        let cfg = Config::from_toml(config_toml).map_err(to_py)?;
+        let inner = py
+            .detach(move || Evaluator::new(cfg, threads))
+            .map_err(to_py)?;
+        Ok(Self {
+            inner,
+            pid: std::process::id(),
+        })
+    }
+
+    /// Free parameters per genome.
+    #[getter]
+    fn n_params(&self) -> usize {
+        self.inner.n_params()
+    }
+
+    /// Trials per evaluation.
+    #[getter]
+    fn n_trials(&self) -> usize {
+        self.inner.n_trials()
+    }
+
+    /// Threads of the pool.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+
+    /// uint16 genes (n, n_params) -> parameter values (n, n_params).
+    fn decode<'py>(
+        &self,
+        py: Python<'py>,
+        genes: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let g = genomes(genes, self.inner.n_params(), genes_ndim(genes) != 1)?;
+        let Values::Genes(values) = g.values else {
+            return Err(GenomeError::new_err(
+                "decode expects uint16 genes, got float64",
+            ));
+        };
+        let net = self.inner.network();
+        let rows: CoreResult<Vec<Vec<f64>>> = values
+            .chunks(net.n_params())
+            .map(|row| net.decode(row))
+            .collect();
+        table(py, rows.map_err(to_py)?.concat(), &g.shape)
+    }
+
+    /// Parameter values -> nearest uint16 genes.
+    fn encode<'py>(
+        &self,
+        py: Python<'py>,
+        params: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<u16>>> {
+        let g = genomes(params, self.inner.n_params(), genes_ndim(params) != 1)?;
+        let Values::Params(values) = g.values else {
+            return Err(GenomeError::new_err(
+                "encode expects float64 parameters, got uint16",
+            ));
+        };
+        let net = self.inner.network();
+        let rows: CoreResult<Vec<Vec<u16>>> = values
+            .chunks(net.n_params())
+            .map(|row| net.encode(row))
+            .collect();
+        table(py, rows.map_err(to_py)?.concat(), &g.shape)
+    }
+
+    /// Fitness (n,) of a population: uint16 genes or float64 parameters, (n, n_params).
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        genes: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let g = self.population(genes, true)?;
+        let ev = &self.inner;
+        let fitness = py
+            .detach(|| run(ev, &g).map(|o| total_fitness(&o, ev.n_trials())))
+            .map_err(to_py)?;
+        Ok(fitness.into_pyarray(py))
+    }
+
+    /// Per-trial details, each (n, n_trials), plus `total` (n,).
+    fn evaluate_trials<'py>(
+        &self,
+        py: Python<'py>,
+        genes: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.population(genes, true)?;
+        let ev = &self.inner;
+        let outcomes = py.detach(|| run(ev, &g)).map_err(to_py)?;
+        let shape = (g.rows, ev.n_trials());
+        let out = PyDict::new(py);
+        out.set_item("fitness", per_trial(py, &outcomes, shape, |o| o.fitness)?)?;
+        out.set_item("reach", per_trial(py, &outcomes, shape, |o| o.reach)?)?;
+        out.set_item(
+            "grasp_steps",
+            per_trial(py, &outcomes, shape, |o| i64::from(o.grasp_steps))?,
+        )?;
+        out.set_item(
+            "final_height_m",
+            per_trial(py, &outcomes, shape, |o| o.final_height_m)?,
+        )?;
+        out.set_item("fell", per_trial(py, &outcomes, shape, |o| o.fell)?)?;
+        out.set_item("diverged", per_trial(py, &outcomes, shape, |o| o.diverged)?)?;
+        out.set_item(
+            "total",
+            total_fitness(&outcomes, ev.n_trials()).into_pyarray(py),
+        )?;
+        Ok(out)
+    }
+
+    /// Every control step of one trial of one genome (n_params,).
+    fn record<'py>(
+        &self,
+        py: Python<'py>,
+        genome: &Bound<'py, PyAny>,
+        trial: i64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.population(genome, false)?;
+        let ev = &self.inner;
+        let params = match g.values {
+            Values::Genes(genes) => ev.network().decode(&genes).map_err(to_py)?,
+            Values::Params(params) => params,
+        };
+        let trial = usize::try_from(trial).map_err(|_| {
+            GenomeError::new_err(format!(
+                "trial = {trial}: must be in [0, {})",
+                ev.n_trials()
+            ))
+        })?;
+        let trace = py.detach(|| ev.record(&params, trial)).map_err(to_py)?;
+        let (t, links) = (trace.steps, trace.link_names.len());
+        let out = PyDict::new(py);
+        out.set_item("time_s", table(py, trace.time_s, &[t])?)?;
+        out.set_item("joint_angles", table(py, trace.joint_angles, &[t, N_DOFS])?)?;
+        out.set_item("link_poses", table(py, trace.link_poses, &[t, links, 7])?)?;
+        out.set_item("object_pose", table(py, trace.object_pose, &[t, 7])?)?;
+        out.set_item("sensors", table(py, trace.sensors, &[t, N_SENSORS])?)?;
+        out.set_item("motors", table(py, trace.motors, &[t, N_MOTORS])?)?;
+        out.set_item("contacts", table(py, trace.contacts, &[t, N_TOUCH])?)?;
+        out.set_item("distance_m", table(py, trace.distance_m, &[t])?)?;
+        out.set_item("grasp", table(py, trace.grasp, &[t])?)?;
+        out.set_item("link_names", trace.link_names)?;
+        Ok(out)
+    }
+
+    /// Evaluates `genes` `repeats` times; returns `seconds` and `control_steps`.
+    #[pyo3(signature = (genes, repeats=1))]
+    fn bench<'py>(
+        &self,
+        py: Python<'py>,
+        genes: &Bound<'py, PyAny>,
+        repeats: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if repeats == 0 {
+            return Err(PyValueError::new_err("repeats = 0: must be >= 1"));
+        }
+        let g = self.population(genes, true)?;
+        let ev = &self.inner;
+        let seconds = py
+            .detach(|| {
+                let started = Instant::now();
+                for _ in 0..repeats {
+                    run(ev, &g)?;
+                }
+                Ok(started.elapsed().as_secs_f64())
+            })
+            .map_err(to_py)?;
+        let out = PyDict::new(py);
+        out.set_item("seconds", seconds)?;
+        let steps = repeats * g.rows * ev.n_trials() * ev.config().trials.steps;
+        out.set_item("control_steps", steps)?;
+        Ok(out)
+    }
+}
+
+/// 1 for a one-dimensional numpy array, else 2 (the population form, checked later).
+fn genes_ndim(obj: &Bound<'_, PyAny>) -> usize {
+    use numpy::{PyUntypedArray, PyUntypedArrayMethods};
+    obj.cast::<PyUntypedArray>()
+        .map_or(2, |a| if a.ndim() == 1 { 1 } else { 2 })
+}
