@@ -1,0 +1,145 @@
+//! The evaluation (issue 3): fitness normalisation, sensor ranges, determinism over threads
+//! and order, bad input.
+
+use prehension_core::config::Config;
+use prehension_core::evaluate::{total_fitness, Evaluator};
+use prehension_core::trial::{fitness_norm, reach_term};
+use prehension_core::CoreError;
+use rand::{Rng, SeedableRng};
+
+fn small() -> Config {
+    let mut cfg = Config::default();
+    cfg.trials.count = 4;
+    cfg.trials.steps = 60;
+    cfg.trials.score_from_step = 30;
+    cfg
+}
+
+fn random_genes(n: usize, p: usize, seed: u64) -> Vec<u16> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n * p).map(|_| rng.random()).collect()
+}
+
+#[test]
+fn the_normaliser_is_the_papers() {
+    assert_eq!(fitness_norm(&Config::default()), 1_803_600.0);
+    // A perfect trial (grasp in all 200 scored steps at distance 0) scores 200 * 501.
+    let cfg = Config::default();
+    let perfect_trial = 200.0 * (reach_term(0.0, 0.25) + cfg.trials.grasp_weight);
+    assert_eq!(18.0 * perfect_trial / fitness_norm(&cfg), 1.0);
+    // 4 cm: 1 / (1 + 0.25 * 4) = 0.5.
+    assert_eq!(reach_term(0.04, 0.25), 0.5);
+}
+
+#[test]
+fn random_genomes_score_far_below_a_grasp() {
+    let mut cfg = Config::default();
+    cfg.trials.count = 6;
+    let ev = Evaluator::new(cfg, Some(2)).unwrap();
+    let genes = random_genes(3, ev.n_params(), 11);
+    let out = ev.evaluate_genes(&genes, 3).unwrap();
+    for f in total_fitness(&out, ev.n_trials()) {
+        assert!(f > 0.0 && f < 0.01, "random genome scored {f}");
+    }
+    for o in &out {
+        assert!(o.reach >= 0.0 && o.reach <= 200.0);
+        assert!(!o.diverged);
+    }
+}
+
+#[test]
+fn fitness_is_bit_identical_over_threads_repeats_and_order() {
+    let cfg = small();
+    let one = Evaluator::new(cfg.clone(), Some(1)).unwrap();
+    let two = Evaluator::new(cfg, Some(2)).unwrap();
+    let p = one.n_params();
+    let n = 5;
+    let genes = random_genes(n, p, 3);
+    let a = one.evaluate_genes(&genes, n).unwrap();
+    let b = two.evaluate_genes(&genes, n).unwrap();
+    let c = two.evaluate_genes(&genes, n).unwrap();
+    let bits = |v: &[prehension_core::trial::TrialOutcome]| {
+        v.iter().map(|o| (o.fitness.to_bits(), o.reach.to_bits(), o.final_height_m.to_bits())).collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(bits(&b), bits(&c));
+    // Reversed population: reversed results.
+    let mut rev = Vec::with_capacity(genes.len());
+    for g in (0..n).rev() {
+        rev.extend_from_slice(&genes[g * p..(g + 1) * p]);
+    }
+    let r = two.evaluate_genes(&rev, n).unwrap();
+    let nt = two.n_trials();
+    for g in 0..n {
+        assert_eq!(bits(&r[(n - 1 - g) * nt..(n - g) * nt]), bits(&a[g * nt..(g + 1) * nt]));
+    }
+    // One genome alone gives what it gave in the population.
+    let single = one.evaluate_genes(&genes[2 * p..3 * p], 1).unwrap();
+    assert_eq!(bits(&single), bits(&a[2 * nt..3 * nt]));
+    // Genes and their decoded parameters evaluate the same.
+    let params = one.network().decode(&genes[..p]).unwrap();
+    let from_params = one.evaluate_params(&params, 1).unwrap();
+    assert_eq!(bits(&from_params), bits(&a[..nt]));
+}
+
+#[test]
+fn a_recorded_trial_matches_its_evaluation_and_its_sensors_stay_in_range() {
+    let cfg = small();
+    let ev = Evaluator::new(cfg, Some(1)).unwrap();
+    let p = ev.n_params();
+    let genes = random_genes(1, p, 5);
+    let params = ev.network().decode(&genes).unwrap();
+    let outcomes = ev.evaluate_params(&params, 1).unwrap();
+    for trial in 0..ev.n_trials() {
+        let tr = ev.record(&params, trial).unwrap();
+        assert_eq!(tr.outcome, outcomes[trial]);
+        assert_eq!(tr.steps, 60);
+        assert_eq!(tr.sensors.len(), 60 * 21);
+        assert_eq!(tr.link_poses.len(), 60 * 27 * 7);
+        for s in tr.sensors.chunks(21) {
+            for (k, &v) in s.iter().enumerate() {
+                let (lo, hi) = if k < 10 { (-1.0, 1.0) } else { (0.0, 1.0) };
+                assert!(v >= lo && v <= hi, "sensor {k} = {v}");
+            }
+        }
+        for m in &tr.motors {
+            assert!((0.0..=1.0).contains(m));
+        }
+        // The arm moved: proprioception is not constant.
+        let first = &tr.sensors[3..10];
+        let last = &tr.sensors[59 * 21 + 3..59 * 21 + 10];
+        assert!(first.iter().zip(last).any(|(a, b)| (a - b).abs() > 1e-3));
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let ev = Evaluator::new(small(), Some(1)).unwrap();
+    let p = ev.n_params();
+    assert!(matches!(ev.evaluate_genes(&[], 0), Err(CoreError::Genome(_))));
+    assert!(matches!(ev.evaluate_genes(&vec![0; p - 1], 1), Err(CoreError::Genome(_))));
+    let mut params = vec![0.0; 2 * p];
+    params[p + 7] = f64::NAN;
+    match ev.evaluate_params(&params, 2) {
+        Err(CoreError::Genome(m)) => assert!(m.contains("genome 1"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    params[p + 7] = f64::INFINITY;
+    assert!(matches!(ev.evaluate_params(&params, 2), Err(CoreError::Genome(_))));
+    assert!(matches!(ev.record(&vec![0.0; p], 4), Err(CoreError::Index(_))));
+    assert!(matches!(Evaluator::new(small(), Some(0)), Err(CoreError::Config(_))));
+}
+
+#[test]
+fn another_topology_changes_the_parameter_count() {
+    use prehension_core::config::{Block, Group};
+    let mut cfg = small();
+    cfg.network.blocks = vec![
+        Block { from: Group::Vision, to: Group::ArmMotors },
+        Block { from: Group::Touch, to: Group::HandMotors },
+    ];
+    let ev = Evaluator::new(cfg, Some(1)).unwrap();
+    // 3*14 + 6*2 weights, 5 + 2 biases, 8 time constants.
+    assert_eq!(ev.n_params(), 42 + 12 + 7 + 8);
+    assert_eq!(Evaluator::new(Config::default(), Some(1)).unwrap().n_params(), 381);
+}
