@@ -1,1 +1,1 @@
-//! Benchmarks live in `benches/`.
+//! Criterion benchmarks of prehension-core live in `benches/benches/` (`cargo bench`).

@@ -440,8 +440,8 @@ pub struct TrialConfig {
 pub fn default_postures_deg() -> Vec<[f64; 7]> {
     let mut out = Vec::with_capacity(18);
     for &(a, e) in &[(-10.0, 0.0), (5.0, 45.0)] {
-        for &b in &[25.0, 45.0, 65.0] {
-            for &d in &[-40.0, -70.0, -100.0] {
+        for &b in &[35.0, 55.0, 75.0] {
+            for &d in &[-55.0, -80.0, -105.0] {
                 out.push([a, b, 0.0, d, e, 0.0, 0.0]);
             }
         }

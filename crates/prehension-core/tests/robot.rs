@@ -241,3 +241,24 @@ fn the_same_scripted_trial_is_bit_identical() {
         assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
     }
 }
+
+#[test]
+fn the_18_start_postures_are_distinct_collision_free_and_above_the_table() {
+    let cfg = stiff_pd();
+    let mut w = World::new(&cfg);
+    let postures = &cfg.trials.postures_deg;
+    assert_eq!(postures.len(), 18);
+    for (i, p) in postures.iter().enumerate() {
+        for q in &postures[..i] {
+            assert!(p.iter().zip(q).any(|(a, b)| (a - b).abs() >= 10.0), "{p:?} ~ {q:?}");
+        }
+        w.reset(ObjectKind::Sphere, p);
+        let c = hold(&w);
+        w.step_control(&c, [0.0, 0.0]);
+        let c = w.contacts();
+        assert_eq!(c.counts, [0; 6], "posture {i} touches something");
+        assert!(!c.object_hand);
+        let low = w.link_poses().skip(6).map(|p| p.translation.z).fold(f64::MAX, f64::min);
+        assert!(low > cfg.scene.table_top_z_m + 0.03, "posture {i}: hand at z = {low}");
+    }
+}
