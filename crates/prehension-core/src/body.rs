@@ -189,15 +189,15 @@ impl ArmHand {
         let rad = |r: [f64; 2]| [r[0].to_radians(), r[1].to_radians()];
         let mut links: Vec<Link> = Vec::with_capacity(N_DOFS);
         let push = |links: &mut Vec<Link>,
-                        name: String,
-                        parent: Option<usize>,
-                        anchor: V3,
-                        axis: V3,
-                        range: [f64; 2],
-                        role: DofRole,
-                        shapes: Vec<Shape>,
-                        touch: TouchPart,
-                        in_hand: bool|
+                    name: String,
+                    parent: Option<usize>,
+                    anchor: V3,
+                    axis: V3,
+                    range: [f64; 2],
+                    role: DofRole,
+                    shapes: Vec<Shape>,
+                    touch: TouchPart,
+                    in_hand: bool|
          -> usize {
             links.push(Link {
                 name,

@@ -554,9 +554,8 @@ fn range(key: &str, r: [f64; 2]) -> Result<()> {
 impl Config {
     /// Parses a (possibly partial) TOML document; missing keys take the paper's defaults.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let de = toml::Deserializer::parse(text).map_err(|e| {
-            CoreError::Config(format!("invalid TOML: {}", one_line(e.message())))
-        })?;
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| CoreError::Config(format!("invalid TOML: {}", one_line(e.message()))))?;
         let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let msg = one_line(e.inner().message());
@@ -700,7 +699,11 @@ impl Config {
             }
         }
         if t.objects.is_empty() {
-            return Err(config_err("trials.objects", "[]", "must list at least one of sphere, cylinder"));
+            return Err(config_err(
+                "trials.objects",
+                "[]",
+                "must list at least one of sphere, cylinder",
+            ));
         }
         non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
         non_negative("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm)?;

@@ -8,8 +8,8 @@
 
 pub mod body;
 pub mod config;
-pub mod evaluate;
 pub mod error;
+pub mod evaluate;
 pub mod hand;
 pub mod muscle;
 pub mod network;

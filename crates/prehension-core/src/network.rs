@@ -134,9 +134,7 @@ fn encode_gene(value: f64, kind: ParamKind, weight_range: f64) -> u16 {
     let (lo, hi) = kind.range(weight_range);
     let u = (value.clamp(lo, hi) - lo) / (hi - lo);
     // u is in [0, 1], so the rounded value is in [0, 65535] and the cast is exact.
-    (u * f64::from(GENE_MAX))
-        .round()
-        .clamp(0.0, f64::from(GENE_MAX)) as u16
+    (u * f64::from(GENE_MAX)).round().clamp(0.0, f64::from(GENE_MAX)) as u16
 }
 
 fn group_name(g: Group) -> &'static str {
@@ -255,20 +253,13 @@ impl Network {
         positive("network.weight_range", cfg.weight_range)?;
         let n = cfg.internal;
         if n > MAX_PARAMS {
-            return Err(config_err(
-                "network.internal",
-                n,
-                &format!("must be <= {MAX_PARAMS}"),
-            ));
+            return Err(config_err("network.internal", n, &format!("must be <= {MAX_PARAMS}")));
         }
         let mut plans: Vec<Plan> = Vec::with_capacity(cfg.blocks.len());
         let mut n_weights = 0usize;
         for (i, blk) in cfg.blocks.iter().enumerate() {
             let shown = format!("{} -> {}", group_name(blk.from), group_name(blk.to));
-            if !matches!(
-                blk.to,
-                Group::Internal | Group::ArmMotors | Group::HandMotors
-            ) {
+            if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
                     &format!("network.blocks[{i}].to"),
                     group_name(blk.to),
@@ -302,13 +293,7 @@ impl Network {
                         &format!("the topology would exceed {MAX_PARAMS} parameters"),
                     )
                 })?;
-            plans.push(Plan {
-                from: blk.from,
-                to: blk.to,
-                n_from,
-                n_to,
-                w_off: n_weights,
-            });
+            plans.push(Plan { from: blk.from, to: blk.to, n_from, n_to, w_off: n_weights });
             n_weights = size;
         }
         let n_biases = n + N_HAND;
@@ -381,11 +366,7 @@ impl Network {
             let p = self.plans.iter().rev().find(|p| p.w_off <= index)?;
             let k = index - p.w_off;
             let (j, i) = (k / p.n_from, k % p.n_from);
-            return Some(format!(
-                "w:{}[{i}]->{}[{j}]",
-                group_name(p.from),
-                group_name(p.to)
-            ));
+            return Some(format!("w:{}[{i}]->{}[{j}]", group_name(p.from), group_name(p.to)));
         }
         let k = index - self.n_weights;
         if k < self.n_internal {
@@ -405,9 +386,7 @@ impl Network {
 
     /// The names of all parameters, in parameter order (see [`Network::param_name`]).
     pub fn param_names(&self) -> Vec<String> {
-        (0..self.n_params())
-            .filter_map(|i| self.param_name(i))
-            .collect()
+        (0..self.n_params()).filter_map(|i| self.param_name(i)).collect()
     }
 
     fn expected(&self, what: &str, got: usize) -> CoreError {
@@ -421,10 +400,7 @@ impl Network {
     }
 
     fn describe(&self, index: usize) -> String {
-        format!(
-            "parameter {index} ({})",
-            self.param_name(index).unwrap_or_default()
-        )
+        format!("parameter {index} ({})", self.param_name(index).unwrap_or_default())
     }
 
     /// Sets every parameter from real values in parameter order, and resets the state.
@@ -475,11 +451,7 @@ impl Network {
             return Err(self.expected("genes (one 16-bit gene per parameter)", genes.len()));
         }
         let r = self.weight_range;
-        Ok(genes
-            .iter()
-            .zip(&self.kinds)
-            .map(|(&g, &k)| decode_gene(g, k, r))
-            .collect())
+        Ok(genes.iter().zip(&self.kinds).map(|(&g, &k)| decode_gene(g, k, r)).collect())
     }
 
     /// The nearest genes to parameter values `p`, each clamped to its kind's range.
@@ -533,18 +505,15 @@ impl Network {
         // 1. Sense. Touch neurons are leaky integrators: eq. 2, SPEC.md section 5 reading.
         self.out[..TOUCH_AT].copy_from_slice(&sensors[..TOUCH_AT]);
         let taus = &self.params[tau_at..tau_at + N_TOUCH];
-        for ((o, &s), &d) in self.out[TOUCH_AT..N_SENSORS]
-            .iter_mut()
-            .zip(&sensors[TOUCH_AT..])
-            .zip(taus)
+        for ((o, &s), &d) in
+            self.out[TOUCH_AT..N_SENSORS].iter_mut().zip(&sensors[TOUCH_AT..]).zip(taus)
         {
             *o = d * s + (1.0 - d) * *o;
         }
 
         // 2. Internal neurons; the recurrent block sees the previous step's outputs.
         let internal = out_span(Group::Internal, n);
-        self.prev_internal
-            .copy_from_slice(&self.out[internal.clone()]);
+        self.prev_internal.copy_from_slice(&self.out[internal.clone()]);
         self.net[..n].copy_from_slice(&self.params[bias_at..bias_at + n]);
         self.net[n..n + N_ARM].fill(0.0);
         self.net[n + N_ARM..].copy_from_slice(&self.params[bias_at + n..bias_at + n + N_HAND]);
@@ -568,10 +537,7 @@ impl Network {
             accumulate(w, src, &mut self.net[net_span(p.to, n)]);
         }
         let arm = out_span(Group::ArmMotors, n);
-        for (o, &x) in self.out[arm]
-            .iter_mut()
-            .zip(&self.net[net_span(Group::ArmMotors, n)])
-        {
+        for (o, &x) in self.out[arm].iter_mut().zip(&self.net[net_span(Group::ArmMotors, n)]) {
             *o = logistic(self.motor_slope, x);
         }
         let hand = out_span(Group::HandMotors, n);
@@ -597,18 +563,11 @@ mod tests {
     }
 
     fn cfg(internal: usize, blocks: Vec<Block>) -> NetworkConfig {
-        NetworkConfig {
-            internal,
-            blocks,
-            ..NetworkConfig::default()
-        }
+        NetworkConfig { internal, blocks, ..NetworkConfig::default() }
     }
 
     fn index_of(net: &Network, name: &str) -> usize {
-        net.param_names()
-            .iter()
-            .position(|n| n == name)
-            .unwrap_or_else(|| panic!("{name}"))
+        net.param_names().iter().position(|n| n == name).unwrap_or_else(|| panic!("{name}"))
     }
 
     /// A parameter vector of zeros with every time constant 1 (no memory), then `set`.
@@ -616,13 +575,7 @@ mod tests {
         let mut p: Vec<f64> = net
             .param_kinds()
             .iter()
-            .map(|k| {
-                if *k == ParamKind::TimeConstant {
-                    1.0
-                } else {
-                    0.0
-                }
-            })
+            .map(|k| if *k == ParamKind::TimeConstant { 1.0 } else { 0.0 })
             .collect();
         for (name, v) in set {
             p[index_of(net, name)] = *v;
@@ -640,23 +593,11 @@ mod tests {
     fn default_topology_has_381_parameters() {
         let net = Network::new(&NetworkConfig::default()).unwrap();
         assert_eq!(net.n_params(), 381);
-        assert_eq!(
-            (net.n_weights(), net.n_biases(), net.n_time_constants()),
-            (366, 7, 8)
-        );
+        assert_eq!((net.n_weights(), net.n_biases(), net.n_time_constants()), (366, 7, 8));
         let kinds = net.param_kinds();
-        assert_eq!(
-            kinds.iter().filter(|k| **k == ParamKind::Weight).count(),
-            366
-        );
+        assert_eq!(kinds.iter().filter(|k| **k == ParamKind::Weight).count(), 366);
         assert_eq!(kinds.iter().filter(|k| **k == ParamKind::Bias).count(), 7);
-        assert_eq!(
-            kinds
-                .iter()
-                .filter(|k| **k == ParamKind::TimeConstant)
-                .count(),
-            8
-        );
+        assert_eq!(kinds.iter().filter(|k| **k == ParamKind::TimeConstant).count(), 8);
         assert_eq!(net.group_size(Group::Internal), 5);
     }
 
@@ -793,10 +734,7 @@ mod tests {
         let mut net = Network::new(&c).unwrap();
         let p = params_with(
             &net,
-            &[
-                ("w:internal[0]->internal[0]", 2.0),
-                ("w:internal[0]->arm_motors[0]", 1.0),
-            ],
+            &[("w:internal[0]->internal[0]", 2.0), ("w:internal[0]->arm_motors[0]", 1.0)],
         );
         net.set_params(&p).unwrap();
         let s = [0.0; N_SENSORS];
@@ -828,10 +766,7 @@ mod tests {
         }
         assert_eq!(decode_gene(0, ParamKind::TimeConstant, 10.0), 0.0);
         assert_eq!(decode_gene(GENE_MAX, ParamKind::TimeConstant, 10.0), 1.0);
-        assert_eq!(
-            decode_gene(32768, ParamKind::TimeConstant, 10.0),
-            32768.0 / 65535.0
-        );
+        assert_eq!(decode_gene(32768, ParamKind::TimeConstant, 10.0), 32768.0 / 65535.0);
 
         let net = Network::new(&NetworkConfig::default()).unwrap();
         let p = net.decode(&vec![GENE_MAX; 381]).unwrap();
@@ -885,26 +820,15 @@ mod tests {
             let mut p = vec![0.0; 381];
             p[5] = bad;
             let e = net.set_params(&p).unwrap_err();
-            let CoreError::Genome(m) = &e else {
-                panic!("{e:?}")
-            };
-            assert!(
-                m.contains("parameter 5") && m.contains("w:vision[2]->arm_motors[1]"),
-                "{m}"
-            );
+            let CoreError::Genome(m) = &e else { panic!("{e:?}") };
+            assert!(m.contains("parameter 5") && m.contains("w:vision[2]->arm_motors[1]"), "{m}");
             assert!(net.encode(&p).is_err());
         }
         let mut p = vec![0.0; 381];
         p[380] = 1.5;
         let e = net.set_params(&p).unwrap_err().to_string();
-        assert!(
-            e.contains("tau:hand_motors[1]") && e.contains("[0, 1]"),
-            "{e}"
-        );
-        assert!(matches!(
-            net.set_genes(&[0; 382]),
-            Err(CoreError::Genome(_))
-        ));
+        assert!(e.contains("tau:hand_motors[1]") && e.contains("[0, 1]"), "{e}");
+        assert!(matches!(net.set_genes(&[0; 382]), Err(CoreError::Genome(_))));
         assert!(matches!(net.decode(&[]), Err(CoreError::Genome(_))));
         assert!(matches!(net.encode(&[0.0; 3]), Err(CoreError::Genome(_))));
         // A failed call leaves the parameters untouched.
@@ -920,39 +844,12 @@ mod tests {
                 cfg(5, vec![blk(Vision, ArmMotors), blk(ArmMotors, Internal)]),
                 "network.blocks[1].from",
             ),
-            (
-                cfg(5, vec![blk(HandMotors, ArmMotors)]),
-                "network.blocks[0].from",
-            ),
-            (
-                cfg(5, vec![blk(Touch, HandMotors), blk(Touch, HandMotors)]),
-                "network.blocks[1]",
-            ),
-            (
-                NetworkConfig {
-                    internal_slope: 0.0,
-                    ..NetworkConfig::default()
-                },
-                "internal_slope",
-            ),
-            (
-                NetworkConfig {
-                    motor_slope: f64::NAN,
-                    ..NetworkConfig::default()
-                },
-                "motor_slope",
-            ),
-            (
-                NetworkConfig {
-                    weight_range: -1.0,
-                    ..NetworkConfig::default()
-                },
-                "weight_range",
-            ),
-            (
-                cfg(1 << 20, vec![blk(Internal, Internal)]),
-                "network.blocks[0]",
-            ),
+            (cfg(5, vec![blk(HandMotors, ArmMotors)]), "network.blocks[0].from"),
+            (cfg(5, vec![blk(Touch, HandMotors), blk(Touch, HandMotors)]), "network.blocks[1]"),
+            (NetworkConfig { internal_slope: 0.0, ..NetworkConfig::default() }, "internal_slope"),
+            (NetworkConfig { motor_slope: f64::NAN, ..NetworkConfig::default() }, "motor_slope"),
+            (NetworkConfig { weight_range: -1.0, ..NetworkConfig::default() }, "weight_range"),
+            (cfg(1 << 20, vec![blk(Internal, Internal)]), "network.blocks[0]"),
             (cfg(usize::MAX, vec![]), "network.internal"),
         ];
         for (c, key) in cases {

@@ -36,7 +36,12 @@ const PALM_LINK: usize = 6;
 /// Damped-least-squares inverse kinematics of the 7 arm joints for `goal`, starting from
 /// `q0` (radians, joints A..G), using the world's forward kinematics with the hand open.
 /// Returns the joint angles and the remaining position error, m.
-pub fn solve_ik(world: &mut World, goal: &HandGoal, local: Vector, q0: &[f64; 7]) -> ([f64; 7], f64) {
+pub fn solve_ik(
+    world: &mut World,
+    goal: &HandGoal,
+    local: Vector,
+    q0: &[f64; 7],
+) -> ([f64; 7], f64) {
     let ranges: Vec<[f64; 2]> = world.body.links[..7].iter().map(|l| l.range).collect();
     let mut q = *q0;
     let err = |world: &mut World, q: &[f64; 7]| -> [f64; 9] {
@@ -48,11 +53,7 @@ pub fn solve_ik(world: &mut World, goal: &HandGoal, local: Vector, q0: &[f64; 7]
         let n = pose.rotation * Vector::Y;
         let f = pose.rotation * -Vector::Z;
         let w = 0.05; // 5 cm of position error weighs like 1 rad of orientation error
-        let e = [
-            goal.point - p,
-            (goal.normal - n) * w,
-            (goal.fingers - f) * w,
-        ];
+        let e = [goal.point - p, (goal.normal - n) * w, (goal.fingers - f) * w];
         [e[0].x, e[0].y, e[0].z, e[1].x, e[1].y, e[1].z, e[2].x, e[2].y, e[2].z]
     };
     for _ in 0..200 {
@@ -166,8 +167,7 @@ impl ScriptedGrasp {
         let seed = [0.3, 0.5, 0.3, -1.0, 1.2, 0.0, 0.0];
         let at = |p: Vector| HandGoal { point: p, normal, fingers };
         let (q_grasp, e1) = solve_ik(world, &at(obj), local, &seed);
-        let (q_pre, e2) =
-            solve_ik(world, &at(obj + pre), local, &q_grasp);
+        let (q_pre, e2) = solve_ik(world, &at(obj + pre), local, &q_grasp);
         let (q_lift, e3) =
             solve_ik(world, &at(obj + Vector::new(0.0, 0.0, ap.lift_m)), local, &q_grasp);
         let mut full = [0.0; N_DOFS];

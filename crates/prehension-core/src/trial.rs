@@ -129,7 +129,10 @@ pub fn run_trial(
     let mut out = TrialOutcome::default();
     let mut score = 0.0;
     if let Some(tr) = trace.as_deref_mut() {
-        *tr = Trace { link_names: world.body.links.iter().map(|l| l.name.clone()).collect(), ..Trace::default() };
+        *tr = Trace {
+            link_names: world.body.links.iter().map(|l| l.name.clone()).collect(),
+            ..Trace::default()
+        };
     }
     for step in 0..tc.steps {
         world.joint_angles(&mut q);

@@ -8,7 +8,7 @@
 
 use rapier::prelude::*;
 
-use crate::body::{ArmHand, DofRole, Shape, TouchPart, V3, N_DOFS};
+use crate::body::{ArmHand, DofRole, Shape, TouchPart, N_DOFS, V3};
 use crate::config::{ArmActuator, Config, ObjectKind};
 use crate::hand;
 use crate::muscle::HillMuscle;
@@ -453,12 +453,20 @@ impl World {
                         r[0],
                         r[1],
                     );
-                    *s = Some((tg, self.cfg.arm.pd_stiffness_nm_rad[j], self.cfg.arm.pd_damping_nms[j]));
+                    *s = Some((
+                        tg,
+                        self.cfg.arm.pd_stiffness_nm_rad[j],
+                        self.cfg.arm.pd_damping_nms[j],
+                    ));
                 }
             }
             (ArmCommand::Targets(tg), _) => {
                 for (j, s) in springs.iter_mut().enumerate() {
-                    *s = Some((tg[j], self.cfg.arm.pd_stiffness_nm_rad[j], self.cfg.arm.pd_damping_nms[j]));
+                    *s = Some((
+                        tg[j],
+                        self.cfg.arm.pd_stiffness_nm_rad[j],
+                        self.cfg.arm.pd_damping_nms[j],
+                    ));
                 }
             }
         }
@@ -476,11 +484,7 @@ impl World {
             self.sets.bodies[parent].add_torque(-axis * tau, false);
         }
         let cfg = &self.cfg;
-        let mb = self
-            .sets
-            .multibody_joints
-            .get_multibody_mut(lay.multibody)
-            .expect("robot");
+        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibody).expect("robot");
         for (j, s) in springs.iter().enumerate() {
             let link = mb.link_mut(lay.link_ids[j]).expect("link");
             match *s {
@@ -517,9 +521,8 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         tc[slot] = t;
     };
     for link in &body.links {
-        let rb = bodies.insert(
-            RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false),
-        );
+        let rb = bodies
+            .insert(RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false));
         let volume: f64 = link.shapes.iter().map(Shape::volume).sum();
         for s in &link.shapes {
             let mass = link.mass_kg * s.volume() / volume;
@@ -599,7 +602,8 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         &mut bodies,
     );
     let torso = if s.torso {
-        let tb = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.06, 0.22, -0.2)));
+        let tb =
+            bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.06, 0.22, -0.2)));
         Some(colliders.insert_with_parent(
             ColliderBuilder::cuboid(0.08, 0.14, 0.28).friction(0.5),
             tb,
@@ -610,7 +614,9 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
     };
 
     let (shape, half_h, rot) = match object {
-        ObjectKind::Sphere => (ColliderBuilder::ball(s.sphere_radius_m), s.sphere_radius_m, Rotation::IDENTITY),
+        ObjectKind::Sphere => {
+            (ColliderBuilder::ball(s.sphere_radius_m), s.sphere_radius_m, Rotation::IDENTITY)
+        }
         ObjectKind::Cylinder => {
             let border = 0.002f64.min(s.cylinder_radius_m * 0.25);
             (

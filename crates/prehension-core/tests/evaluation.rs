@@ -59,7 +59,9 @@ fn fitness_is_bit_identical_over_threads_repeats_and_order() {
     let b = two.evaluate_genes(&genes, n).unwrap();
     let c = two.evaluate_genes(&genes, n).unwrap();
     let bits = |v: &[prehension_core::trial::TrialOutcome]| {
-        v.iter().map(|o| (o.fitness.to_bits(), o.reach.to_bits(), o.final_height_m.to_bits())).collect::<Vec<_>>()
+        v.iter()
+            .map(|o| (o.fitness.to_bits(), o.reach.to_bits(), o.final_height_m.to_bits()))
+            .collect::<Vec<_>>()
     };
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(bits(&b), bits(&c));

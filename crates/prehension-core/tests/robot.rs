@@ -165,7 +165,11 @@ fn close_on_heavy_cylinder(compliant: bool) -> (f64, f64, f64) {
     let p = cfg.trials.postures_deg[4];
     let mut w = World::new(&cfg);
     w.reset(ObjectKind::Cylinder, &p);
-    let s = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(ObjectKind::Cylinder));
+    let s = ScriptedGrasp::plan(
+        &mut w,
+        p.map(f64::to_radians),
+        &Approach::for_object(ObjectKind::Cylinder),
+    );
     w.reset(ObjectKind::Cylinder, &p);
     let t_hold = s.keys[3].0;
     let p0 = w.object_position();
