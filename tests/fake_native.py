@@ -160,3 +160,10 @@ class Evaluator:
             "grasp_steps": grasp,
             "total": total,
         }
+
+    def bench(self, genes, repeats=1):  # type: ignore[no-untyped-def]
+        started = time.perf_counter()
+        for _ in range(repeats):
+            self.evaluate(genes)
+        steps = len(genes) * self.n_trials * self._cfg["trials"]["steps"] * repeats
+        return {"seconds": time.perf_counter() - started, "control_steps": steps}

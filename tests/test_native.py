@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -119,3 +120,188 @@ def test_genome_errors(population: np.ndarray) -> None:
         evaluator.evaluate(np.full((1, 381), np.nan))
     with pytest.raises(GenomeError):
         evaluator.evaluate(population.astype(np.int32))
+
+
+def test_genome_errors_say_what_was_expected(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    expected = r"uint16 genes or float64 parameters of shape \(n, 381\)"
+    with pytest.raises(GenomeError, match=rf"{expected}.*got dtype int32"):
+        evaluator.evaluate(population.astype(np.int32))
+    with pytest.raises(GenomeError, match=rf"{expected}.*got shape \(4, 380\)"):
+        evaluator.evaluate(population[:, :-1])
+    with pytest.raises(GenomeError, match=r"got shape \(381,\)"):
+        evaluator.evaluate(population[0])
+    with pytest.raises(GenomeError, match=r"got shape \(0, 381\)"):
+        evaluator.evaluate(np.zeros((0, 381), dtype=np.float64))
+    with pytest.raises(GenomeError, match=r"numpy array.*got a list"):
+        evaluator.evaluate(population.tolist())
+    params = evaluator.decode(population)
+    params[2, 5] = np.inf
+    with pytest.raises(GenomeError, match=r"genome 2: parameter 5.*must be finite"):
+        evaluator.evaluate(params)
+    params[2, 5] = 0.0
+    params[1, -1] = 1.5  # the last parameter is a time constant, in [0, 1]
+    with pytest.raises(GenomeError, match=r"genome 1.*time constant"):
+        evaluator.evaluate_trials(params)
+
+
+def test_evaluate_accepts_parameters_and_any_memory_layout(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=2)
+    fitness = evaluator.evaluate(population)
+    np.testing.assert_array_equal(evaluator.evaluate(evaluator.decode(population)), fitness)
+    np.testing.assert_array_equal(evaluator.evaluate(np.asfortranarray(population)), fitness)
+    np.testing.assert_array_equal(evaluator.evaluate(population[::-1]), fitness[::-1])
+    np.testing.assert_array_equal(evaluator.evaluate(population[1:2]), fitness[1:2])
+
+
+def test_decode_and_encode(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    extremes = np.array([[0] * 381, [65535] * 381], dtype=np.uint16)
+    low, high = evaluator.decode(extremes)
+    # 366 weights and 7 biases in [-10, 10], then 8 time constants in [0, 1] (SPEC.md 5).
+    np.testing.assert_array_equal(low, [-10.0] * 373 + [0.0] * 8)
+    np.testing.assert_array_equal(high, [10.0] * 373 + [1.0] * 8)
+    params = evaluator.decode(population)
+    assert params.shape == (4, 381) and params.dtype == np.float64
+    genes = evaluator.encode(params)
+    assert genes.dtype == np.uint16
+    np.testing.assert_array_equal(genes, population)
+    np.testing.assert_array_equal(evaluator.decode(population[3]), params[3])
+    np.testing.assert_array_equal(evaluator.encode(np.full((1, 381), 99.0)), extremes[1:])
+    with pytest.raises(GenomeError, match="decode expects uint16"):
+        evaluator.decode(params)
+    with pytest.raises(GenomeError, match="encode expects float64"):
+        evaluator.encode(population)
+    with pytest.raises(GenomeError, match="finite"):
+        evaluator.encode(np.full((1, 381), np.nan))
+
+
+def test_record_is_one_trial_step_by_step(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    trace = evaluator.record(population[0], 1)
+    steps = 40
+    shapes = {
+        "time_s": (steps,),
+        "joint_angles": (steps, 27),
+        "link_poses": (steps, 27, 7),
+        "object_pose": (steps, 7),
+        "sensors": (steps, 21),
+        "motors": (steps, 16),
+        "contacts": (steps, 6),
+        "distance_m": (steps,),
+        "grasp": (steps,),
+    }
+    assert {k: v.shape for k, v in trace.items() if k != "link_names"} == shapes
+    assert trace["grasp"].dtype == np.bool_
+    assert len(trace["link_names"]) == 27
+    assert trace["link_names"] == [d["name"] for d in model_info(TINY)["dofs"]]
+    np.testing.assert_allclose(trace["time_s"], 0.01 * np.arange(1, steps + 1), rtol=1e-12)
+    assert np.all(np.abs(trace["sensors"][:, :7]) <= 1.0)  # arm proprioception in [-1, 1]
+    # The recorded trial is the evaluated one: its reach term and grasp count match.
+    details = evaluator.evaluate_trials(population[:1])
+    scored = slice(20, steps)  # score_from_step in the tiny config
+    reach = (1.0 / (1.0 + 0.25 * 100.0 * trace["distance_m"][scored])).sum()
+    assert reach == pytest.approx(details["reach"][0, 1], rel=1e-12)
+    assert trace["grasp"][scored].sum() == details["grasp_steps"][0, 1]
+    # Genes or their decoded parameters: the same trial.
+    again = evaluator.record(evaluator.decode(population[0]), 1)
+    np.testing.assert_array_equal(again["joint_angles"], trace["joint_angles"])
+
+
+def test_record_errors(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    for trial in (2, -1):
+        with pytest.raises(GenomeError, match=r"trial = -?\d: must be in \[0, 2\)"):
+            evaluator.record(population[0], trial)
+    with pytest.raises(GenomeError, match=r"shape \(381,\)"):
+        evaluator.record(population[:1], 0)
+
+
+def test_bench_counts_control_steps(population: np.ndarray) -> None:
+    result = Evaluator(TINY, threads=1).bench(population[:2], 3)
+    assert result["control_steps"] == 3 * 2 * 2 * 40
+    assert result["seconds"] > 0
+    with pytest.raises(ValueError, match="repeats"):
+        Evaluator(TINY, threads=1).bench(population, 0)
+
+
+@pytest.mark.parametrize("threads", [0, -2])
+def test_threads_must_be_positive(threads: int) -> None:
+    with pytest.raises(ConfigError, match=f"threads = {threads}"):
+        Evaluator(TINY, threads=threads)
+
+
+def test_evaluator_config_errors() -> None:
+    with pytest.raises(ConfigError, match=r"trials\.count"):
+        Evaluator(dumps({"trials": {"count": 0}}))
+    with pytest.raises(ConfigError, match="nope"):
+        Evaluator(dumps({"trials": {"nope": 1}}))
+
+
+def test_evaluate_releases_the_gil(population: np.ndarray) -> None:
+    import threading
+    import time
+
+    evaluator = Evaluator(TINY, threads=1)
+    big = np.repeat(population, 3, axis=0)
+    worker = threading.Thread(target=evaluator.evaluate, args=(big,))
+    ticks = 0
+    worker.start()
+    started = time.perf_counter()
+    while worker.is_alive():
+        time.sleep(0.001)
+        ticks += 1
+    elapsed = time.perf_counter() - started
+    worker.join()
+    # Holding the GIL would leave this thread one or two turns in the whole evaluation.
+    assert elapsed > 0.05, elapsed
+    assert ticks >= 10, (ticks, elapsed)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_an_evaluator_refuses_to_run_after_a_fork(population: np.ndarray) -> None:
+    evaluator = Evaluator(TINY, threads=2)
+    evaluator.evaluate(population[:1])  # start the pool's threads
+    pid = os.fork()
+    if pid == 0:  # the child: the pool's threads are gone, the call must not hang
+        try:
+            evaluator.evaluate(population[:1])
+        except PrehensionError as exc:
+            os._exit(0 if "another process" in str(exc) else 3)
+        except BaseException:
+            os._exit(4)
+        os._exit(5)
+    _, status = os.waitpid(pid, 0)
+    assert os.WEXITSTATUS(status) == 0
+
+
+def test_model_info_describes_the_body() -> None:
+    info = model_info(default_config_toml())
+    dofs = info["dofs"]
+    kinds = [d["kind"] for d in dofs]
+    assert (kinds.count("arm"), kinds.count("finger"), kinds.count("thumb")) == (7, 16, 4)
+    # SPEC.md section 2: joints A..G, in order.
+    arm = [(d["lo_deg"], d["hi_deg"]) for d in dofs[:7]]
+    spec = [(-140, 60), (-90, 90), (-60, 90), (-170, 0), (-90, 90), (-30, 30), (-90, 90)]
+    np.testing.assert_allclose(arm, spec, rtol=0, atol=1e-9)
+    assert len({d["name"] for d in dofs}) == 27
+    masses = [s["mass_kg"] for s in info["segments"]]
+    assert all(m > 0 for m in masses)
+    assert sum(masses) == pytest.approx(info["total_mass_kg"], rel=1e-12)
+    assert info["total_mass_kg"] == pytest.approx(0.52047, rel=1e-9)
+    assert {s["name"] for s in info["segments"]} <= {d["name"] for d in dofs}
+
+
+def test_hill_muscle_force_reads_the_config_and_checks_shapes() -> None:
+    still = hill_muscle_force(0.5, 3.0, 0.0, 300.0)
+    no_viscosity = "[muscle]\nviscosity = 0.0\n"
+    assert float(hill_muscle_force(0.5, 3.0, 2.0, 300.0, no_viscosity)) == float(still)
+    assert float(hill_muscle_force(0.5, 3.0, 2.0, 300.0)) == pytest.approx(float(still) + 1.8)
+    t_max = np.array([200.0, 300.0, 3000.0])
+    np.testing.assert_allclose(
+        hill_muscle_force(1.0, 2.5, 0.0, t_max), [eq1(1.0, 2.5, 0.0, t) for t in t_max]
+    )
+    with pytest.raises(ValueError, match="broadcast"):
+        hill_muscle_force(np.zeros(2), np.zeros(3), 0.0, 300.0)
+    with pytest.raises(ConfigError, match="muscle"):
+        hill_muscle_force(0.5, 3.0, 0.0, 300.0, "[muscle]\nbogus = 1\n")

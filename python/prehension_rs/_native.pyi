@@ -5,10 +5,22 @@ functions release the GIL while they run. Configs cross the boundary as TOML tex
 Rust owns the schema (unknown keys, ranges and types are checked there).
 """
 
-from typing import Any, Optional
+from typing import Any, Optional, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "ConfigError",
+    "Evaluator",
+    "GenomeError",
+    "PrehensionError",
+    "__version__",
+    "default_config_toml",
+    "hill_muscle_force",
+    "model_info",
+    "resolve_config",
+]
 
 __version__: str
 
@@ -19,7 +31,11 @@ class ConfigError(PrehensionError):
     """A config key is unknown, of the wrong type or out of its allowed range."""
 
 class GenomeError(PrehensionError):
-    """A population or parameter array has the wrong dtype, shape or values."""
+    """A population or parameter array has the wrong dtype, shape or values.
+
+    Also raised for a trial index out of range (the core's ``Index`` error): like a bad
+    genome, it is a bad argument to an ``Evaluator`` call.
+    """
 
 def default_config_toml() -> str:
     """The paper's defaults as a complete TOML document (every key present)."""
@@ -31,9 +47,11 @@ def resolve_config(toml_text: str) -> str:
     """
 
 def model_info(toml_text: str) -> dict[str, Any]:
-    """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind),
-    ``segments`` (list of dicts name/mass_kg), ``total_mass_kg``, ``n_sensors``,
-    ``n_motors``, ``n_params``, ``n_trials``."""
+    """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
+    ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
+    links that have a body, named after their DOF; the massless spacer links between two
+    DOFs of one joint are left out), ``total_mass_kg``, ``n_sensors``, ``n_motors``,
+    ``n_params``, ``n_trials``."""
 
 def hill_muscle_force(
     activation: npt.ArrayLike,
@@ -42,15 +60,23 @@ def hill_muscle_force(
     t_max: npt.ArrayLike,
     config_toml: Optional[str] = None,
 ) -> npt.NDArray[np.float64]:
-    """Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays."""
+    """Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays.
 
+    The constants come from the config's ``[muscle]`` section (``None``: the paper's).
+    Shapes that do not broadcast raise ValueError.
+    """
+
+@final
 class Evaluator:
     """Evaluates populations of genomes on a rayon pool (GIL released).
 
-    ``threads=None`` uses every core. Results are bit-identical for any thread count.
+    ``threads=None`` uses every core; ``threads <= 0`` raises ConfigError. Results are
+    bit-identical for any thread count. An Evaluator belongs to the process that made it:
+    after a fork, make a new one in the child (its pool's threads do not survive a fork).
+    Any other dtype or shape than documented raises GenomeError saying what was expected.
     """
 
-    def __init__(self, config_toml: str, threads: Optional[int] = None) -> None: ...
+    def __new__(cls, config_toml: str, threads: Optional[int] = None) -> Evaluator: ...
     @property
     def n_params(self) -> int: ...
     @property
@@ -58,19 +84,21 @@ class Evaluator:
     @property
     def threads(self) -> int: ...
     def decode(self, genes: npt.NDArray[np.uint16]) -> npt.NDArray[np.float64]:
-        """uint16 genes (n, n_params) -> parameter values (n, n_params)."""
+        """uint16 genes (n, n_params) or (n_params,) -> parameter values, same shape."""
     def encode(self, params: npt.NDArray[np.float64]) -> npt.NDArray[np.uint16]:
-        """Parameter values -> nearest uint16 genes."""
+        """float64 parameter values -> nearest uint16 genes (each clamped to its range)."""
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
         """Fitness (n,) of a population: uint16 genes or float64 parameters, (n, n_params)."""
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
-        ``reach`` (sum of the reach term), ``grasp_steps`` (int), ``final_height_m``,
+        ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``final_height_m``,
         ``fell`` (bool), ``diverged`` (bool); plus ``total`` (n,)."""
-    def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, npt.NDArray[Any]]:
-        """Every control step of one trial: ``time_s`` (T,), ``joint_angles`` (T, 27),
+    def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, Any]:
+        """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
+        float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
-        ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6), ``distance_m`` (T,),
-        ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
+        ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6) uint32,
+        ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
     def bench(self, genes: npt.NDArray[Any], repeats: int = 1) -> dict[str, float]:
-        """Evaluate ``genes`` ``repeats`` times; returns ``seconds``, ``control_steps``."""
+        """Evaluate ``genes`` ``repeats`` (>= 1) times, timed in Rust; returns ``seconds``
+        and ``control_steps`` (genomes x trials x steps x repeats)."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn, Optional
@@ -300,21 +299,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     genomes = args.genomes or max(2, 2 * evaluator.threads)
     rng = np.random.default_rng(args.seed)
     genes = rng.integers(0, 1 << 16, size=(genomes, evaluator.n_params), dtype=np.uint16)
-    steps_per_evaluation = evaluator.n_trials * int(trials.get("steps", 400))
-    started = time.perf_counter()
-    for _ in range(args.repeats):
-        evaluator.evaluate(genes)
-    seconds = time.perf_counter() - started
+    # Timed in Rust around the evaluation itself, without Python's overhead.
+    measured = evaluator.bench(genes, args.repeats)
+    seconds = max(float(measured["seconds"]), 1e-9)
+    control_steps = int(measured["control_steps"])
     evaluations = genomes * args.repeats
     result = {
         "threads": evaluator.threads,
         "genomes": genomes,
         "repeats": args.repeats,
         "evaluations": evaluations,
-        "control_steps": evaluations * steps_per_evaluation,
+        "control_steps": control_steps,
         "seconds": seconds,
         "evaluations_per_s": evaluations / seconds,
-        "control_steps_per_s": evaluations * steps_per_evaluation / seconds,
+        "control_steps_per_s": control_steps / seconds,
     }
     if args.json:
         print(json.dumps(result, indent=2))

@@ -49,13 +49,8 @@ pub fn genomes(obj: &Bound<'_, PyAny>, n_params: usize, two_d: bool) -> PyResult
         format!("uint16 genes or float64 parameters of shape ({n_params},)")
     };
     let array = obj.cast::<PyUntypedArray>().map_err(|_| {
-        let kind = obj
-            .get_type()
-            .name()
-            .map_or_else(|_| "?".into(), |n| n.to_string());
-        GenomeError::new_err(format!(
-            "expected a numpy array of {expected}, got a {kind}"
-        ))
+        let kind = obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
+        GenomeError::new_err(format!("expected a numpy array of {expected}, got a {kind}"))
     })?;
     let shape = array.shape().to_vec();
     let fits = match shape.as_slice() {
@@ -80,19 +75,17 @@ pub fn genomes(obj: &Bound<'_, PyAny>, n_params: usize, two_d: bool) -> PyResult
             array.dtype()
         )));
     };
-    Ok(Genomes {
-        values,
-        rows,
-        shape,
-    })
+    Ok(Genomes { values, rows, shape })
 }
 
 /// The array's elements in row-major order, whatever its strides.
 fn copy_out<T: Element + Copy>(array: &Bound<'_, PyArrayDyn<T>>) -> PyResult<Vec<T>> {
-    let view = array.try_readonly()?;
+    let readonly = array.try_readonly()?;
+    let view = readonly.as_array();
+    // ndarray's `as_slice` is C order only (numpy's would also take Fortran order).
     Ok(match view.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => view.as_array().iter().copied().collect(),
+        Some(slice) => slice.to_vec(),
+        None => view.iter().copied().collect(),
     })
 }
 
@@ -120,20 +113,12 @@ pub fn broadcast_map4(
     let shapes: Vec<&[usize]> = inputs.iter().map(ArrayD::shape).collect();
     let shape = broadcast_shape(&shapes).ok_or_else(|| {
         let all: Vec<String> = shapes.iter().map(|s| shape_str(s)).collect();
-        format!(
-            "operands could not be broadcast together with shapes {}",
-            all.join(" ")
-        )
+        format!("operands could not be broadcast together with shapes {}", all.join(" "))
     })?;
     let [a, b, c, d] = inputs.each_ref().map(|x| {
-        x.broadcast(shape.as_slice())
-            .expect("every input broadcasts to the common shape")
+        x.broadcast(shape.as_slice()).expect("every input broadcasts to the common shape")
     });
-    Ok(Zip::from(&a)
-        .and(&b)
-        .and(&c)
-        .and(&d)
-        .map_collect(|&a, &b, &c, &d| f(a, b, c, d)))
+    Ok(Zip::from(&a).and(&b).and(&c).and(&d).map_collect(|&a, &b, &c, &d| f(a, b, c, d)))
 }
 
 #[cfg(test)]
@@ -163,10 +148,9 @@ mod tests {
         let a = ArrayD::from_shape_vec(vec![2, 1], vec![1.0, 2.0]).unwrap();
         let b = ArrayD::from_shape_vec(vec![3], vec![10.0, 20.0, 30.0]).unwrap();
         let one = ArrayD::from_elem(vec![], 1.0);
-        let out = broadcast_map4(&[a.clone(), b, one.clone(), one.clone()], |a, b, c, d| {
-            a * b + c + d
-        })
-        .unwrap();
+        let out =
+            broadcast_map4(&[a.clone(), b, one.clone(), one.clone()], |a, b, c, d| a * b + c + d)
+                .unwrap();
         assert_eq!(out.shape(), &[2, 3]);
         assert_eq!(out[[1, 2]], 62.0);
         let bad = ArrayD::from_elem(vec![3, 3], 0.0);

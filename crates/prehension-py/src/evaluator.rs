@@ -39,13 +39,9 @@ fn table<'py, T: Element>(
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
     let len = values.len();
-    ArrayD::from_shape_vec(shape, values)
-        .map(|a| a.into_pyarray(py))
-        .map_err(|_| {
-            PrehensionError::new_err(format!(
-                "internal: {len} values do not fill shape {shape:?}"
-            ))
-        })
+    ArrayD::from_shape_vec(shape, values).map(|a| a.into_pyarray(py)).map_err(|_| {
+        PrehensionError::new_err(format!("internal: {len} values do not fill shape {shape:?}"))
+    })
 }
 
 /// One field of every outcome as an (n, n_trials) array.
@@ -55,11 +51,7 @@ fn per_trial<'py, T: Element>(
     shape: (usize, usize),
     field: impl Fn(&TrialOutcome) -> T,
 ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
-    table(
-        py,
-        outcomes.iter().map(field).collect(),
-        &[shape.0, shape.1],
-    )
+    table(py, outcomes.iter().map(field).collect(), &[shape.0, shape.1])
 }
 
 impl PyEvaluator {
@@ -88,13 +80,8 @@ impl PyEvaluator {
             })?),
         };
         let cfg = Config::from_toml(config_toml).map_err(to_py)?;
-        let inner = py
-            .detach(move || Evaluator::new(cfg, threads))
-            .map_err(to_py)?;
-        Ok(Self {
-            inner,
-            pid: std::process::id(),
-        })
+        let inner = py.detach(move || Evaluator::new(cfg, threads)).map_err(to_py)?;
+        Ok(Self { inner, pid: std::process::id() })
     }
 
     /// Free parameters per genome.
@@ -123,15 +110,11 @@ impl PyEvaluator {
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let g = genomes(genes, self.inner.n_params(), genes_ndim(genes) != 1)?;
         let Values::Genes(values) = g.values else {
-            return Err(GenomeError::new_err(
-                "decode expects uint16 genes, got float64",
-            ));
+            return Err(GenomeError::new_err("decode expects uint16 genes, got float64"));
         };
         let net = self.inner.network();
-        let rows: CoreResult<Vec<Vec<f64>>> = values
-            .chunks(net.n_params())
-            .map(|row| net.decode(row))
-            .collect();
+        let rows: CoreResult<Vec<Vec<f64>>> =
+            values.chunks(net.n_params()).map(|row| net.decode(row)).collect();
         table(py, rows.map_err(to_py)?.concat(), &g.shape)
     }
 
@@ -143,15 +126,11 @@ impl PyEvaluator {
     ) -> PyResult<Bound<'py, PyArrayDyn<u16>>> {
         let g = genomes(params, self.inner.n_params(), genes_ndim(params) != 1)?;
         let Values::Params(values) = g.values else {
-            return Err(GenomeError::new_err(
-                "encode expects float64 parameters, got uint16",
-            ));
+            return Err(GenomeError::new_err("encode expects float64 parameters, got uint16"));
         };
         let net = self.inner.network();
-        let rows: CoreResult<Vec<Vec<u16>>> = values
-            .chunks(net.n_params())
-            .map(|row| net.encode(row))
-            .collect();
+        let rows: CoreResult<Vec<Vec<u16>>> =
+            values.chunks(net.n_params()).map(|row| net.encode(row)).collect();
         table(py, rows.map_err(to_py)?.concat(), &g.shape)
     }
 
@@ -163,9 +142,8 @@ impl PyEvaluator {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
-        let fitness = py
-            .detach(|| run(ev, &g).map(|o| total_fitness(&o, ev.n_trials())))
-            .map_err(to_py)?;
+        let fitness =
+            py.detach(|| run(ev, &g).map(|o| total_fitness(&o, ev.n_trials()))).map_err(to_py)?;
         Ok(fitness.into_pyarray(py))
     }
 
@@ -186,16 +164,10 @@ impl PyEvaluator {
             "grasp_steps",
             per_trial(py, &outcomes, shape, |o| i64::from(o.grasp_steps))?,
         )?;
-        out.set_item(
-            "final_height_m",
-            per_trial(py, &outcomes, shape, |o| o.final_height_m)?,
-        )?;
+        out.set_item("final_height_m", per_trial(py, &outcomes, shape, |o| o.final_height_m)?)?;
         out.set_item("fell", per_trial(py, &outcomes, shape, |o| o.fell)?)?;
         out.set_item("diverged", per_trial(py, &outcomes, shape, |o| o.diverged)?)?;
-        out.set_item(
-            "total",
-            total_fitness(&outcomes, ev.n_trials()).into_pyarray(py),
-        )?;
+        out.set_item("total", total_fitness(&outcomes, ev.n_trials()).into_pyarray(py))?;
         Ok(out)
     }
 
@@ -213,10 +185,7 @@ impl PyEvaluator {
             Values::Params(params) => params,
         };
         let trial = usize::try_from(trial).map_err(|_| {
-            GenomeError::new_err(format!(
-                "trial = {trial}: must be in [0, {})",
-                ev.n_trials()
-            ))
+            GenomeError::new_err(format!("trial = {trial}: must be in [0, {})", ev.n_trials()))
         })?;
         let trace = py.detach(|| ev.record(&params, trial)).map_err(to_py)?;
         let (t, links) = (trace.steps, trace.link_names.len());
@@ -267,6 +236,5 @@ impl PyEvaluator {
 /// 1 for a one-dimensional numpy array, else 2 (the population form, checked later).
 fn genes_ndim(obj: &Bound<'_, PyAny>) -> usize {
     use numpy::{PyUntypedArray, PyUntypedArrayMethods};
-    obj.cast::<PyUntypedArray>()
-        .map_or(2, |a| if a.ndim() == 1 { 1 } else { 2 })
+    obj.cast::<PyUntypedArray>().map_or(2, |a| if a.ndim() == 1 { 1 } else { 2 })
 }

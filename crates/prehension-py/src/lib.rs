@@ -30,8 +30,7 @@ fn default_config_toml() -> String {
 #[pyfunction]
 fn resolve_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
     let text = toml_text.to_owned();
-    py.detach(move || Config::from_toml(&text).map(|c| c.to_toml()))
-        .map_err(to_py)
+    py.detach(move || Config::from_toml(&text).map(|c| c.to_toml())).map_err(to_py)
 }
 
 fn dof_kind(role: DofRole) -> &'static str {
