@@ -1,4 +1,5 @@
-"""The ``prehension-rs`` command: ``info``, ``figure muscle``, ``bench`` and ``evolve``.
+"""The ``prehension-rs`` command: ``info``, ``figure muscle``, ``bench``, ``evolve``, and the
+analysis of a run: ``plot``, ``replay`` and ``test positions``.
 
 Every error a user can cause (bad option, bad config, unusable output directory) ends with
 one line ``prehension-rs: error: ...`` on stderr and exit code 2.
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -172,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
     )
     evolve.set_defaults(func=_cmd_evolve)
+    _add_analysis_commands(commands)
     return parser
 
 
@@ -186,7 +189,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
         return _fail(
-            f"a command is required (info, config, figure, bench, evolve); see {PROG} --help"
+            f"a command is required (info, config, figure, bench, evolve, plot, replay, test); "
+            f"see {PROG} --help"
         )
     try:
         code: int = args.func(args)
@@ -351,6 +355,243 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
             f"stopped before the end; everything is saved in {args.out}. "
             f"Continue with the same options and --resume."
         )
+    return 0
+
+
+# --- analysis of a run (plot, replay, test) ---------------------------------------------------
+
+
+def _add_run_options(parser: argparse.ArgumentParser, *, threads: bool = True) -> None:
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="a run directory made by evolve")
+    parser.add_argument(
+        "--out", metavar="DIR", help="where to write the files (default: RUN_DIR/figs)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one key of the run's config.toml (e.g. sensors.touch=false); repeatable",
+    )
+    if threads:
+        parser.add_argument(
+            "--threads",
+            type=_int_at_least(1),
+            metavar="N",
+            help="worker threads (default: all cores)",
+        )
+        parser.add_argument(
+            "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
+        )
+
+
+def _add_analysis_commands(commands: Any) -> None:
+    plot = commands.add_parser(
+        "plot",
+        help="Figure 5: best and mean fitness per generation of every replication",
+        description="Draw best (solid) and mean (dashed) fitness per generation of every "
+        "replication of RUN_DIR as fitness.png and fitness.svg.",
+    )
+    _add_run_options(plot, threads=False)
+    plot.set_defaults(func=_cmd_plot)
+
+    replay = commands.add_parser(
+        "replay",
+        help="Figure 6: replay one trial of a best genome (time series, snapshots, GIF)",
+        description="Record one trial of the best genome of the last generation and write "
+        "replay_rKK_tII_series.png (joint angles, hand-object distance, hand speed, finger "
+        "flexion, touch, grasp), _snapshots.png (five superimposed 3-D snapshots) and .gif.",
+    )
+    _add_run_options(replay)
+    replay.add_argument(
+        "--replication",
+        type=_int_at_least(0),
+        metavar="K",
+        help="replication whose best genome to replay (default: the best replication)",
+    )
+    replay.add_argument(
+        "--trial", type=_int_at_least(0), default=0, metavar="I", help="trial index (default 0)"
+    )
+    replay.add_argument(
+        "--genome",
+        metavar="FILE.npy",
+        help="replay this genome instead ((n_params,) uint16, or the last row of a 2-D array)",
+    )
+    replay.add_argument(
+        "--every",
+        type=_int_at_least(1),
+        default=4,
+        metavar="N",
+        help="animate every N-th control step (default 4)",
+    )
+    replay.add_argument("--no-gif", action="store_true", help="skip the animation")
+    replay.set_defaults(func=_cmd_replay)
+
+    test = commands.add_parser(
+        "test",
+        help="test best genomes on conditions they did not evolve in",
+        description="Generalisation tests of the best genomes (SPEC.md section 7).",
+    )
+    tests = test.add_subparsers(dest="test", metavar="TEST", help="which test")
+    positions = tests.add_parser(
+        "positions",
+        help="Figure 7: object positions on a grid x objects x the config's trials",
+        description="Evaluate the best genome of each replication with the object at every "
+        "point of the [analysis] grid (position_grid, position_x_m, position_y_m) x every "
+        "object x the config's trials; writes positions_rep_KK.csv (one row per condition) "
+        "and positions_rep_KK.png (a heat map per object).",
+    )
+    _add_run_options(positions)
+    positions.add_argument(
+        "--replications",
+        type=_int_at_least(0),
+        nargs="+",
+        metavar="K",
+        help="replications to test (default: all)",
+    )
+    positions.set_defaults(func=_cmd_test_positions)
+    test.set_defaults(func=_cmd_test_missing)
+
+
+def _figs_dir(args: argparse.Namespace) -> Path:
+    return Path(args.out) if args.out else Path(args.run_dir) / "figs"
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import open_run
+
+    run = open_run(args.run_dir, args.overrides)
+    histories = {}
+    for rep in run.replications:
+        history = run.history(rep)
+        if len(history["best"]):
+            histories[rep] = history
+    if not histories:
+        return _fail(f"{args.run_dir!r} has no generation in any rep_XX/history.csv")
+    written = plots.plot_fitness(
+        histories, _figs_dir(args), title=f"Fitness per generation: {Path(args.run_dir).name}"
+    )
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _best_replication(run: Any) -> int:
+    best, which = -np.inf, None
+    for rep in run.replications:
+        if (run.rep_dir(rep) / "best_genomes.npy").is_file():
+            h = run.history(rep)
+            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
+            if which is None or score > best:
+                best, which = score, rep
+    if which is None:
+        from prehension_rs.errors import RunDirError
+
+        raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
+    return which
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import hand_points, load_genome, open_run
+
+    run = open_run(args.run_dir, args.overrides)
+    if args.genome is not None:
+        genome = run._checked(load_genome(args.genome), Path(args.genome))
+        label = Path(args.genome).stem
+    else:
+        rep = args.replication if args.replication is not None else _best_replication(run)
+        genome = run.best_genome(rep)
+        label = f"r{rep:02d}"
+    evaluator = Evaluator(run.config, args.threads)
+    if args.trial >= evaluator.n_trials:
+        return _fail(
+            f"--trial {args.trial} is out of range: "
+            f"the config has trials 0..{evaluator.n_trials - 1}"
+        )
+    doc = _toml.loads(run.config)
+    trials, scene = doc["trials"], doc["scene"]
+    objects = trials["objects"]
+    obj = objects[args.trial % len(objects)]
+    record = evaluator.record(genome, args.trial)
+    fitness = float(evaluator.evaluate_trials(genome[None, :])["fitness"][0, args.trial])
+    hand = hand_points(record)
+    out = _figs_dir(args)
+    stem = out / f"replay_{label}_t{args.trial:02d}"
+    title = (
+        f"{Path(args.run_dir).name} {label}, trial {args.trial} ({obj}), "
+        f"trial fitness {fitness:.4g}"
+    )
+    dt = float(doc["physics"]["control_dt_s"])
+    written = [
+        plots.plot_time_series(
+            record,
+            hand,
+            f"{stem}_series.png",
+            title=title,
+            score_from_s=dt * int(trials["score_from_step"]),
+            table_top_z_m=float(scene["table_top_z_m"]),
+        ),
+        plots.plot_snapshots(
+            record, hand, f"{stem}_snapshots.png", object_kind=obj, scene=scene, title=title
+        ),
+    ]
+    if not args.no_gif:
+        written.append(
+            plots.animate_trial(
+                record,
+                hand,
+                f"{stem}.gif",
+                object_kind=obj,
+                scene=scene,
+                title=title,
+                every=args.every,
+                progress=not args.no_progress,
+            )
+        )
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_test_missing(args: argparse.Namespace) -> int:
+    return _fail(f"test needs a name: positions; see {PROG} test --help")
+
+
+def _cmd_test_positions(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import (
+        open_run,
+        position_grid,
+        position_test,
+        write_positions_csv,
+    )
+
+    run = open_run(args.run_dir, args.overrides)
+    reps = args.replications if args.replications else list(run.replications)
+    if not reps:
+        return _fail(f"{args.run_dir!r} has no replication (no rep_XX directory)")
+    genomes = np.stack([run.best_genome(rep) for rep in reps])
+    rows = position_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
+    xs, ys = position_grid(run.config)
+    out = _figs_dir(args)
+    out.mkdir(parents=True, exist_ok=True)
+    for rep, genome_rows in zip(reps, rows):
+        csv_path = out / f"positions_rep_{rep:02d}.csv"
+        write_positions_csv(csv_path, genome_rows)
+        png = plots.plot_positions(
+            genome_rows,
+            xs,
+            ys,
+            out / f"positions_rep_{rep:02d}.png",
+            title=f"{Path(args.run_dir).name} replication {rep}: {len(xs)} x {len(ys)} "
+            f"positions, {genome_rows[0]['trials']} trials each",
+        )
+        rate = np.mean([r["grasp_rate"] for r in genome_rows])
+        print(f"replication {rep}: grasp rate {rate:.3f} over {len(genome_rows)} conditions")
+        print(f"wrote {csv_path}\nwrote {png}")
     return 0
 
 

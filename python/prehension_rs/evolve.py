@@ -31,7 +31,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any, Optional, Union
+from typing import Any, Callable, Optional, Protocol, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +43,16 @@ from prehension_rs.config import ConfigSource, EvolutionSettings, to_dict
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import GAState, TruncationGA, make_rng
 
-__all__ = ["CHECKPOINT_FORMAT", "HISTORY_COLUMNS", "evolve", "read_history", "resolve_run_config"]
+__all__ = [
+    "BACKENDS",
+    "CHECKPOINT_FORMAT",
+    "HISTORY_COLUMNS",
+    "BackendFactory",
+    "PopulationEvaluator",
+    "evolve",
+    "read_history",
+    "resolve_run_config",
+]
 
 #: Columns of ``history.csv``; ``evaluations`` is cumulative and ``wall_s`` is cumulative
 #: wall time of the replication (including time before a resume).
@@ -108,6 +117,9 @@ def evolve(
     threads: Optional[int] = None,
     resume: bool = False,
     progress: bool = True,
+    backend: Union[str, BackendFactory] = "local",
+    address: Optional[str] = None,
+    actors: Optional[int] = None,
 ) -> dict[str, Any]:
     """Run (or resume) the paper's evolution and write its results to ``out_dir``.
 
@@ -116,14 +128,39 @@ def evolve(
     keys. ``threads`` sets the evaluator's pool (results do not depend on it). Ctrl-C stops
     at the next generation boundary with everything saved; ``resume=True`` continues it.
     Returns the summary that is also written to ``out_dir/summary.json``.
+
+    ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
+    ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
+    ``address``, ``actors`` actors of ``threads`` threads each), or a callable
+    ``(resolved_config_toml, threads) -> evaluator`` with ``n_params``, ``evaluate`` and
+    ``evaluate_trials`` (and optionally ``close``). Results do not depend on the backend.
     """
     resolved = resolve_run_config(
         config, replications=replications, generations=generations, seed=seed
     )
     settings = EvolutionSettings.from_toml(resolved)
     out = Path(out_dir)
-    _prepare_out_dir(out, resolved, resume=resume)
-    evaluator = Evaluator(resolved, threads)
+    factory = _backend_factory(backend, address=address, actors=actors)
+    # The evaluator first: a cluster that does not answer leaves ``out_dir`` untouched.
+    evaluator = factory(resolved, threads)
+    try:
+        _prepare_out_dir(out, resolved, resume=resume)
+        return _evolve(out, resolved, settings, evaluator, resume=resume, progress=progress)
+    finally:
+        close = getattr(evaluator, "close", None)
+        if callable(close):
+            close()
+
+
+def _evolve(
+    out: Path,
+    resolved: str,
+    settings: EvolutionSettings,
+    evaluator: PopulationEvaluator,
+    *,
+    resume: bool,
+    progress: bool,
+) -> dict[str, Any]:
     trials = _toml.loads(resolved).get("trials", {})
     scored_steps = int(trials.get("steps", 400)) - int(trials.get("score_from_step", 200))
     run = _Run(
@@ -145,6 +182,46 @@ def evolve(
     summary = _summary(settings, results, interrupted=not finished)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+class PopulationEvaluator(Protocol):
+    """What the run loop needs of an evaluator (the native ``Evaluator`` is one)."""
+
+    @property
+    def n_params(self) -> int: ...
+
+    def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]: ...
+
+    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]: ...
+
+
+#: Makes the evaluator of a run from its resolved config text and ``threads``.
+BackendFactory = Callable[[str, Optional[int]], PopulationEvaluator]
+
+#: Names accepted by ``backend``.
+BACKENDS: tuple[str, ...] = ("local", "ray")
+
+
+def _backend_factory(
+    backend: Union[str, BackendFactory], *, address: Optional[str], actors: Optional[int]
+) -> BackendFactory:
+    if callable(backend):
+        return backend
+    if backend == "local":
+        for name, value in (("address", address), ("actors", actors)):
+            if value is not None:
+                raise ConfigError(f"{name} is only used with backend 'ray', not 'local'")
+        return Evaluator
+    if backend == "ray":
+        from prehension_rs.ray_backend import RayEvaluator, _import_ray
+
+        _import_ray()  # before anything is written: a missing Ray is a one-line error
+
+        def make(resolved: str, threads: Optional[int]) -> PopulationEvaluator:
+            return RayEvaluator(resolved, threads, address=address, actors=actors)
+
+        return make
+    raise ConfigError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
 
 
 def _config_digest(resolved: str) -> str:
@@ -245,7 +322,7 @@ class _Run:
     out: Path
     settings: EvolutionSettings
     config_sha256: str
-    evaluator: Evaluator
+    evaluator: PopulationEvaluator
     scored_steps: int
     progress: bool
     _grasp_cache: dict[bytes, float] = field(default_factory=dict)

@@ -34,6 +34,8 @@ pub struct Config {
     pub trials: TrialConfig,
     /// The genetic algorithm (run by the Python driver; validated here).
     pub evolution: EvolutionConfig,
+    /// Test conditions of the analysis commands (read by the Python driver; validated here).
+    pub analysis: AnalysisConfig,
 }
 
 /// Time stepping and contact handling.
@@ -375,6 +377,10 @@ pub struct NetworkConfig {
     pub motor_slope: f64,
     /// Weights and biases lie in [-range, range] (paper: 10).
     pub weight_range: f64,
+    /// Ablation: `false` leaves out the `internal -> internal` block even when `blocks`
+    /// lists it, so its weights are not parameters (the genome is 25 genes shorter with the
+    /// default topology) and the internal neurons keep no memory between steps.
+    pub recurrent: bool,
     /// The connection blocks (SPEC.md section 5, decision: 366 weights by default).
     pub blocks: Vec<Block>,
 }
@@ -388,6 +394,7 @@ impl Default for NetworkConfig {
             internal_slope: 0.5,
             motor_slope: 1.0,
             weight_range: 10.0,
+            recurrent: true,
             blocks: vec![
                 b(Vision, ArmMotors),
                 b(ArmProprio, ArmMotors),
@@ -495,6 +502,25 @@ impl Default for EvolutionConfig {
             replications: 10,
             seed: 1,
         }
+    }
+}
+
+/// The generalisation tests of the analysis commands (SPEC.md section 7, Figure 7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisConfig {
+    /// Object positions tested along x (near to far) and y (right to left): a grid of
+    /// `[nx, ny]` points, both ends included (paper: 60 positions).
+    pub position_grid: [usize; 2],
+    /// The x range of the position grid, m.
+    pub position_x_m: [f64; 2],
+    /// The y range of the position grid, m.
+    pub position_y_m: [f64; 2],
+}
+
+impl Default for AnalysisConfig {
+    fn default() -> Self {
+        Self { position_grid: [10, 6], position_x_m: [0.22, 0.38], position_y_m: [-0.10, 0.10] }
     }
 }
 
@@ -726,6 +752,12 @@ impl Config {
         within("evolution.mutation_rate", e.mutation_rate, 0.0, 1.0)?;
         at_least("evolution.generations", e.generations, 1)?;
         at_least("evolution.replications", e.replications, 1)?;
+
+        let an = &self.analysis;
+        at_least("analysis.position_grid[0]", an.position_grid[0], 1)?;
+        at_least("analysis.position_grid[1]", an.position_grid[1], 1)?;
+        range("analysis.position_x_m", an.position_x_m)?;
+        range("analysis.position_y_m", an.position_y_m)?;
         Ok(())
     }
 }
@@ -764,6 +796,9 @@ mod tests {
             ("[muscle]\nviscosity = inf", "muscle.viscosity"),
             ("[arm]\nactuator = \"spring\"", "arm.actuator"),
             ("[evolution]\npopulation = 0", "evolution.population"),
+            ("[network]\nrecurrent = 1", "network.recurrent"),
+            ("[analysis]\nposition_grid = [0, 6]", "analysis.position_grid[0]"),
+            ("[analysis]\nposition_x_m = [0.4, 0.2]", "analysis.position_x_m"),
         ] {
             let m = Config::from_toml(text).unwrap_err().to_string();
             assert!(m.contains(key), "{text}: {m}");

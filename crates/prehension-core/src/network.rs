@@ -60,7 +60,8 @@
 //! 3. Time constants: `touch[0..6]`, then `hand_motors[0]`, `hand_motors[1]`.
 //!
 //! With the default blocks: 366 weights + 7 biases + 8 time constants = 381
-//! ([`Network::param_names`] spells each one, e.g. `w:vision[0]->arm_motors[3]`).
+//! ([`Network::param_names`] spells each one, e.g. `w:vision[0]->arm_motors[3]`). With
+//! `recurrent = false` (an ablation) the `internal -> internal` block is skipped: 356.
 //!
 //! # Genome (SPEC.md section 6)
 //!
@@ -258,6 +259,10 @@ impl Network {
         let mut plans: Vec<Plan> = Vec::with_capacity(cfg.blocks.len());
         let mut n_weights = 0usize;
         for (i, blk) in cfg.blocks.iter().enumerate() {
+            if !cfg.recurrent && blk.from == Group::Internal && blk.to == Group::Internal {
+                // The recurrence ablation: the block is not built (see NetworkConfig).
+                continue;
+            }
             let shown = format!("{} -> {}", group_name(blk.from), group_name(blk.to));
             if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
@@ -599,6 +604,26 @@ mod tests {
         assert_eq!(kinds.iter().filter(|k| **k == ParamKind::Bias).count(), 7);
         assert_eq!(kinds.iter().filter(|k| **k == ParamKind::TimeConstant).count(), 8);
         assert_eq!(net.group_size(Group::Internal), 5);
+    }
+
+    #[test]
+    fn recurrence_off_drops_the_internal_block() {
+        let c = NetworkConfig { recurrent: false, ..NetworkConfig::default() };
+        let net = Network::new(&c).unwrap();
+        assert_eq!(net.n_params(), 381 - 25);
+        assert!(net.param_names().iter().all(|n| !n.contains("internal[0]->internal")));
+        // The memory test of recurrent_state_carries_across_steps: now no memory.
+        use Group::*;
+        let c = NetworkConfig {
+            recurrent: false,
+            ..cfg(1, vec![blk(Internal, Internal), blk(Internal, ArmMotors)])
+        };
+        let mut net = Network::new(&c).unwrap();
+        net.set_params(&params_with(&net, &[("w:internal[0]->arm_motors[0]", 1.0)])).unwrap();
+        for _ in 0..3 {
+            run(&mut net, &[0.0; N_SENSORS]);
+            assert_eq!(net.output(Internal), [0.5]);
+        }
     }
 
     #[test]

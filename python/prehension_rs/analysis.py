@@ -1,0 +1,249 @@
+"""Analysis of a finished (or running) evolution: its run directory, best genomes, replays
+and the generalisation test over object positions (SPEC.md section 7).
+
+Every simulation runs in Rust through :class:`Evaluator`; this module only builds configs
+(one per test condition), stacks the genomes into one population per call, and reduces the
+per-trial results into tables. It never loops over genomes.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from prehension_rs import _toml
+from prehension_rs._native import Evaluator, resolve_config
+from prehension_rs.config import apply_overrides
+from prehension_rs.errors import RunDirError
+
+__all__ = [
+    "POSITION_COLUMNS",
+    "RunData",
+    "hand_points",
+    "load_genome",
+    "open_run",
+    "position_grid",
+    "position_test",
+    "write_positions_csv",
+]
+
+_REP_DIR = re.compile(r"^rep_(\d+)$")
+
+#: Columns of a ``positions_rep_XX.csv``: one row per (position, object) condition.
+POSITION_COLUMNS: tuple[str, ...] = (
+    "ix",
+    "iy",
+    "x_m",
+    "y_m",
+    "object",
+    "trials",
+    "fitness",
+    "mean_trial_fitness",
+    "grasped_trials",
+    "grasp_rate",
+    "mean_grasp_fraction",
+    "mean_final_height_m",
+    "fell_trials",
+)
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A run directory as saved by ``evolve``: its resolved config and its replications."""
+
+    path: Path
+    #: The resolved config (``config.toml`` with any ``--set`` overrides applied).
+    config: str
+    #: Indices of the replications with a ``rep_XX`` directory, ascending.
+    replications: tuple[int, ...]
+    #: Genes per genome under :attr:`config`.
+    n_params: int
+
+    def rep_dir(self, replication: int) -> Path:
+        """The directory of one replication."""
+        return self.path / f"rep_{replication:02d}"
+
+    def history(self, replication: int) -> dict[str, npt.NDArray[np.float64]]:
+        """The replication's ``history.csv`` as columns (empty arrays if it has no rows)."""
+        path = self.rep_dir(replication) / "history.csv"
+        if not path.is_file():
+            raise RunDirError(f"{os.fspath(path)!r} does not exist: no history to plot")
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.DictReader(handle))
+        names = rows[0].keys() if rows else ("generation", "best", "mean", "worst")
+        try:
+            return {k: np.array([float(r[k]) for r in rows]) for k in names}
+        except (TypeError, ValueError):
+            raise RunDirError(f"{os.fspath(path)!r} is not a history.csv") from None
+
+    def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
+        """The best genome of the last generation saved for ``replication``."""
+        if replication not in self.replications:
+            have = ", ".join(str(r) for r in self.replications) or "none"
+            raise RunDirError(
+                f"{os.fspath(self.path)!r} has no replication {replication} (has: {have})"
+            )
+        path = self.rep_dir(replication) / "best_genomes.npy"
+        if not path.is_file():
+            raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
+        return self._checked(load_genome(path), path)
+
+    def _checked(self, genome: npt.NDArray[np.uint16], path: Path) -> npt.NDArray[np.uint16]:
+        if genome.shape != (self.n_params,):
+            raise RunDirError(
+                f"{os.fspath(path)!r} holds genomes of {genome.shape[-1]} genes but the config "
+                f"needs {self.n_params}: it was made by an incompatible config"
+            )
+        return genome
+
+
+def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = ()) -> RunData:
+    """Open a run directory; ``overrides`` (``section.key=value``) apply over its config.
+
+    RunDirError if the directory or its ``config.toml`` is missing; ConfigError for a bad
+    override or a saved config that the current schema rejects.
+    """
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise RunDirError(f"run directory {os.fspath(path)!r} does not exist")
+    saved = path / "config.toml"
+    if not saved.is_file():
+        raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
+    text = saved.read_text("utf-8")
+    overrides = list(overrides)
+    if overrides:
+        text = _toml.dumps(apply_overrides(_toml.loads(text), overrides))
+    config = resolve_config(text)
+    reps = sorted(
+        int(m.group(1))
+        for entry in path.iterdir()
+        if entry.is_dir() and (m := _REP_DIR.match(entry.name))
+    )
+    n_params = Evaluator(config, 1).n_params
+    return RunData(path=path, config=config, replications=tuple(reps), n_params=n_params)
+
+
+def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
+    """One genome from a ``.npy`` file: a (n_params,) array, or the last row of a 2-D one
+    (as in ``best_genomes.npy``). uint16 genes; RunDirError if the file is unusable."""
+    shown = os.fspath(path)
+    try:
+        array = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise RunDirError(f"genome file {shown!r} does not exist") from None
+    except (OSError, ValueError) as exc:
+        raise RunDirError(f"genome file {shown!r} is not a .npy array: {exc}") from None
+    if array.ndim == 2 and array.shape[0] >= 1:
+        array = array[-1]
+    if array.ndim != 1 or array.dtype != np.uint16:
+        raise RunDirError(
+            f"genome file {shown!r} holds a {array.dtype} array of shape {array.shape}; "
+            "expected uint16 genes of shape (n_params,) or (generations, n_params)"
+        )
+    return np.ascontiguousarray(array)
+
+
+def hand_points(record: dict[str, Any]) -> npt.NDArray[np.float64]:
+    """(T, 3) mean position of the hand's links (wrist abduction onwards) per step."""
+    names: list[str] = list(record["link_names"])
+    poses = np.asarray(record["link_poses"])
+    start = names.index("wrist_abduction") if "wrist_abduction" in names else 6
+    return np.asarray(poses[:, start:, :3].mean(axis=1))
+
+
+def position_grid(config: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The x values (near to far) and y values (right to left) of the position test."""
+    section = _toml.loads(config).get("analysis", {})
+    nx, ny = section.get("position_grid", [10, 6])
+    x0, x1 = section.get("position_x_m", [0.22, 0.38])
+    y0, y1 = section.get("position_y_m", [-0.10, 0.10])
+    return np.linspace(x0, x1, int(nx)), np.linspace(y0, y1, int(ny))
+
+
+def _condition_config(config: str, xy: tuple[float, float], obj: str) -> str:
+    doc = _toml.loads(config)
+    doc["scene"]["object_xy_m"] = [float(xy[0]), float(xy[1])]
+    doc["trials"]["objects"] = [obj]
+    return resolve_config(_toml.dumps(doc))
+
+
+def position_test(
+    config: str,
+    genomes: npt.NDArray[np.uint16],
+    *,
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> list[list[dict[str, Any]]]:
+    """Evaluate ``genomes`` (k, n_params) at every grid position x every object of the
+    config, each condition with the config's trials (starting postures).
+
+    Returns, per genome, one row per condition (POSITION_COLUMNS), x-major then object.
+    """
+    xs, ys = position_grid(config)
+    doc = _toml.loads(config)
+    objects: Sequence[str] = doc["trials"].get("objects", ["sphere", "cylinder"])
+    scored = max(int(doc["trials"]["steps"]) - int(doc["trials"]["score_from_step"]), 1)
+    conditions = [
+        (ix, iy, obj) for ix in range(len(xs)) for iy in range(len(ys)) for obj in objects
+    ]
+    rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
+    bar = _progress(len(conditions), "positions", progress)
+    try:
+        for ix, iy, obj in conditions:
+            evaluator = Evaluator(_condition_config(config, (xs[ix], ys[iy]), obj), threads)
+            res = evaluator.evaluate_trials(genomes)
+            grasp = np.asarray(res["grasp_steps"]) > 0
+            for k in range(len(genomes)):
+                rows[k].append(
+                    {
+                        "ix": ix,
+                        "iy": iy,
+                        "x_m": float(xs[ix]),
+                        "y_m": float(ys[iy]),
+                        "object": obj,
+                        "trials": evaluator.n_trials,
+                        "fitness": float(res["total"][k]),
+                        "mean_trial_fitness": float(np.mean(res["fitness"][k])),
+                        "grasped_trials": int(grasp[k].sum()),
+                        "grasp_rate": float(grasp[k].mean()),
+                        "mean_grasp_fraction": float(np.mean(res["grasp_steps"][k]) / scored),
+                        "mean_final_height_m": float(np.mean(res["final_height_m"][k])),
+                        "fell_trials": int(np.sum(res["fell"][k])),
+                    }
+                )
+            bar.update(1)
+    finally:
+        bar.close()
+    return rows
+
+
+def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
+    """Write one genome's position-test rows as CSV (header POSITION_COLUMNS)."""
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=POSITION_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, desc: str, enabled: bool) -> Any:
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="cond", dynamic_ncols=True)

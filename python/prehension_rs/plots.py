@@ -1,0 +1,544 @@
+"""Figures of a run: fitness curves (Figure 5), a trial's time series and its snapshots
+(Figure 6), an animation of the trial, and the position-test heat maps (Figure 7).
+
+Everything is drawn headless with matplotlib's Agg backend from arrays that Rust produced;
+no function here simulates anything.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import matplotlib
+import matplotlib.ticker
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
+
+__all__ = [
+    "ARM_JOINTS",
+    "FINGERS",
+    "animate_trial",
+    "plot_fitness",
+    "plot_positions",
+    "plot_snapshots",
+    "plot_time_series",
+    "skeleton",
+]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: The seven arm DOFs A..G, as named by the model.
+ARM_JOINTS: tuple[str, ...] = (
+    "shoulder_abduction",
+    "shoulder_flexion",
+    "shoulder_rotation",
+    "elbow_flexion",
+    "forearm_twist",
+    "wrist_flexion",
+    "wrist_abduction",
+)
+#: Touch sensor order (paper): the five digits, then palm + wrist.
+TOUCH_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky", "palm+wrist")
+#: Hand proprioceptor order: thumb MP-B, then the PIP of index, middle, ring, pinky.
+FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")
+_HAND_PROPRIO = slice(10, 15)
+_TOUCH = slice(15, 21)
+
+
+def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for ext in formats:
+        path = out / f"{stem}.{ext}"
+        fig.savefig(path)
+        written.append(path)
+    plt.close(fig)
+    return written
+
+
+# --- Figure 5 -------------------------------------------------------------------------------
+
+
+def plot_fitness(
+    histories: dict[int, dict[str, npt.NDArray[np.float64]]],
+    out: PathLike,
+    *,
+    title: str = "Fitness per generation",
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Best (solid) and mean (dashed) fitness per generation of every replication."""
+    fig, ax = plt.subplots(figsize=(8.0, 4.6), dpi=150)
+    cmap = plt.get_cmap("tab10")
+    for i, (rep, h) in enumerate(sorted(histories.items())):
+        colour = cmap(i % 10)
+        gen = h.get("generation", np.arange(len(h.get("best", []))))
+        ax.plot(gen, h["best"], color=colour, linewidth=1.8, label=f"replication {rep}")
+        ax.plot(gen, h["mean"], color=colour, linewidth=1.0, linestyle="--", alpha=0.75)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness F (eq. 3)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    handles, labels = ax.get_legend_handles_labels()
+    handles += [
+        Line2D([], [], color="0.3", linewidth=1.8),
+        Line2D([], [], color="0.3", linewidth=1.0, linestyle="--"),
+    ]
+    labels += ["best of generation", "population mean"]
+    ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return _save(fig, Path(out), "fitness", formats)
+
+
+# --- Figure 6: time series --------------------------------------------------------------------
+
+
+def plot_time_series(
+    record: dict[str, Any],
+    hand_xyz: npt.NDArray[np.float64],
+    out_file: PathLike,
+    *,
+    title: str,
+    score_from_s: Optional[float] = None,
+    table_top_z_m: Optional[float] = None,
+) -> Path:
+    """Joint angles, hand-object distance, hand speed, finger flexion, touch and grasp of
+    one recorded trial, stacked on one time axis."""
+    t = np.asarray(record["time_s"])
+    q = np.degrees(np.asarray(record["joint_angles"]))
+    names = list(record["link_names"])
+    sensors = np.asarray(record["sensors"])
+    speed = np.linalg.norm(np.gradient(hand_xyz, t, axis=0), axis=1)
+    fig, axes = plt.subplots(6, 1, figsize=(9.0, 12.0), dpi=120, sharex=True)
+    cmap = plt.get_cmap("tab10")
+
+    ax = axes[0]
+    for j, name in enumerate(ARM_JOINTS):
+        col = names.index(name) if name in names else j
+        ax.plot(t, q[:, col], color=cmap(j), label=name.replace("_", " "))
+    ax.set_ylabel("arm joint (deg)")
+    ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    ax = axes[1]
+    ax.plot(t, 100.0 * np.asarray(record["distance_m"]), color="tab:blue")
+    ax.set_ylabel("hand-object\ndistance (cm)")
+    ax.set_ylim(bottom=0)
+
+    ax = axes[2]
+    ax.plot(t, speed, color="tab:red")
+    ax.set_ylabel("hand speed (m/s)")
+    ax.set_ylim(bottom=0)
+
+    ax = axes[3]
+    for j, name in enumerate(FINGERS):
+        ax.plot(t, sensors[:, _HAND_PROPRIO][:, j], color=cmap(j), label=name)
+    ax.set_ylabel("finger flexion\n(0 open, 1 closed)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    ax = axes[4]
+    for j, name in enumerate(TOUCH_NAMES):
+        ax.plot(t, sensors[:, _TOUCH][:, j], color=cmap(j), label=name)
+    ax.set_ylabel("touch sensor")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    ax = axes[5]
+    grasp = np.asarray(record["grasp"], dtype=float)
+    ax.fill_between(t, 0, grasp, step="post", color="tab:green", alpha=0.35, label="grasped")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_yticks([0, 1], ["no", "yes"])
+    if table_top_z_m is not None:
+        height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
+        twin = ax.twinx()
+        twin.plot(t, height, color="0.2", linewidth=1.2)
+        twin.set_ylim(min(0.0, float(height.min())), max(5.0, float(height.max()) + 1.0))
+        twin.set_ylabel("object centre above\ntable (cm), black line")
+    ax.set_ylabel("grasp (green)")
+    ax.set_xlabel("time (s)")
+    ax.set_xlim(t[0], t[-1])
+
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if score_from_s is not None:
+            ax.axvspan(score_from_s, t[-1], color="0.92", zorder=-1)
+    axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
+    fig.tight_layout()
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_file)
+    plt.close(fig)
+    return out_file
+
+
+# --- Figure 6: 3-D skeleton -------------------------------------------------------------------
+
+
+def _rotate(q: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Rotate v by the unit quaternion q = (x, y, z, w)."""
+    u, w = q[:3], q[3]
+    return np.asarray(
+        2.0 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2.0 * w * np.cross(u, v)
+    )
+
+
+def skeleton(
+    names: Sequence[str], poses: npt.NDArray[np.float64]
+) -> tuple[list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]], Any]:
+    """Segments (start, end, width) of the arm and hand at one step, and the palm polygon.
+
+    ``poses`` is (n_links, 7), the body frames of ``record["link_poses"]``; each link is drawn
+    from its parent's origin to its own, a fingertip as a short extension of the last one.
+    """
+    idx = {n: i for i, n in enumerate(names)}
+    p = poses[:, :3]
+    segs: list[tuple[Any, Any, float]] = []
+    arm = [idx[n] for n in ARM_JOINTS if n in idx]
+    for a, b in zip(arm, arm[1:]):
+        if np.linalg.norm(p[b] - p[a]) > 1e-6:
+            segs.append((p[a], p[b], 7.0))
+    wrist = p[idx["wrist_abduction"]] if "wrist_abduction" in idx else p[arm[-1]]
+    chains = [
+        [f"{f}_{j}" for j in ("mp_abduction", "mp_flexion", "pip_flexion", "dip_flexion")]
+        for f in ("index", "middle", "ring", "pinky")
+    ]
+    chains.append(
+        ["thumb_mpa_abduction", "thumb_mpa_supination", "thumb_mpb_flexion", "thumb_pip_flexion"]
+    )
+    for chain in chains:
+        pts = [wrist] if chain[0].startswith("thumb") else []
+        for name in chain:
+            if name in idx and (not pts or np.linalg.norm(p[idx[name]] - pts[-1]) > 1e-6):
+                pts.append(p[idx[name]])
+        if len(pts) >= 2:
+            pts.append(pts[-1] + 0.8 * (pts[-1] - pts[-2]))
+        for a, b in zip(pts, pts[1:]):
+            segs.append((a, b, 3.0))
+    palm = None
+    knuckles = [f"{f}_mp_abduction" for f in ("index", "pinky")]
+    if all(k in idx for k in knuckles):
+        ik, pk = p[idx[knuckles[0]]], p[idx[knuckles[1]]]
+        half = 0.5 * (ik - pk)
+        palm = np.array([wrist + half, ik, pk, wrist - half])
+    return segs, palm
+
+
+def _clip(a: Any, b: Any, lo: Any, hi: Any) -> Optional[tuple[Any, Any]]:
+    """The part of segment a-b inside the box [lo, hi] (Liang-Barsky), or None."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for k in range(3):
+        if abs(d[k]) < 1e-15:
+            if not lo[k] <= a[k] <= hi[k]:
+                return None
+            continue
+        ta, tb = sorted(((lo[k] - a[k]) / d[k], (hi[k] - a[k]) / d[k]))
+        t0, t1 = max(t0, ta), min(t1, tb)
+        if t0 > t1:
+            return None
+    return a + t0 * d, a + t1 * d
+
+
+def _object_surface(
+    pose: npt.NDArray[np.float64], kind: str, radius: float, height: float
+) -> tuple[Any, Any, Any]:
+    u = np.linspace(0, 2 * np.pi, 24)
+    if kind == "cylinder":
+        z = np.linspace(-height / 2, height / 2, 6)
+        uu, zz = np.meshgrid(u, z)
+        local = np.stack([radius * np.cos(uu), radius * np.sin(uu), zz], axis=-1)
+    else:
+        v = np.linspace(0, np.pi, 12)
+        uu, vv = np.meshgrid(u, v)
+        local = radius * np.stack(
+            [np.cos(uu) * np.sin(vv), np.sin(uu) * np.sin(vv), np.cos(vv)], axis=-1
+        )
+    flat = local.reshape(-1, 3)
+    world = np.array([_rotate(pose[3:], v) for v in flat]) + pose[:3]
+    world = world.reshape(local.shape)
+    return world[..., 0], world[..., 1], world[..., 2]
+
+
+def _draw_frame(
+    ax: Any,
+    names: Sequence[str],
+    poses: npt.NDArray[np.float64],
+    obj_pose: npt.NDArray[np.float64],
+    obj: dict[str, Any],
+    colour: Any,
+    alpha: float,
+) -> list[Any]:
+    artists: list[Any] = []
+    segs, palm = skeleton(names, poses)
+    lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
+    hi = np.array([ax.get_xlim()[1], ax.get_ylim()[1], ax.get_zlim()[1]])
+    for a, b, width in segs:
+        clipped = _clip(a, b, lo, hi)
+        if clipped is None:
+            continue
+        a, b = clipped
+        (line,) = ax.plot(
+            [a[0], b[0]],
+            [a[1], b[1]],
+            [a[2], b[2]],
+            color=colour,
+            linewidth=width,
+            alpha=alpha,
+            solid_capstyle="round",
+        )
+        artists.append(line)
+    if palm is not None and np.all((palm >= lo) & (palm <= hi)):
+        poly = Poly3DCollection([palm], facecolor=colour, edgecolor=colour, alpha=0.5 * alpha)
+        ax.add_collection3d(poly)
+        artists.append(poly)
+    x, y, z = _object_surface(obj_pose, obj["kind"], obj["radius_m"], obj["height_m"])
+    artists.append(
+        ax.plot_surface(
+            x, y, z, color=obj["colour"], alpha=0.55 * alpha + 0.2, linewidth=0, shade=True
+        )
+    )
+    return artists
+
+
+def _frame_axes(
+    ax: Any, points: npt.NDArray[np.float64], margin: float, scene: dict[str, Any]
+) -> None:
+    """Cube-shaped limits around ``points``, axis labels, and the table top within view."""
+    table_z = float(scene["table_top_z_m"])
+    lo = points.min(axis=0) - margin
+    hi = points.max(axis=0) + margin
+    lo[2] = min(lo[2], table_z - 0.01)
+    centre = 0.5 * (lo + hi)
+    half = 0.5 * float(np.max(hi - lo))
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    zlo = max(centre[2] - half, lo[2])
+    ax.set_zlim(zlo, zlo + 2 * half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x forward (m)", fontsize=8, labelpad=2)
+    ax.set_ylabel("y left (m)", fontsize=8, labelpad=2)
+    ax.set_zlabel("z up (m)", fontsize=8, labelpad=2)
+    ax.tick_params(labelsize=6, pad=0)
+    # The table top (its real extent, cut to the view) as a translucent plane.
+    (cx, cy), (hx, hy) = scene["table_centre_xy_m"], scene["table_half_extents_m"]
+    x0, x1 = max(cx - hx, ax.get_xlim()[0]), min(cx + hx, ax.get_xlim()[1])
+    y0, y1 = max(cy - hy, ax.get_ylim()[0]), min(cy + hy, ax.get_ylim()[1])
+    if x0 < x1 and y0 < y1:
+        table = Poly3DCollection(
+            [[(x0, y0, table_z), (x1, y0, table_z), (x1, y1, table_z), (x0, y1, table_z)]],
+            facecolor="burlywood",
+            edgecolor="saddlebrown",
+            linewidth=0.6,
+            alpha=0.35,
+        )
+        ax.add_collection3d(table)
+
+
+def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
+    if kind == "cylinder":
+        return {
+            "kind": kind,
+            "radius_m": scene["cylinder_radius_m"],
+            "height_m": scene["cylinder_height_m"],
+            "colour": "tab:orange",
+        }
+    return {
+        "kind": kind,
+        "radius_m": scene["sphere_radius_m"],
+        "height_m": 0.0,
+        "colour": "tab:orange",
+    }
+
+
+def plot_snapshots(
+    record: dict[str, Any],
+    hand_xyz: npt.NDArray[np.float64],
+    out_file: PathLike,
+    *,
+    object_kind: str,
+    scene: dict[str, Any],
+    title: str,
+    n: int = 5,
+) -> Path:
+    """Five superimposed snapshots of arm, hand and object, early (light) to late (dark):
+    the whole arm on the left, a close-up of the hand and object on the right."""
+    names = list(record["link_names"])
+    poses = np.asarray(record["link_poses"])
+    obj_poses = np.asarray(record["object_pose"])
+    t = np.asarray(record["time_s"])
+    steps = np.linspace(0, len(t) - 1, n).round().astype(int)
+    obj = _object_style(object_kind, scene)
+    colours = plt.get_cmap("viridis")(np.linspace(0.85, 0.0, n))
+    fig = plt.figure(figsize=(12.0, 6.0), dpi=130)
+    views = [("whole arm", None), ("hand and object", steps)]
+    for k, (label, _) in enumerate(views):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        if k == 0:
+            pts = np.concatenate([poses[steps, :, :3].reshape(-1, 3), obj_poses[steps, :3]])
+            _frame_axes(ax, pts, 0.03, scene)
+        else:
+            pts = np.concatenate([hand_xyz[steps], obj_poses[steps, :3]])
+            _frame_axes(ax, pts, 0.06, scene)
+        for i, s in enumerate(steps):
+            _draw_frame(
+                ax, names, poses[s], obj_poses[s], obj, colours[i], 0.35 + 0.65 * i / (n - 1 or 1)
+            )
+        ax.view_init(elev=22, azim=-60)
+        ax.set_title(label, fontsize=10)
+    handles = [
+        Line2D([], [], color=colours[i], linewidth=4, label=f"t = {t[s]:.2f} s")
+        for i, s in enumerate(steps)
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=n, fontsize=9, frameon=False)
+    fig.suptitle(title, fontsize=11)
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.9, bottom=0.08, wspace=0.05)
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_file)
+    plt.close(fig)
+    return out_file
+
+
+def animate_trial(
+    record: dict[str, Any],
+    hand_xyz: npt.NDArray[np.float64],
+    out_file: PathLike,
+    *,
+    object_kind: str,
+    scene: dict[str, Any],
+    title: str,
+    every: int = 5,
+    progress: bool = False,
+) -> Path:
+    """An animated GIF of the trial, every ``every``-th control step, played in real time."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    names = list(record["link_names"])
+    poses = np.asarray(record["link_poses"])
+    obj_poses = np.asarray(record["object_pose"])
+    t = np.asarray(record["time_s"])
+    obj = _object_style(object_kind, scene)
+    frames = list(range(0, len(t), max(every, 1)))
+    grasp = np.asarray(record["grasp"])
+    fig = plt.figure(figsize=(6.0, 5.6), dpi=90)
+    ax = fig.add_subplot(projection="3d")
+    pts = np.concatenate([hand_xyz, obj_poses[:, :3], poses[:, 4:, :3].reshape(-1, 3)])
+    _frame_axes(ax, pts, 0.03, scene)
+    ax.view_init(elev=22, azim=-60)
+    artists: list[Any] = []
+    text = fig.text(0.02, 0.95, "", fontsize=10, family="monospace")
+    fig.suptitle(title, fontsize=10, x=0.55, y=0.99)
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.93, bottom=0.02)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frames), desc="animation", unit="frame", dynamic_ncols=True)
+
+    def update(s: int) -> list[Any]:
+        for a in artists:
+            a.remove()
+        artists.clear()
+        artists.extend(_draw_frame(ax, names, poses[s], obj_poses[s], obj, "tab:blue", 1.0))
+        text.set_text(f"t = {t[s]:4.2f} s" + ("   GRASP" if grasp[s] else ""))
+        if bar is not None:
+            bar.update(1)
+        return artists
+
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.01
+    anim = FuncAnimation(fig, update, frames=frames, init_func=lambda: [], blit=False)
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(out_file, writer=PillowWriter(fps=max(1, round(1.0 / (dt * max(every, 1))))))
+    if bar is not None:
+        bar.close()
+    plt.close(fig)
+    return out_file
+
+
+# --- Figure 7 -------------------------------------------------------------------------------
+
+
+def plot_positions(
+    rows: list[dict[str, Any]],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    out_file: PathLike,
+    *,
+    title: str,
+    value: str = "grasp_rate",
+    label: str = "fraction of trials with a grasp",
+) -> Path:
+    """One heat map per object: ``value`` over the grid, left/right across and near/far up,
+    seen from above as the robot sees the table (its right on the right)."""
+    objects = list(dict.fromkeys(r["object"] for r in rows))
+    fig, axes = plt.subplots(
+        1,
+        len(objects),
+        figsize=(3.6 * len(objects) + 1.6, 4.4),
+        dpi=130,
+        layout="constrained",
+        squeeze=False,
+    )
+    hi = max(1e-12, max(float(r[value]) for r in rows))
+    vmax = 1.0 if value in ("grasp_rate", "mean_grasp_fraction") else hi
+    dx = (xs[1] - xs[0]) if len(xs) > 1 else 0.01
+    dy = (ys[1] - ys[0]) if len(ys) > 1 else 0.01
+    # Columns: y from left (+y) to right (-y); rows: x from near (bottom) to far (top).
+    extent = (
+        100 * (ys[-1] + dy / 2),
+        100 * (ys[0] - dy / 2),
+        100 * (xs[0] - dx / 2),
+        100 * (xs[-1] + dx / 2),
+    )
+    image = None
+    for ax, obj in zip(axes[0], objects):
+        grid = np.full((len(xs), len(ys)), np.nan)
+        for r in rows:
+            if r["object"] == obj:
+                grid[int(r["ix"]), int(r["iy"])] = float(r[value])
+        image = ax.imshow(
+            grid[:, ::-1],
+            origin="lower",
+            extent=extent,
+            cmap="viridis",
+            vmin=0.0,
+            vmax=vmax,
+            aspect="equal",
+            interpolation="nearest",
+        )
+        for r in rows:
+            if r["object"] == obj:
+                v = float(r[value])
+                ax.text(
+                    100 * r["y_m"],
+                    100 * r["x_m"],
+                    f"{v:.2f}" if vmax <= 1 else f"{v:.0f}",
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="white" if v < 0.6 * vmax else "black",
+                )
+        ax.set_title(obj)
+        ax.set_xlabel("y (cm): robot's left  <->  right")
+    assert image is not None
+    fig.colorbar(image, ax=axes[0].tolist(), label=label, shrink=0.8)
+    fig.supylabel("x (cm): near  <->  far", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_file)
+    plt.close(fig)
+    return out_file
