@@ -55,6 +55,16 @@ def _int_at_least(lowest: int) -> Any:
     return parse
 
 
+def _one_of(*names: str) -> Any:
+    def parse(text: str) -> str:
+        if text not in names:
+            raise argparse.ArgumentTypeError(f"expected {' or '.join(names)}, got {text!r}")
+        return text
+
+    parse.__name__ = "name"
+    return parse
+
+
 def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> None:
     if preset:
         parser.add_argument(
@@ -165,13 +175,37 @@ def build_parser() -> argparse.ArgumentParser:
         "--generations", type=_int_at_least(1), metavar="N", help="evolution.generations"
     )
     evolve.add_argument(
-        "--threads", type=_int_at_least(1), metavar="N", help="worker threads (default: all cores)"
+        "--threads",
+        type=_int_at_least(1),
+        metavar="N",
+        help="worker threads (default: all cores); with --backend ray, the threads of each actor",
     )
     evolve.add_argument(
         "--resume", action="store_true", help="continue the run saved in --out from its checkpoints"
     )
     evolve.add_argument(
         "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
+    )
+    evolve.add_argument(
+        "--backend",
+        type=_one_of("local", "ray"),
+        default="local",
+        metavar="local|ray",
+        help="where genomes are evaluated: this machine's pool (default) or a Ray cluster "
+        "(pip install 'prehension-rs[ray]'); results are identical",
+    )
+    evolve.add_argument(
+        "--address",
+        metavar="auto|HOST:PORT",
+        help="with --backend ray: the cluster's head (default: RAY_ADDRESS or the cluster "
+        "started on this machine, else a new local one)",
+    )
+    evolve.add_argument(
+        "--actors",
+        type=_int_at_least(1),
+        metavar="N",
+        help="with --backend ray: number of actors, each with --threads threads "
+        "(default: one per node with all its CPUs)",
     )
     evolve.set_defaults(func=_cmd_evolve)
     _add_analysis_commands(commands)
@@ -343,6 +377,9 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         threads=args.threads,
         resume=args.resume,
         progress=not args.no_progress,
+        backend=args.backend,
+        address=args.address,
+        actors=args.actors,
     )
     best = summary.get("best") or {}
     if summary.get("complete"):

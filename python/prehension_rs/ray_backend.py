@@ -187,8 +187,7 @@ def _connect(ray: Any, address: Optional[str], timeout_s: float) -> bool:
     """Connect to (or start) Ray within ``timeout_s``; True if this call initialised it."""
     if ray.is_initialized():
         return False
-    if address not in (None, "auto"):
-        _probe(address, min(timeout_s, 5.0))
+    where = "a local Ray instance" if address is None else f"Ray at {address}"
     outcome: dict[str, BaseException] = {}
 
     def init() -> None:
@@ -197,14 +196,19 @@ def _connect(ray: Any, address: Optional[str], timeout_s: float) -> bool:
         except BaseException as exc:  # handed to the caller's thread
             outcome["error"] = exc
 
-    # ray.init retries an address that accepts connections but is no Ray head for minutes;
-    # a daemon thread bounds the wait (and does not keep the process alive).
-    thread = threading.Thread(target=init, name="ray-init", daemon=True)
-    thread.start()
-    thread.join(timeout_s)
-    where = "a local Ray instance" if address is None else f"Ray at {address}"
-    if thread.is_alive():
-        raise RayBackendError(f"{where} did not answer within {timeout_s:g} s; check --address")
+    if address in (None, "auto"):
+        # In this thread: a local instance's processes die with the thread that started
+        # them (PR_SET_PDEATHSIG), and Ray bounds the search for an existing cluster.
+        init()
+    else:
+        _probe(address, min(timeout_s, 5.0))
+        # ray.init retries an address that accepts connections but is no Ray head for
+        # minutes; a daemon thread bounds the wait (and does not keep the process alive).
+        thread = threading.Thread(target=init, name="ray-init", daemon=True)
+        thread.start()
+        thread.join(timeout_s)
+        if thread.is_alive():
+            raise RayBackendError(f"{where} did not answer within {timeout_s:g} s; check --address")
     if "error" in outcome:
         message = " ".join(str(outcome["error"]).split()) or type(outcome["error"]).__name__
         raise RayBackendError(f"cannot connect to {where}: {message}")

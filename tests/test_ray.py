@@ -1,0 +1,305 @@
+"""The Ray backend: identical runs, a lost worker, version refusal, bad addresses, no Ray.
+
+Tests that need Ray start one local instance for the module (``ray.init(num_cpus=2)``)
+and are skipped when Ray is not installed; the others run everywhere.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from conftest import TESTS_DIR, tiny_config
+from prehension_rs import Evaluator
+from prehension_rs._toml import dumps
+from prehension_rs.cli import main
+from prehension_rs.evolve import evolve, resolve_run_config
+from prehension_rs.ray_backend import (
+    INSTALL_HINT,
+    RayBackendError,
+    RayEvaluator,
+    WorkerMismatchError,
+    _probe,
+    check_worker_reports,
+    chunk_bounds,
+)
+
+RUN_FILES = ("history.csv", "best_genomes.npy", "final_population.npy", "final_fitness.npy")
+
+
+@pytest.fixture(scope="module")
+def ray_session() -> Iterator[Any]:
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, logging_level="ERROR", log_to_driver=False)
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("local") / "run"
+    evolve(tiny_config(generations=3, replications=2), out, progress=False, threads=2)
+    return out
+
+
+def wait_for_free_cpus(ray: Any, cpus: float = 2, timeout_s: float = 30) -> None:
+    # Killed actors hand their CPUs back asynchronously.
+    deadline = time.monotonic() + timeout_s
+    while ray.available_resources().get("CPU", 0) != cpus and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert ray.available_resources().get("CPU", 0) == cpus, ray.available_resources()
+
+
+def history_without_wall(path: Path) -> list[str]:
+    rows = path.read_text().splitlines()
+    return [line.rsplit(",", 1)[0] for line in rows]  # wall_s is the last column
+
+
+def assert_same_run(a: Path, b: Path, replications: int = 2) -> None:
+    for rep in range(replications):
+        da, db = a / f"rep_{rep:02d}", b / f"rep_{rep:02d}"
+        assert history_without_wall(da / "history.csv") == history_without_wall(db / "history.csv")
+        for name in RUN_FILES[1:]:
+            left, right = np.load(da / name), np.load(db / name)
+            assert left.dtype == right.dtype and left.shape == right.shape
+            assert left.tobytes() == right.tobytes(), name  # bit-identical, NaN-safe
+
+
+# --- pure parts (no Ray needed) ----------------------------------------------------------
+
+
+def test_chunk_bounds_cover_the_range_in_order_in_proportion() -> None:
+    assert chunk_bounds(80, [1, 1, 1]) == [(0, 27), (27, 54), (54, 80)]
+    assert chunk_bounds(10, [2, 8]) == [(0, 2), (2, 10)]
+    assert chunk_bounds(1, [1, 1]) == [(0, 1), (1, 1)]
+    for n in range(0, 30):
+        for weights in ([1], [3, 1], [1, 2, 3], [4] * 7):
+            bounds = chunk_bounds(n, weights)
+            assert bounds[0][0] == 0 and bounds[-1][1] == n
+            assert all(b[1] == c[0] for b, c in zip(bounds, bounds[1:]))
+    with pytest.raises(ValueError, match="positive"):
+        chunk_bounds(3, [1, 0])
+
+
+def test_worker_reports_of_another_version_or_config_are_refused() -> None:
+    good = {"version": "1.0", "config_sha256": "abc", "host": "node7", "pid": 12}
+    check_worker_reports([good, good], version="1.0", digest="abc")
+    with pytest.raises(WorkerMismatchError, match=r"node7 .*'0\.9'.*'1\.0'"):
+        check_worker_reports([good, {**good, "version": "0.9"}], version="1.0", digest="abc")
+    with pytest.raises(WorkerMismatchError, match="resolves the config differently"):
+        check_worker_reports([{**good, "config_sha256": "def"}], version="1.0", digest="abc")
+
+
+def test_native_fitness_does_not_depend_on_grouping() -> None:
+    # The premise of chunking: a genome's fitness is the same whatever shares its call.
+    config = resolve_run_config(tiny_config())
+    evaluator = Evaluator(config, 2)
+    rng = np.random.default_rng(3)
+    genes = rng.integers(0, 1 << 16, size=(9, evaluator.n_params), dtype=np.uint16)
+    whole = evaluator.evaluate(genes)
+    parts = [Evaluator(config, 1).evaluate(genes[a:b]) for a, b in chunk_bounds(9, [2, 3, 4])]
+    assert np.concatenate(parts).tobytes() == whole.tobytes()
+    assert evaluator.evaluate(genes[::-1])[::-1].tobytes() == whole.tobytes()
+
+
+def test_without_ray_the_backend_says_how_to_install_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    config = tmp_path / "tiny.toml"
+    config.write_text(dumps(tiny_config()))
+    out = tmp_path / "run"
+    assert main(["evolve", "--config", str(config), "--out", str(out), "--backend", "ray"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and INSTALL_HINT in err[0], err
+    assert not out.exists()
+
+
+def test_ray_options_are_refused_with_the_local_backend(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["evolve", "--preset", "quick", "--out", str(tmp_path / "run"), "--address", "auto"]
+    assert main(args) == 2
+    assert "only used with backend 'ray'" in capsys.readouterr().err
+
+
+# --- with a local Ray instance ----------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_ray_run_is_bit_identical_to_the_local_run(
+    ray_session: Any, local_run: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "ray"
+    summary = evolve(
+        tiny_config(generations=3, replications=2), out, progress=False, threads=1, backend="ray"
+    )
+    assert summary["complete"]
+    assert_same_run(local_run, out)
+    assert (out / "config.toml").read_text() == (local_run / "config.toml").read_text()
+    wait_for_free_cpus(ray_session)  # the actors are gone with the run
+
+
+@pytest.mark.slow
+def test_chunking_gives_the_local_fitness_for_any_actor_layout(ray_session: Any) -> None:
+    config = resolve_run_config(tiny_config())
+    local = Evaluator(config, 2)
+    genes = np.random.default_rng(5).integers(0, 1 << 16, size=(7, local.n_params), dtype=np.uint16)
+    expected = local.evaluate(genes)
+    trials = local.evaluate_trials(genes[:1])
+    for threads, actors in ((1, 2), (2, 1), (1, 1)):
+        with RayEvaluator(config, threads, actors=actors) as remote:
+            assert remote.actors == actors and remote.n_params == local.n_params
+            assert remote.evaluate(genes).tobytes() == expected.tobytes()
+            assert remote.evaluate(genes[:1]).tobytes() == expected[:1].tobytes()
+            got = remote.evaluate_trials(genes[:1])
+            assert set(got) == set(trials)
+            for key, value in trials.items():
+                assert np.asarray(got[key]).tobytes() == np.asarray(value).tobytes(), key
+
+
+@pytest.mark.slow
+def test_an_actor_lost_mid_generation_gives_the_identical_run(
+    ray_session: Any, local_run: Path, tmp_path: Path
+) -> None:
+    marker = tmp_path / "crashed"
+
+    def crashing(resolved: str, threads: int | None) -> RayEvaluator:
+        # The first actor to get a chunk kills its own process (os._exit) before
+        # evaluating it; that chunk must be re-run on a replacement actor.
+        return RayEvaluator(resolved, 1, crash_marker=str(marker))
+
+    out = tmp_path / "ray"
+    evolve(tiny_config(generations=3, replications=2), out, progress=False, backend=crashing)
+    assert marker.exists(), "no actor was killed"
+    assert_same_run(local_run, out)
+    # 10 + 8 + 8 evaluations: the re-run chunk is counted once.
+    assert history_without_wall(out / "rep_00" / "history.csv")[-1].split(",")[5] == "26"
+
+
+@pytest.mark.slow
+def test_workers_of_another_version_are_refused(
+    ray_session: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import prehension_rs.ray_backend as backend
+
+    # The driver pretends to be another release; the workers report the real one.
+    monkeypatch.setattr(backend, "__version__", "0.0.0-other")
+    with pytest.raises(WorkerMismatchError, match=r"runs prehension-rs '.*', the driver runs"):
+        RayEvaluator(resolve_run_config(tiny_config()), 1)
+    wait_for_free_cpus(ray_session)  # the refused actors are killed
+
+
+@pytest.mark.slow
+def test_the_cli_starts_its_own_ray_and_gives_the_local_run(
+    local_run: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("ray")
+    (tmp_path / "tiny.toml").write_text(dumps(tiny_config(generations=3, replications=2)))
+    out = tmp_path / "ray"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(TESTS_DIR / "run_cli.py"),
+            "evolve",
+            "--config",
+            str(tmp_path / "tiny.toml"),
+            "--out",
+            str(out),
+            "--backend",
+            "ray",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "RAY_ADDRESS": ""},
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert_same_run(local_run, out)
+
+
+# --- addresses that do not answer (a fresh process each: Ray is per process) -------------
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+    return port
+
+
+@pytest.mark.slow
+def test_an_address_where_nothing_listens_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    (tmp_path / "tiny.toml").write_text(dumps(tiny_config()))
+    out = tmp_path / "run"
+    started = time.monotonic()
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(TESTS_DIR / "run_cli.py"),
+            "evolve",
+            "--config",
+            str(tmp_path / "tiny.toml"),
+            "--out",
+            str(out),
+            "--backend",
+            "ray",
+            "--address",
+            f"127.0.0.1:{_free_port()}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert time.monotonic() - started < 30
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no Ray cluster answers at 127.0.0.1:" in lines[0], proc.stderr
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_an_address_that_accepts_but_never_answers_fails_in_bounded_time() -> None:
+    pytest.importorskip("ray")
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(8)  # the kernel accepts connections; nobody speaks Ray
+        port = silent.getsockname()[1]
+        script = (
+            "from prehension_rs.ray_backend import RayEvaluator, RayBackendError\n"
+            "from prehension_rs import resolve_config\n"
+            "try:\n"
+            f"    RayEvaluator(resolve_config(''), address='127.0.0.1:{port}',"
+            " connect_timeout_s=3)\n"
+            "except RayBackendError as exc:\n"
+            "    print('refused:', exc)\n"
+        )
+        started = time.monotonic()
+        proc = subprocess.run(
+            [sys.executable, "-c", script],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env={**os.environ, "RAY_ADDRESS": ""},
+        )
+    assert time.monotonic() - started < 30
+    assert "refused: Ray at 127.0.0.1:" in proc.stdout, (proc.stdout, proc.stderr)
+    assert "did not answer within 3 s" in proc.stdout
+
+
+def test_a_malformed_address_is_refused() -> None:
+    with pytest.raises(RayBackendError, match="expected auto or HOST:PORT"):
+        _probe("headnode", 1.0)
