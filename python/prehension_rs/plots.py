@@ -24,7 +24,6 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
 __all__ = [
-    "ARM_JOINTS",
     "FINGERS",
     "animate_trial",
     "plot_fitness",
@@ -36,16 +35,6 @@ __all__ = [
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: The seven arm DOFs A..G, as named by the model.
-ARM_JOINTS: tuple[str, ...] = (
-    "shoulder_abduction",
-    "shoulder_flexion",
-    "shoulder_rotation",
-    "elbow_flexion",
-    "forearm_twist",
-    "wrist_flexion",
-    "wrist_abduction",
-)
 #: Touch sensor order (paper): the five digits, then palm + wrist.
 TOUCH_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky", "palm+wrist")
 #: Hand proprioceptor order: thumb MP-B, then the PIP of index, middle, ring, pinky.
@@ -124,9 +113,9 @@ def plot_time_series(
     cmap = plt.get_cmap("tab10")
 
     ax = axes[0]
-    for j, name in enumerate(ARM_JOINTS):
-        col = names.index(name) if name in names else j
-        ax.plot(t, q[:, col], color=cmap(j), label=name.replace("_", " "))
+    # The record's first seven links are the arm DOFs A..G, in joint-angle order.
+    for j, name in enumerate(names[:7]):
+        ax.plot(t, q[:, j], color=cmap(j), label=name.replace("_", " "))
     ax.set_ylabel("arm joint (deg)")
     ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
@@ -204,7 +193,7 @@ def skeleton(
     idx = {n: i for i, n in enumerate(names)}
     p = poses[:, :3]
     segs: list[tuple[Any, Any, float]] = []
-    arm = [idx[n] for n in ARM_JOINTS if n in idx]
+    arm = list(range(min(7, len(names))))  # the arm DOFs A..G come first
     for a, b in zip(arm, arm[1:]):
         if np.linalg.norm(p[b] - p[a]) > 1e-6:
             segs.append((p[a], p[b], 7.0))

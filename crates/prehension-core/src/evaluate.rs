@@ -115,9 +115,7 @@ impl Evaluator {
         // Validate every genome before simulating any.
         let mut probe = self.net.clone();
         for (g, row) in params.chunks(p).enumerate() {
-            probe
-                .set_params(row)
-                .map_err(|e| CoreError::Genome(format!("genome {g}: {}", error_text(&e))))?;
+            probe.set_params(row).map_err(|e| CoreError::Genome(format!("genome {g}: {e}")))?;
         }
         let nt = self.n_trials();
         let out = self.pool.install(|| {
@@ -128,7 +126,7 @@ impl Evaluator {
                     let mut net = self.net.clone();
                     net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
                     let mut world = self.take_world();
-                    let o = run_trial(&mut world, &mut net, t, None);
+                    let o = run_trial(&mut world, &mut net, &self.cfg, t, None);
                     self.give_world(world);
                     o
                 })
@@ -150,7 +148,7 @@ impl Evaluator {
         net.set_params(params)?;
         let mut world = self.take_world();
         let mut trace = Trace::default();
-        trace.outcome = run_trial(&mut world, &mut net, trial, Some(&mut trace));
+        trace.outcome = run_trial(&mut world, &mut net, &self.cfg, trial, Some(&mut trace));
         self.give_world(world);
         Ok(trace)
     }
@@ -162,11 +160,5 @@ impl Evaluator {
 
     fn give_world(&self, w: World) {
         self.worlds.lock().unwrap_or_else(|e| e.into_inner()).push(w);
-    }
-}
-
-fn error_text(e: &CoreError) -> String {
-    match e {
-        CoreError::Config(m) | CoreError::Genome(m) | CoreError::Index(m) => m.clone(),
     }
 }

@@ -105,19 +105,18 @@ pub fn is_grasp(c: &ContactReadings, object_bottom_z: f64, cfg: &Config) -> bool
         && object_bottom_z >= cfg.scene.table_top_z_m + cfg.trials.grasp_min_height_m
 }
 
-/// Runs trial `index` with `net` (parameters already set) in `world`, optionally recording
-/// every step into `trace`.
+/// Runs trial `index` with `net` (parameters already set) in `world`, built from `cfg`,
+/// optionally recording every step into `trace`.
 pub fn run_trial(
     world: &mut World,
     net: &mut Network,
+    cfg: &Config,
     index: usize,
     mut trace: Option<&mut Trace>,
 ) -> TrialOutcome {
-    // A copy: the world is borrowed mutably below (a few small vectors per trial).
-    let cfg = world.config().clone();
-    let norm = fitness_norm(&cfg);
+    let norm = fitness_norm(cfg);
     let tc = &cfg.trials;
-    let (posture, object) = trial_setup(&cfg, index);
+    let (posture, object) = trial_setup(cfg, index);
     world.reset(object, &posture);
     net.reset();
     let hand_dofs = sensors::hand_proprio_dofs(world);
@@ -147,7 +146,7 @@ pub fn run_trial(
         }
         contacts = world.contacts();
         let dist = (world.object_position() - world.hand_barycentre()).length();
-        let grasp = is_grasp(&contacts, world.object_bottom_z(), &cfg);
+        let grasp = is_grasp(&contacts, world.object_bottom_z(), cfg);
         if step >= tc.score_from_step {
             let r = reach_term(dist, tc.reach_coefficient_per_cm);
             out.reach += r;
