@@ -67,6 +67,29 @@ pub struct PhysicsConfig {
     /// A manifold point counts as a real contact when its signed distance is at most this, m
     /// (SPEC.md section 4: never count speculative contacts).
     pub contact_distance_m: f64,
+    /// How the robot's joints are grouped into Rapier multibodies: `split` (default) or `one`.
+    pub articulation: Articulation,
+    /// Rapier's continuous collision detection: bodies that move more than half their
+    /// thinnest extent in a step are swept against the table and torso
+    /// (`max_ccd_substeps` 1, Rapier's default) or not at all (0).
+    pub ccd: bool,
+}
+
+/// How the robot's 27 joints are grouped into Rapier multibodies. Both keep every joint a
+/// reduced-coordinate multibody joint (exact limits, implicit motors); they differ in how the
+/// fingers hang on the palm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Articulation {
+    /// The whole arm and hand as one 27-DOF multibody: one dense 27 x 27 mass matrix
+    /// assembled and factorised every substep, and every constraint on a finger couples
+    /// through all 27 DOFs.
+    One,
+    /// The arm and palm as one 7-DOF multibody; each finger and the thumb a 4-DOF multibody
+    /// whose free root sits on the palm, held there by a fixed impulse joint. Five 10 x 10
+    /// mass matrices and one 7 x 7 instead of one 27 x 27 (the accuracy study in
+    /// docs/accuracy.md compares the two).
+    Split,
 }
 
 impl Default for PhysicsConfig {
@@ -82,6 +105,8 @@ impl Default for PhysicsConfig {
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
+            articulation: Articulation::Split,
+            ccd: true,
         }
     }
 }
@@ -232,9 +257,15 @@ pub struct HandConfig {
     pub max_torque_nm: f64,
     /// Torque cap of the servos holding the abduction DOFs at 0, N·m.
     pub abduction_max_torque_nm: f64,
-    /// `true`: compliant fingers (paper); `false`: stiff fingers (ablation), whose servo
-    /// torque cap is multiplied by 1000.
+    /// `true`: compliant fingers (paper): a velocity servo whose torque is capped, so that a
+    /// blocked finger stalls. `false`: stiff fingers (ablation): a stiff position servo
+    /// (`stiff_stiffness_nm_rad`, no torque cap) holds each joint on the same rate-limited
+    /// path towards its target, so a blocked finger does not yield. (A velocity servo with a
+    /// higher cap is not stiffer in Rapier: its constraint is not warm-started and never
+    /// reaches even the compliant cap against a contact in 16 PGS iterations.)
     pub compliant: bool,
+    /// Stiffness of the stiff fingers' position servo, N·m/rad (damping: 1% of it, N·m·s/rad).
+    pub stiff_stiffness_nm_rad: f64,
     /// Target of the distal joint (DIP; thumb PIP) as a multiple of theta (paper: 2/3).
     pub distal_ratio: f64,
     /// Thumb MP-A abduction target as a multiple of the thumb's theta (decision: -1, the
@@ -260,6 +291,7 @@ impl Default for HandConfig {
             max_torque_nm: 0.05,
             abduction_max_torque_nm: 0.05,
             compliant: true,
+            stiff_stiffness_nm_rad: 20.0,
             distal_ratio: 2.0 / 3.0,
             thumb_abduction_ratio: -1.0,
             thumb_supination_ratio: -2.0 / 3.0,
@@ -294,6 +326,116 @@ pub struct SceneConfig {
     pub object_density_kg_m3: f64,
     /// Friction coefficient of the objects.
     pub object_friction: f64,
+    /// Replaces the sphere and the cylinder in every trial (generalisation tests, e.g.
+    /// `prehension-rs test objects`); absent in the paper's protocol.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test_object: Option<ObjectSpec>,
+}
+
+/// The shape of a test object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShapeKind {
+    /// `size_m = [radius]`.
+    Sphere,
+    /// Upright; `size_m = [radius, height]`.
+    Cylinder,
+    /// `size_m = [x, y, z]`, full lengths.
+    Box,
+    /// Lying on the table along y (left-right); `size_m = [radius, total length]`.
+    Capsule,
+    /// A convex hull of points on the ellipsoid; `size_m = [radius x, radius y, radius z]`.
+    Ellipsoid,
+}
+
+impl ShapeKind {
+    /// The sizes `size_m` holds for this shape.
+    pub fn size_names(self) -> &'static [&'static str] {
+        match self {
+            ShapeKind::Sphere => &["radius"],
+            ShapeKind::Cylinder => &["radius", "height"],
+            ShapeKind::Box => &["x", "y", "z"],
+            ShapeKind::Capsule => &["radius", "length"],
+            ShapeKind::Ellipsoid => &["radius x", "radius y", "radius z"],
+        }
+    }
+}
+
+/// An object of any shape, made of the scene's object material (density and friction).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Label in tables and plots.
+    pub name: String,
+    /// `sphere`, `cylinder`, `box`, `capsule` or `ellipsoid`.
+    pub shape: ShapeKind,
+    /// Sizes in metres; their meaning depends on `shape` (see [`ShapeKind`]).
+    pub size_m: Vec<f64>,
+}
+
+impl ObjectSpec {
+    fn new(name: &str, shape: ShapeKind, size_m: &[f64]) -> Self {
+        Self { name: name.into(), shape, size_m: size_m.to_vec() }
+    }
+
+    /// Volume, m^3 (the ellipsoid's ideal one, not its hull's).
+    pub fn volume(&self) -> f64 {
+        let s = &self.size_m;
+        let pi = std::f64::consts::PI;
+        match self.shape {
+            ShapeKind::Sphere => 4.0 / 3.0 * pi * s[0].powi(3),
+            ShapeKind::Cylinder => pi * s[0] * s[0] * s[1],
+            ShapeKind::Box => s[0] * s[1] * s[2],
+            ShapeKind::Capsule => {
+                pi * s[0] * s[0] * (s[1] - 2.0 * s[0]) + 4.0 / 3.0 * pi * s[0].powi(3)
+            }
+            ShapeKind::Ellipsoid => 4.0 / 3.0 * pi * s[0] * s[1] * s[2],
+        }
+    }
+
+    /// Height of the centre above the table when resting in its start orientation, m.
+    pub fn rest_half_height(&self) -> f64 {
+        let s = &self.size_m;
+        match self.shape {
+            ShapeKind::Sphere | ShapeKind::Capsule => s[0],
+            ShapeKind::Cylinder => s[1] / 2.0,
+            ShapeKind::Box => s[2] / 2.0,
+            ShapeKind::Ellipsoid => s[2],
+        }
+    }
+
+    fn validate(&self, key: &str) -> Result<()> {
+        let names = self.shape.size_names();
+        if self.size_m.len() != names.len() {
+            return Err(CoreError::Config(format!(
+                "{key}.size_m: a {} needs {} sizes [{}] in metres, got {}",
+                serde_name(self.shape),
+                names.len(),
+                names.join(", "),
+                self.size_m.len()
+            )));
+        }
+        for (i, &v) in self.size_m.iter().enumerate() {
+            within(&format!("{key}.size_m[{i}]"), v, 0.003, 0.3)?;
+        }
+        if self.shape == ShapeKind::Capsule && self.size_m[1] < 2.0 * self.size_m[0] {
+            return Err(CoreError::Config(format!(
+                "{key}.size_m: a capsule's length ({}) must be at least twice its radius ({})",
+                self.size_m[1], self.size_m[0]
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn serde_name(k: ShapeKind) -> &'static str {
+    match k {
+        ShapeKind::Sphere => "sphere",
+        ShapeKind::Cylinder => "cylinder",
+        ShapeKind::Box => "box",
+        ShapeKind::Capsule => "capsule",
+        ShapeKind::Ellipsoid => "ellipsoid",
+    }
 }
 
 impl Default for SceneConfig {
@@ -310,6 +452,7 @@ impl Default for SceneConfig {
             cylinder_height_m: 0.06,
             object_density_kg_m3: 500.0,
             object_friction: 1.0,
+            test_object: None,
         }
     }
 }
@@ -516,11 +659,29 @@ pub struct AnalysisConfig {
     pub position_x_m: [f64; 2],
     /// The y range of the position grid, m.
     pub position_y_m: [f64; 2],
+    /// The objects of `prehension-rs test objects` (SPEC.md section 7, decision: 8 shapes and
+    /// sizes the robot never met in evolution, all of the scene's object material).
+    pub test_objects: Vec<ObjectSpec>,
 }
 
 impl Default for AnalysisConfig {
     fn default() -> Self {
-        Self { position_grid: [10, 6], position_x_m: [0.22, 0.38], position_y_m: [-0.10, 0.10] }
+        use ShapeKind::*;
+        Self {
+            position_grid: [10, 6],
+            position_x_m: [0.22, 0.38],
+            position_y_m: [-0.10, 0.10],
+            test_objects: vec![
+                ObjectSpec::new("small sphere", Sphere, &[0.015]),
+                ObjectSpec::new("large sphere", Sphere, &[0.0275]),
+                ObjectSpec::new("thin cylinder", Cylinder, &[0.01, 0.08]),
+                ObjectSpec::new("wide cylinder", Cylinder, &[0.03, 0.04]),
+                ObjectSpec::new("tall cylinder", Cylinder, &[0.02, 0.09]),
+                ObjectSpec::new("box", Box, &[0.03, 0.03, 0.05]),
+                ObjectSpec::new("capsule", Capsule, &[0.015, 0.07]),
+                ObjectSpec::new("ellipsoid", Ellipsoid, &[0.025, 0.018, 0.02]),
+            ],
+        }
     }
 }
 
@@ -657,6 +818,7 @@ impl Config {
         positive("hand.gain_per_s", h.gain_per_s)?;
         positive("hand.max_torque_nm", h.max_torque_nm)?;
         positive("hand.abduction_max_torque_nm", h.abduction_max_torque_nm)?;
+        positive("hand.stiff_stiffness_nm_rad", h.stiff_stiffness_nm_rad)?;
         within("hand.distal_ratio", h.distal_ratio, -2.0, 2.0)?;
         within("hand.thumb_abduction_ratio", h.thumb_abduction_ratio, -2.0, 2.0)?;
         within("hand.thumb_supination_ratio", h.thumb_supination_ratio, -2.0, 2.0)?;
@@ -675,6 +837,9 @@ impl Config {
         within("scene.cylinder_height_m", s.cylinder_height_m, 0.006, 0.5)?;
         positive("scene.object_density_kg_m3", s.object_density_kg_m3)?;
         non_negative("scene.object_friction", s.object_friction)?;
+        if let Some(o) = &s.test_object {
+            o.validate("scene.test_object")?;
+        }
 
         positive("sensors.touch_slope", self.sensors.touch_slope)?;
         positive("sensors.vision_range_m", self.sensors.vision_range_m)?;
@@ -758,6 +923,9 @@ impl Config {
         at_least("analysis.position_grid[1]", an.position_grid[1], 1)?;
         range("analysis.position_x_m", an.position_x_m)?;
         range("analysis.position_y_m", an.position_y_m)?;
+        for (i, o) in an.test_objects.iter().enumerate() {
+            o.validate(&format!("analysis.test_objects[{i}]"))?;
+        }
         Ok(())
     }
 }

@@ -39,7 +39,8 @@ pub fn servo_velocity(cfg: &HandConfig, target: f64, angle: f64) -> f64 {
     (cfg.gain_per_s * (target - angle)).clamp(-cfg.max_velocity_rad_s, cfg.max_velocity_rad_s)
 }
 
-/// Maximum servo torque of a DOF: flexion or abduction cap, times 1000 for stiff fingers.
+/// Maximum servo torque of a DOF: the flexion or abduction cap of compliant fingers; none
+/// (`f64::MAX`) for stiff fingers.
 pub fn servo_max_torque(cfg: &HandConfig, role: DofRole) -> f64 {
     let base = match role {
         DofRole::FingerAbduction(_) => cfg.abduction_max_torque_nm,
@@ -48,7 +49,7 @@ pub fn servo_max_torque(cfg: &HandConfig, role: DofRole) -> f64 {
     if cfg.compliant {
         base
     } else {
-        base * 1000.0
+        f64::MAX
     }
 }
 

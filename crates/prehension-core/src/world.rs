@@ -1,15 +1,17 @@
-//! The Rapier world: the robot as one reduced-coordinate multibody rooted at a fixed shoulder
-//! mount, the fixed table and torso, and one free object; built once per object kind as a
-//! template, copied for every trial, stepped one control period at a time.
+//! The Rapier world: the robot as reduced-coordinate multibodies (the arm rooted at a fixed
+//! shoulder mount; with `physics.articulation = "split"` each finger a multibody of its own
+//! whose free root is held on the palm by a fixed impulse joint), the fixed table and torso,
+//! and one free object; built once per object kind as a template, copied for every trial,
+//! stepped one control period at a time.
 //!
 //! Every 2-DOF joint is two revolute joints with a massless spacer link between them
 //! (RAPIER_NOTES.md: 2-DOF multibody joints are not implemented). Nothing sleeps, the robot
-//! does not collide with itself, joint limits are Rapier's.
+//! does not collide with itself (collision groups), joint limits are Rapier's.
 
 use rapier::prelude::*;
 
 use crate::body::{ArmHand, DofRole, Shape, TouchPart, N_DOFS, V3};
-use crate::config::{ArmActuator, Config, ObjectKind};
+use crate::config::{ArmActuator, Articulation, Config, ObjectKind, ObjectSpec, ShapeKind};
 use crate::hand;
 use crate::muscle::HillMuscle;
 
@@ -45,9 +47,17 @@ struct Sets {
 struct Layout {
     mount: RigidBodyHandle,
     links: Vec<RigidBodyHandle>,
-    multibody: MultibodyIndex,
+    /// The robot's multibodies: the arm (with the palm) first, then one per finger when split.
+    multibodies: Vec<MultibodyIndex>,
+    /// Per DOF: its multibody (index into `multibodies`), link id and generalized index.
+    mb_of: Vec<usize>,
     link_ids: Vec<usize>,
     dof_index: Vec<usize>,
+    /// Per finger multibody (`multibodies[1..]`): its root body's offset from the palm body's
+    /// origin, in the palm's frame.
+    finger_root_offsets: Vec<Vector>,
+    /// The DOF whose link is the palm.
+    palm: usize,
     table: ColliderHandle,
     torso: Option<ColliderHandle>,
     object_body: RigidBodyHandle,
@@ -85,7 +95,12 @@ pub struct World {
     object: ObjectKind,
     hand_links: Vec<usize>,
     hand_targets: [Option<f64>; N_DOFS],
+    /// Stiff fingers only: the rate-limited setpoint each hand joint's position servo holds.
+    hand_setpoints: [f64; N_DOFS],
     time_s: f64,
+    /// The state stopped being finite: nothing is stepped until the next reset (Rapier
+    /// panics on NaN joint coordinates).
+    diverged: bool,
 }
 
 /// A body-data point as a Rapier vector.
@@ -133,7 +148,10 @@ fn collider_for(shape: &Shape, origin: V3, mass: f64, friction: f64) -> Collider
                 .expect("an ellipsoid's points span a volume")
         }
     };
-    b.mass(mass).friction(friction)
+    // Mass properties computed once here: with `.mass(m)` Rapier integrates the shape again
+    // (a triangle mesh for the hulls) whenever a copied template's bodies are first stepped.
+    let props = b.clone().mass(mass).build().mass_properties();
+    b.mass_properties(props).friction(friction)
 }
 
 impl World {
@@ -159,6 +177,7 @@ impl World {
         );
         params.normalized_prediction_distance = cfg.physics.prediction_distance_m;
         params.contact_recycling = false;
+        params.max_ccd_substeps = usize::from(cfg.physics.ccd);
         let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
         let sets = templates[0].1.clone();
         Self {
@@ -173,7 +192,9 @@ impl World {
             object: ObjectKind::Sphere,
             hand_links,
             hand_targets: [None; N_DOFS],
+            hand_setpoints: [0.0; N_DOFS],
             time_s: 0.0,
+            diverged: false,
             body,
         }
     }
@@ -200,29 +221,47 @@ impl World {
         self.pipeline = PhysicsPipeline::new();
         self.object = object;
         self.time_s = 0.0;
+        self.diverged = false;
         let mut q = [0.0; N_DOFS];
         for (j, d) in arm_deg.iter().enumerate() {
             q[j] = d.to_radians();
         }
         self.set_joint_angles(&q);
         self.hand_targets = [None; N_DOFS];
+        self.hand_setpoints = q;
     }
 
     /// Overwrites every joint angle (radians, DOF order) with zero velocity, and moves the
     /// link bodies there. For resets and scripted set-ups, not for use mid-trial.
     pub fn set_joint_angles(&mut self, q: &[f64; N_DOFS]) {
         let lay = &self.layout;
-        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibody).expect("robot");
-        let mut disp = vec![0.0; mb.ndofs()];
-        for (i, &qi) in q.iter().enumerate() {
-            let id = lay.link_ids[i];
-            let cur = mb.link(id).expect("link").joint.coords()[3];
-            disp[lay.dof_index[i]] = qi - cur;
+        // The arm first: the finger multibodies' roots are then put where the palm now is.
+        for (m, &index) in lay.multibodies.iter().enumerate() {
+            let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
+            let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
+            let mut disp = vec![0.0; mb.ndofs()];
+            if m > 0 {
+                // The free root's generalized displacement: translation, then the rotation
+                // as a scaled axis applied on the left (Rapier's free-joint integration).
+                let target = palm_pose * Pose::from_translation(lay.finger_root_offsets[m - 1]);
+                let current = *mb.link(0).expect("root").local_to_world();
+                let dt = target.translation - current.translation;
+                let dr = (target.rotation * current.rotation.inverse()).to_scaled_axis();
+                disp[..6].copy_from_slice(&[dt.x, dt.y, dt.z, dr.x, dr.y, dr.z]);
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                if lay.mb_of[i] != m {
+                    continue;
+                }
+                let id = lay.link_ids[i];
+                let cur = mb.link(id).expect("link").joint.coords()[3];
+                disp[lay.dof_index[i]] = qi - cur;
+            }
+            mb.apply_displacements(&disp);
+            mb.generalized_velocity_mut().fill(0.0);
+            mb.forward_kinematics(&self.sets.bodies, false);
+            mb.update_rigid_bodies(&mut self.sets.bodies, true);
         }
-        mb.apply_displacements(&disp);
-        mb.generalized_velocity_mut().fill(0.0);
-        mb.forward_kinematics(&self.sets.bodies, false);
-        mb.update_rigid_bodies(&mut self.sets.bodies, true);
         for &h in &lay.links {
             let rb = &mut self.sets.bodies[h];
             rb.set_linvel(Vector::ZERO, true);
@@ -242,23 +281,39 @@ impl World {
 
     /// Joint angles (radians, DOF order) into `out`.
     pub fn joint_angles(&self, out: &mut [f64; N_DOFS]) {
-        let mb = self.multibody();
         for i in 0..N_DOFS {
+            let mb = self.multibody_of(i);
             out[i] = mb.link(self.layout.link_ids[i]).expect("link").joint.coords()[3];
         }
     }
 
     /// Joint speeds (rad/s, DOF order) into `out`.
     pub fn joint_velocities(&self, out: &mut [f64; N_DOFS]) {
-        let mb = self.multibody();
-        let gv = mb.generalized_velocity();
         for i in 0..N_DOFS {
-            out[i] = gv[self.layout.dof_index[i]];
+            out[i] = self.multibody_of(i).generalized_velocity()[self.layout.dof_index[i]];
         }
     }
 
-    fn multibody(&self) -> &Multibody {
-        self.sets.multibody_joints.get_multibody(self.layout.multibody).expect("robot")
+    /// The multibody holding DOF `i`.
+    fn multibody_of(&self, i: usize) -> &Multibody {
+        let index = self.layout.multibodies[self.layout.mb_of[i]];
+        self.sets.multibody_joints.get_multibody(index).expect("robot")
+    }
+
+    /// Largest distance between a finger multibody's root and its place on the palm, m: how
+    /// far the fixed impulse joints holding the fingers on the palm give (0 when the robot is
+    /// one multibody).
+    pub fn finger_mount_error_m(&self) -> f64 {
+        let lay = &self.layout;
+        let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
+        let mut worst: f64 = 0.0;
+        for (m, &index) in lay.multibodies.iter().enumerate().skip(1) {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
+            let root = mb.link(0).expect("root").local_to_world().translation;
+            let target = palm_pose * lay.finger_root_offsets[m - 1];
+            worst = worst.max((root - target).length());
+        }
+        worst
     }
 
     /// Mass-weighted centre of the hand's links (palm, thumb, fingers), world frame, m.
@@ -304,14 +359,25 @@ impl World {
         self.layout.links.iter().map(|&h| *self.sets.bodies[h].position())
     }
 
-    /// Whether every body's position and velocity is finite.
+    /// Whether every body's position and velocity and every joint coordinate and speed is
+    /// finite (and has been since the last reset).
     pub fn is_finite(&self) -> bool {
-        self.sets.bodies.iter().all(|(_, rb)| {
-            let p = rb.translation();
-            let lv = rb.linvel();
-            let av = rb.angvel();
-            p.is_finite() && lv.is_finite() && av.is_finite()
-        })
+        !self.diverged && self.state_is_finite()
+    }
+
+    fn state_is_finite(&self) -> bool {
+        let joints = self.layout.multibodies.iter().all(|&index| {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("robot");
+            mb.generalized_velocity().iter().all(|v| v.is_finite())
+                && mb.links().all(|l| l.joint.coords().iter().all(|c| c.is_finite()))
+        });
+        joints
+            && self.sets.bodies.iter().all(|(_, rb)| {
+                let p = rb.translation();
+                let lv = rb.linvel();
+                let av = rb.angvel();
+                p.is_finite() && lv.is_finite() && av.is_finite()
+            })
     }
 
     /// Counts real contacts of the robot with the world outside it (table, torso, object) and
@@ -364,6 +430,10 @@ impl World {
         let mut q = [0.0; N_DOFS];
         hand::joint_targets(&self.body, &self.cfg.hand, theta[0], theta[1], &mut self.hand_targets);
         for _ in 0..self.cfg.physics.steps_per_control {
+            if self.diverged || !self.state_is_finite() {
+                self.diverged = true;
+                return;
+            }
             self.joint_angles(&mut q);
             self.apply_actuators(arm, &q);
             self.pipeline.step(
@@ -484,7 +554,7 @@ impl World {
             self.sets.bodies[parent].add_torque(-axis * tau, false);
         }
         let cfg = &self.cfg;
-        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibody).expect("robot");
+        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibodies[0]).expect("robot");
         for (j, s) in springs.iter().enumerate() {
             let link = mb.link_mut(lay.link_ids[j]).expect("link");
             match *s {
@@ -497,11 +567,58 @@ impl World {
         }
         for i in 7..N_DOFS {
             let Some(target) = self.hand_targets[i] else { continue };
-            let vel = hand::servo_velocity(&cfg.hand, target, q[i]);
+            let index = lay.multibodies[lay.mb_of[i]];
+            let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
             let link = mb.link_mut(lay.link_ids[i]).expect("link");
-            link.joint.data.set_motor_velocity(JointAxis::AngX, vel, 0.0);
+            if cfg.hand.compliant {
+                let vel = hand::servo_velocity(&cfg.hand, target, q[i]);
+                link.joint.data.set_motor_velocity(JointAxis::AngX, vel, 0.0);
+            } else {
+                // The setpoint moves as the compliant servo would move a free finger; the
+                // joint is held on it whatever the load.
+                let sp = &mut self.hand_setpoints[i];
+                *sp += hand::servo_velocity(&cfg.hand, target, *sp) * self.params.dt;
+                let k = cfg.hand.stiff_stiffness_nm_rad;
+                link.joint.data.set_motor_position(JointAxis::AngX, *sp, k, 0.01 * k);
+            }
         }
     }
+}
+
+/// The paper's sphere or cylinder as an object spec.
+fn paper_object(cfg: &Config, kind: ObjectKind) -> ObjectSpec {
+    let s = &cfg.scene;
+    let (name, shape, size_m) = match kind {
+        ObjectKind::Sphere => ("sphere", ShapeKind::Sphere, vec![s.sphere_radius_m]),
+        ObjectKind::Cylinder => {
+            ("cylinder", ShapeKind::Cylinder, vec![s.cylinder_radius_m, s.cylinder_height_m])
+        }
+    };
+    ObjectSpec { name: name.into(), shape, size_m }
+}
+
+/// An object's collider (no mass yet), the height of its centre above the table, its start
+/// orientation and its volume.
+fn object_collider(spec: &ObjectSpec) -> (ColliderBuilder, f64, Rotation, f64) {
+    let z = &spec.size_m;
+    let upright = Rotation::IDENTITY;
+    // Rapier's cylinders and capsules lie along y.
+    let y_to_z = Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    let shape = match spec.shape {
+        ShapeKind::Sphere => ColliderBuilder::ball(z[0]),
+        ShapeKind::Cylinder => {
+            let border = 0.002f64.min(z[0] * 0.25);
+            ColliderBuilder::round_cylinder(z[1] / 2.0 - border, z[0] - border, border)
+        }
+        ShapeKind::Box => ColliderBuilder::cuboid(z[0] / 2.0, z[1] / 2.0, z[2] / 2.0),
+        ShapeKind::Capsule => ColliderBuilder::capsule_y(z[1] / 2.0 - z[0], z[0]),
+        ShapeKind::Ellipsoid => {
+            ColliderBuilder::convex_hull(&ellipsoid_points([z[0], z[1], z[2]], Vector::ZERO))
+                .expect("an ellipsoid's points span a volume")
+        }
+    };
+    let rot = if spec.shape == ShapeKind::Cylinder { y_to_z } else { upright };
+    (shape, spec.rest_half_height(), rot, spec.volume())
 }
 
 fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
@@ -511,6 +628,10 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
     let friction = cfg.physics.robot_friction;
 
     let mount = bodies.insert(RigidBodyBuilder::fixed().can_sleep(false));
+    // The robot never collides with itself: with the fingers in multibodies of their own,
+    // Multibody::set_self_contacts_enabled no longer covers finger-palm and thumb-finger pairs.
+    let robot_groups =
+        InteractionGroups::new(Group::GROUP_1, !Group::GROUP_1, InteractionTestMode::And);
     let mut links = Vec::with_capacity(N_DOFS);
     let mut touch_of_collider = Vec::new();
     let set_touch = |h: ColliderHandle, t: u8, tc: &mut Vec<u8>| {
@@ -527,7 +648,7 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         for s in &link.shapes {
             let mass = link.mass_kg * s.volume() / volume;
             let h = colliders.insert_with_parent(
-                collider_for(s, link.anchor, mass, friction),
+                collider_for(s, link.anchor, mass, friction).collision_groups(robot_groups),
                 rb,
                 &mut bodies,
             );
@@ -547,9 +668,33 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         }
     }
 
+    let palm = body.dof(DofRole::Arm(6));
+    let split = cfg.physics.articulation == Articulation::Split;
+    let mut impulse_joints = ImpulseJointSet::new();
+    let mut finger_roots = Vec::new();
+    let mut finger_root_offsets = Vec::new();
     for (i, link) in body.links.iter().enumerate() {
-        let parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
-        let parent = link.parent.map(|p| links[p]).unwrap_or(mount);
+        let mut parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
+        let mut parent = link.parent.map(|p| links[p]).unwrap_or(mount);
+        if split && link.parent == Some(palm) {
+            // A finger's own multibody: a massless, collider-less root at the finger's first
+            // joint, free in Rapier's eyes (its 6 DOFs carry the finger's whole inertia) and
+            // held on the palm by a fixed impulse joint.
+            let root = bodies.insert(
+                RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false),
+            );
+            let offset = vec3(link.anchor) - vec3(parent_anchor);
+            impulse_joints.insert(
+                parent,
+                root,
+                FixedJointBuilder::new().local_anchor1(offset).local_anchor2(Vector::ZERO),
+                true,
+            );
+            finger_roots.push(root);
+            finger_root_offsets.push(offset);
+            parent = root;
+            parent_anchor = link.anchor;
+        }
         let axis = vec3(link.axis).normalize();
         let mut joint = RevoluteJointBuilder::new(axis)
             .local_anchor1(vec3(link.anchor) - vec3(parent_anchor))
@@ -560,26 +705,53 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
             // PD targets are in N·m/rad and N·m·s/rad, independent of the link's inertia.
             joint.set_motor_model(MotorModel::ForceBased);
         } else {
+            if !cfg.hand.compliant {
+                joint.set_motor_model(MotorModel::ForceBased);
+            }
             joint.set_motor_velocity(0.0, 0.0);
             joint.set_motor_max_force(hand::servo_max_torque(&cfg.hand, link.role));
         }
         mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
     }
 
-    let link0 = mbs.rigid_body_link(links[0]).expect("robot link");
-    let multibody = link0.multibody;
+    let multibodies: Vec<MultibodyIndex> = std::iter::once(links[0])
+        .chain(finger_roots.iter().copied())
+        .map(|h| mbs.rigid_body_link(h).expect("robot link").multibody)
+        .collect();
+    let mb_of: Vec<usize> = links
+        .iter()
+        .map(|&h| {
+            let m = mbs.rigid_body_link(h).expect("robot link").multibody;
+            multibodies.iter().position(|&x| x == m).expect("a robot multibody")
+        })
+        .collect();
     let link_ids: Vec<usize> =
         links.iter().map(|&h| mbs.rigid_body_link(h).expect("robot link").id).collect();
-    let dof_index: Vec<usize> = {
-        let mb = mbs.get_multibody_mut(multibody).expect("robot");
+    for &index in &multibodies {
+        let mb = mbs.get_multibody_mut(index).expect("robot");
         mb.set_self_contacts_enabled(false);
+        // Resolves the root (fixed mount, or a finger's free root) and so the DOF indices.
         mb.forward_kinematics(&bodies, true);
-        link_ids.iter().map(|&id| mb.link(id).expect("link").assembly_id()).collect()
-    };
-    {
-        let mb = mbs.get_multibody_mut(multibody).expect("robot");
+    }
+    let dof_index: Vec<usize> = (0..N_DOFS)
+        .map(|i| {
+            let mb = mbs.get_multibody(multibodies[mb_of[i]]).expect("robot");
+            mb.link(link_ids[i]).expect("link").assembly_id()
+        })
+        .collect();
+    for (m, &index) in multibodies.iter().enumerate() {
+        let mb = mbs.get_multibody_mut(index).expect("robot");
         let damping = mb.damping_mut();
+        // A finger root's free DOFs must be undamped: damping there is a drag on the finger
+        // through space, not a joint property. Rapier gives them its default 0.1 N·m·s/rad per
+        // angular DOF, which lagged the wrist by 1 degree RMS in a scripted reach.
+        if m > 0 {
+            damping.as_mut_slice()[..6].fill(0.0);
+        }
         for (i, link) in body.links.iter().enumerate() {
+            if mb_of[i] != m {
+                continue;
+            }
             damping[dof_index[i]] = match link.role {
                 DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
                 _ => 1e-4,
@@ -613,29 +785,9 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         None
     };
 
-    let (shape, half_h, rot) = match object {
-        ObjectKind::Sphere => {
-            (ColliderBuilder::ball(s.sphere_radius_m), s.sphere_radius_m, Rotation::IDENTITY)
-        }
-        ObjectKind::Cylinder => {
-            let border = 0.002f64.min(s.cylinder_radius_m * 0.25);
-            (
-                ColliderBuilder::round_cylinder(
-                    s.cylinder_height_m / 2.0 - border,
-                    s.cylinder_radius_m - border,
-                    border,
-                ),
-                s.cylinder_height_m / 2.0,
-                // Rapier's cylinders stand along y; turn it to stand on the table (z).
-                Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2),
-            )
-        }
-    };
-    let volume = match object {
-        ObjectKind::Sphere => 4.0 / 3.0 * std::f64::consts::PI * s.sphere_radius_m.powi(3),
-        ObjectKind::Cylinder => {
-            std::f64::consts::PI * s.cylinder_radius_m.powi(2) * s.cylinder_height_m
-        }
+    let (shape, half_h, rot, volume) = match &s.test_object {
+        Some(spec) => object_collider(spec),
+        None => object_collider(&paper_object(cfg, object)),
     };
     let object_body = bodies.insert(
         RigidBodyBuilder::dynamic()
@@ -657,7 +809,7 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
         narrow_phase: NarrowPhase::new(),
         bodies,
         colliders,
-        impulse_joints: ImpulseJointSet::new(),
+        impulse_joints,
         multibody_joints: mbs,
         soft_bodies: SoftBodySet::new(),
         ccd: CCDSolver::new(),
@@ -665,9 +817,12 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
     let layout = Layout {
         mount,
         links,
-        multibody,
+        multibodies,
+        mb_of,
         link_ids,
         dof_index,
+        finger_root_offsets,
+        palm,
         table,
         torso,
         object_body,

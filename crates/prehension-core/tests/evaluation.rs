@@ -35,7 +35,7 @@ fn the_normaliser_is_the_papers() {
 fn random_genomes_score_far_below_a_grasp() {
     let mut cfg = Config::default();
     cfg.trials.count = 6;
-    let ev = Evaluator::new(cfg, Some(2)).unwrap();
+    let ev = Evaluator::new(cfg, Some(1)).unwrap();
     let genes = random_genes(3, ev.n_params(), 11);
     let out = ev.evaluate_genes(&genes, 3).unwrap();
     for f in total_fitness(&out, ev.n_trials()) {

@@ -155,50 +155,34 @@ fn free_fingers_close_at_the_servo_speed() {
     assert!((q[pip] + 0.30).abs() < 0.02, "1 s of closing gave {} rad", q[pip]);
 }
 
-/// Brings the open hand beside a heavy cylinder (3.8 kg: the table's friction resists
-/// ~18 N) and closes only the fingers on it, thumb open. Returns the middle finger's MP
-/// angle and speed at the end, and how far the cylinder was pushed.
-fn close_on_heavy_cylinder(compliant: bool) -> (f64, f64, f64) {
+/// Holds the arm forward with the palm turned down and the hand commanded open, so that
+/// gravity flexes the fingers, with a finger torque cap below gravity's torque. Returns the
+/// middle finger's MP and PIP angles after 2 s, degrees.
+fn open_fingers_under_gravity(compliant: bool, e_deg: f64) -> (f64, f64) {
+    // Gravity's torque on the middle finger's MP: ~5 g at ~4 cm, about 2 mN·m.
     let mut cfg = stiff_pd();
     cfg.hand.compliant = compliant;
-    cfg.scene.object_density_kg_m3 = 50_000.0;
-    let p = cfg.trials.postures_deg[4];
+    cfg.hand.max_torque_nm = 2e-4;
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Cylinder, &p);
-    let s = ScriptedGrasp::plan(
-        &mut w,
-        p.map(f64::to_radians),
-        &Approach::for_object(ObjectKind::Cylinder),
-    );
-    w.reset(ObjectKind::Cylinder, &p);
-    let t_hold = s.keys[3].0;
-    let p0 = w.object_position();
-    let closed = -std::f64::consts::FRAC_PI_2;
-    for i in 0..600 {
-        let t = i as f64 * 0.01;
-        let (cmd, _) = s.command(t.min(t_hold));
-        let theta = if t >= s.close_at_s { [closed, 0.0] } else { [0.0, 0.0] };
-        w.step_control(&cmd, theta);
+    w.reset(ObjectKind::Sphere, &[0.0, 90.0, 0.0, 0.0, e_deg, 0.0, 0.0]);
+    let arm =
+        ArmCommand::Targets([0.0, 90f64.to_radians(), 0.0, 0.0, e_deg.to_radians(), 0.0, 0.0]);
+    for _ in 0..200 {
+        w.step_control(&arm, [0.0, 0.0]);
     }
-    let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+    let mut q = [0.0; N_DOFS];
     w.joint_angles(&mut q);
-    w.joint_velocities(&mut qd);
-    let mp = w.body.dof(DofRole::FingerMp(1));
-    (q[mp], qd[mp], (w.object_position() - p0).length())
+    let d = |r| q[w.body.dof(r)].to_degrees();
+    (d(DofRole::FingerMp(1)), d(DofRole::FingerPip(1)))
 }
 
 #[test]
-fn a_finger_closing_on_an_obstacle_stops_while_its_servo_still_commands_full_speed() {
-    let (q, qd, moved) = close_on_heavy_cylinder(true);
-    // Stopped short of its -90 degree target...
-    assert!(q.to_degrees() > -80.0, "MP at {} deg", q.to_degrees());
-    assert!(qd.abs() < 0.05, "MP still moving at {qd} rad/s");
-    // ...while its servo still asks for the full 0.30 rad/s: the force limit holds it.
-    let cfg = Config::default();
-    let v = prehension_core::hand::servo_velocity(&cfg.hand, -std::f64::consts::FRAC_PI_2, q);
-    assert_eq!(v, -cfg.hand.max_velocity_rad_s);
-    // The limited force does not shove the 3.8 kg cylinder.
-    assert!(moved < 0.005, "cylinder pushed {moved} m");
+fn a_stiff_finger_does_not_yield_where_a_compliant_one_does() {
+    // Palm down (E = 90): gravity's torque on the finger exceeds the 0.2 mN·m cap.
+    let (mp_soft, _) = open_fingers_under_gravity(true, 90.0);
+    let (mp_stiff, pip_stiff) = open_fingers_under_gravity(false, 90.0);
+    assert!(mp_soft < -20.0, "the compliant finger held at {mp_soft} deg");
+    assert!(mp_stiff.abs() < 1.0 && pip_stiff.abs() < 1.0, "stiff at {mp_stiff}, {pip_stiff}");
 }
 
 fn scripted_grasp(kind: ObjectKind, posture: usize) -> (u32, Vec<[f64; N_DOFS]>) {

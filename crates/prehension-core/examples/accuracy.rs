@@ -1,0 +1,244 @@
+//! Accuracy study of the physics settings (issue 7): the scripted reach-and-grasp of both
+//! objects from several start postures, run with candidate settings and with a fine-step
+//! reference, compared on joint-limit overshoot, penetration, the hand's trajectory and the
+//! grasp, with the wall time per control step.
+//!
+//! `cargo run --release -p prehension-core --example accuracy [--quick]` prints a Markdown
+//! table (docs/accuracy.md holds the one measured for the current defaults).
+use std::time::Instant;
+
+use prehension_core::config::{Articulation, Config, ObjectKind};
+use prehension_core::evaluate::Evaluator;
+use prehension_core::script::{Approach, ScriptedGrasp};
+use prehension_core::world::World;
+use rand::{Rng, SeedableRng};
+
+/// One physics setting: label, articulation, Rapier steps per 10 ms, substeps, PGS iterations,
+/// continuous collision detection.
+type Setting = (&'static str, Articulation, usize, usize, usize, bool);
+
+/// What one scripted trial did, control step by control step.
+struct Run {
+    hand: Vec<[f64; 3]>,
+    q: Vec<[f64; 27]>,
+    close_step: usize,
+    overshoot_deg: f64,
+    penetration_mm: f64,
+    mount_error_mm: f64,
+    grasp_steps: u32,
+    secs_per_step: f64,
+}
+
+fn config(s: &Setting) -> Config {
+    let mut cfg = Config::default();
+    cfg.physics.articulation = s.1;
+    cfg.physics.steps_per_control = s.2;
+    cfg.physics.substeps = s.3;
+    cfg.physics.pgs_iterations = s.4;
+    cfg.physics.ccd = s.5;
+    // The scripted grasp drives the arm with stiff PD servos (as tests/robot.rs does).
+    cfg.arm.pd_stiffness_nm_rad = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
+    cfg.arm.pd_damping_nms = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
+    cfg
+}
+
+fn run(s: &Setting, kind: ObjectKind, posture: usize) -> Run {
+    let cfg = config(s);
+    let mut w = World::new(&cfg);
+    let p = cfg.trials.postures_deg[posture];
+    w.reset(kind, &p);
+    let plan = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(kind));
+    w.reset(kind, &p);
+    let n = (plan.duration_s() / cfg.physics.control_dt_s) as usize;
+    let ranges: Vec<[f64; 2]> = w.body.links.iter().map(|l| l.range).collect();
+    let mut r = Run {
+        hand: Vec::with_capacity(n),
+        q: Vec::with_capacity(n),
+        close_step: (plan.close_at_s / cfg.physics.control_dt_s) as usize,
+        overshoot_deg: 0.0,
+        penetration_mm: 0.0,
+        mount_error_mm: 0.0,
+        grasp_steps: 0,
+        secs_per_step: 0.0,
+    };
+    let mut q = [0.0; 27];
+    let start = Instant::now();
+    for i in 0..n {
+        let (cmd, theta) = plan.command(i as f64 * cfg.physics.control_dt_s);
+        w.step_control(&cmd, theta);
+        let c = w.contacts();
+        w.joint_angles(&mut q);
+        for (qi, rg) in q.iter().zip(&ranges) {
+            let over = (rg[0] - qi).max(qi - rg[1]).max(0.0);
+            r.overshoot_deg = r.overshoot_deg.max(over.to_degrees());
+        }
+        r.penetration_mm = r.penetration_mm.max(c.max_penetration_m * 1e3);
+        r.mount_error_mm = r.mount_error_mm.max(w.finger_mount_error_m() * 1e3);
+        let elevated = !c.object_table && w.object_bottom_z() >= cfg.scene.table_top_z_m + 0.01;
+        if elevated && c.object_hand {
+            r.grasp_steps += 1;
+        }
+        let h = w.hand_barycentre();
+        r.hand.push([h.x, h.y, h.z]);
+        r.q.push(q);
+    }
+    r.secs_per_step = start.elapsed().as_secs_f64() / n as f64;
+    r
+}
+
+/// RMS and max distance (mm) between two hand paths over steps `range`.
+fn path_error(a: &Run, b: &Run, range: std::ops::Range<usize>) -> (f64, f64) {
+    let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+    for i in range {
+        let (Some(p), Some(q)) = (a.hand.get(i), b.hand.get(i)) else { break };
+        let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+        sum += d * d;
+        max = max.max(d);
+        n += 1;
+    }
+    ((sum / n.max(1) as f64).sqrt() * 1e3, max * 1e3)
+}
+
+/// RMS joint-angle difference (deg) of the arm (A..G) and of the hand over steps `range`.
+fn joint_error(a: &Run, b: &Run, range: std::ops::Range<usize>) -> (f64, f64) {
+    let (mut arm, mut hand, mut n) = (0.0, 0.0, 0usize);
+    for i in range {
+        let (Some(p), Some(q)) = (a.q.get(i), b.q.get(i)) else { break };
+        for j in 0..27 {
+            let d = (p[j] - q[j]).to_degrees().powi(2);
+            if j < 7 {
+                arm += d / 7.0;
+            } else {
+                hand += d / 20.0;
+            }
+        }
+        n += 1;
+    }
+    let n = n.max(1) as f64;
+    ((arm / n).sqrt(), (hand / n).sqrt())
+}
+
+/// Network-driven trials of random genomes (the evaluation's own workload, fast and jerky):
+/// per setting, the wall time per control step and how far each trial's outcome is from the
+/// reference's.
+fn network_section(all: &[Setting], quick: bool) {
+    let n_genomes = if quick { 1 } else { 3 };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let probe = Evaluator::new(config(&all[0]), Some(1)).expect("valid config");
+    let genes: Vec<u16> = (0..n_genomes * probe.n_params()).map(|_| rng.random()).collect();
+    let outcomes = |s: &Setting| {
+        let mut cfg = config(s);
+        cfg.arm.pd_stiffness_nm_rad = Config::default().arm.pd_stiffness_nm_rad;
+        cfg.arm.pd_damping_nms = Config::default().arm.pd_damping_nms;
+        let ev = Evaluator::new(cfg.clone(), Some(1)).expect("valid config");
+        let t = Instant::now();
+        let out = ev.evaluate_genes(&genes, n_genomes).expect("valid genomes");
+        let steps = (out.len() * cfg.trials.steps) as f64;
+        (out, t.elapsed().as_secs_f64() / steps * 1e6)
+    };
+    let (reference, _) = outcomes(&all[0]);
+    println!(
+        "\nNetwork-driven trials: {n_genomes} random genomes x 18 trials with muscles. Reach: \
+         the trial's mean reach term per scored step (eq. 3, in [0, 1]); its difference from \
+         the reference's, over the trials in which neither knocked the object off the table.\n"
+    );
+    println!(
+        "| setting | us/control step | mean / max reach difference | objects knocked off (ref) |"
+    );
+    println!("|---|---|---|---|");
+    for s in all {
+        let (out, us) = outcomes(s);
+        let scored = (probe.config().trials.steps - probe.config().trials.score_from_step) as f64;
+        let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
+        for (o, r) in out.iter().zip(&reference) {
+            if o.fell || r.fell {
+                continue;
+            }
+            let d = (o.reach - r.reach).abs() / scored;
+            sum += d;
+            max = max.max(d);
+            n += 1;
+        }
+        let fell = out.iter().filter(|o| o.fell).count();
+        let fell_ref = reference.iter().filter(|o| o.fell).count();
+        println!(
+            "| {} | {us:.0} | {:.4} / {:.4} | {fell} ({fell_ref}) |",
+            s.0,
+            sum / n.max(1) as f64,
+            max
+        );
+    }
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let reference: Setting = ("one 4x2x32 (reference)", Articulation::One, 4, 2, 32, true);
+    let split_reference: Setting = ("split 4x2x32", Articulation::Split, 4, 2, 32, true);
+    let settings: Vec<Setting> = vec![
+        ("one 1x4x1 (first default)", Articulation::One, 1, 4, 1, true),
+        ("one 1x1x16", Articulation::One, 1, 1, 16, true),
+        ("split 1x1x16", Articulation::Split, 1, 1, 16, true),
+        ("split 1x1x8", Articulation::Split, 1, 1, 8, true),
+        ("split 1x1x4", Articulation::Split, 1, 1, 4, true),
+        ("split 1x2x4", Articulation::Split, 1, 2, 4, true),
+        ("split 2x1x8", Articulation::Split, 2, 1, 8, true),
+        ("split 1x1x32", Articulation::Split, 1, 1, 32, true),
+        ("split 1x1x16, no CCD", Articulation::Split, 1, 1, 16, false),
+        ("one 1x1x16, no CCD", Articulation::One, 1, 1, 16, false),
+    ];
+    let postures: &[usize] = if quick { &[4] } else { &[0, 4, 8, 13, 17] };
+    let cases: Vec<(ObjectKind, usize)> = [ObjectKind::Sphere, ObjectKind::Cylinder]
+        .iter()
+        .flat_map(|&k| postures.iter().map(move |&p| (k, p)))
+        .collect();
+    let refs: Vec<Run> = cases.iter().map(|&(k, p)| run(&reference, k, p)).collect();
+    let split_refs: Vec<Run> = cases.iter().map(|&(k, p)| run(&split_reference, k, p)).collect();
+    println!(
+        "Reference: `{}`. {} scripted trials (sphere and cylinder from postures {:?}); errors \
+         are of the hand's barycentre, per control step.\n",
+        reference.0,
+        cases.len(),
+        postures
+    );
+    println!(
+        "| setting (steps x substeps x PGS) | us/control step | reach RMS / max (mm) | \
+         whole trial RMS (mm) | reach RMS vs own-articulation reference (mm) | \
+         reach arm / hand joint RMS (deg) | \
+         max limit overshoot (deg) | max penetration (mm) | finger mount gap (mm) | \
+         grasp steps (ref) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let mut all = vec![reference, split_reference];
+    all.extend(settings);
+    for s in &all {
+        let runs: Vec<Run> = cases.iter().map(|&(k, p)| run(s, k, p)).collect();
+        let m = runs.len() as f64;
+        let (mut reach_rms, mut reach_max, mut whole_rms, mut own_rms) = (0.0, 0.0f64, 0.0, 0.0);
+        let (mut arm_rms, mut hand_rms) = (0.0, 0.0);
+        let own = if s.1 == Articulation::One { &refs } else { &split_refs };
+        for ((r, f), o) in runs.iter().zip(&refs).zip(own) {
+            let (rms, max) = path_error(r, f, 0..f.close_step);
+            let (w, _) = path_error(r, f, 0..f.hand.len());
+            reach_rms += rms / m;
+            reach_max = reach_max.max(max);
+            whole_rms += w / m;
+            own_rms += path_error(r, o, 0..o.close_step).0 / m;
+            let (a, h) = joint_error(r, f, 0..f.close_step);
+            arm_rms += a / m;
+            hand_rms += h / m;
+        }
+        let us = runs.iter().map(|r| r.secs_per_step).sum::<f64>() / m * 1e6;
+        let over = runs.iter().map(|r| r.overshoot_deg).fold(0.0, f64::max);
+        let pen = runs.iter().map(|r| r.penetration_mm).fold(0.0, f64::max);
+        let gap = runs.iter().map(|r| r.mount_error_mm).fold(0.0, f64::max);
+        let grasp: u32 = runs.iter().map(|r| r.grasp_steps).sum();
+        let grasp_ref: u32 = refs.iter().map(|r| r.grasp_steps).sum();
+        println!(
+            "| {} | {us:.0} | {reach_rms:.2} / {reach_max:.2} | {whole_rms:.2} | {own_rms:.2} | \
+             {arm_rms:.2} / {hand_rms:.2} | \
+             {over:.2} | {pen:.2} | {gap:.3} | {grasp} ({grasp_ref}) |",
+            s.0
+        );
+    }
+    network_section(&all, quick);
+}
