@@ -1,4 +1,5 @@
-"""End-to-end evolution runs: outputs, monotone best, resume, refusals, SIGKILL and SIGINT."""
+"""End-to-end evolution runs: outputs, monotone best, resume, refusals, SIGKILL and SIGINT,
+concurrent replications."""
 
 from __future__ import annotations
 
@@ -16,8 +17,16 @@ import numpy as np
 import pytest
 
 from conftest import TESTS_DIR, tiny_config
-from prehension_rs import CheckpointError, ConfigError, RunDirError, evolve, resolve_config
+from prehension_rs import (
+    CheckpointError,
+    ConfigError,
+    Evaluator,
+    RunDirError,
+    evolve,
+    resolve_config,
+)
 from prehension_rs._toml import dumps, loads
+from prehension_rs.cli import main
 from prehension_rs.evolve import HISTORY_COLUMNS, read_history
 
 
@@ -190,14 +199,24 @@ KILL_CONFIG["trials"]["score_from_step"] = 40
 SLOW_FAKE = {"FAKE_EVAL_DELAY_S": "0.01"}  # only read by tests/fake_native.py
 
 
+@pytest.fixture(scope="module")
+def kill_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The uninterrupted run of KILL_CONFIG."""
+    reference = tmp_path_factory.mktemp("kill") / "reference"
+    evolve(KILL_CONFIG, reference, progress=False)
+    return reference
+
+
 @pytest.mark.slow
-def test_sigkill_mid_run_then_resume_gives_the_uninterrupted_history(tmp_path: Path) -> None:
+@pytest.mark.parametrize("concurrent", [1, 2])
+def test_sigkill_mid_run_then_resume_gives_the_uninterrupted_history(
+    tmp_path: Path, kill_reference: Path, concurrent: int
+) -> None:
     (tmp_path / "tiny.toml").write_text(dumps(KILL_CONFIG))
-    reference = tmp_path / "reference"
-    evolve(tmp_path / "tiny.toml", reference, progress=False)
+    reference = kill_reference
 
     out = tmp_path / "killed"
-    proc = _cli(out, env=SLOW_FAKE)
+    proc = _cli(out, "--concurrent", str(concurrent), env=SLOW_FAKE)
     try:
         _wait_for_generations(out, 3, proc, timeout=120)
     finally:
@@ -206,7 +225,9 @@ def test_sigkill_mid_run_then_resume_gives_the_uninterrupted_history(tmp_path: P
     assert proc.returncode == -signal.SIGKILL
     assert not (out / "summary.json").exists()
 
-    summary = evolve(tmp_path / "tiny.toml", out, resume=True, progress=False)
+    summary = evolve(
+        tmp_path / "tiny.toml", out, resume=True, progress=False, concurrent=concurrent
+    )
     assert summary["complete"]
     for rep in (0, 1):
         assert without_wall(history(out, rep)) == without_wall(history(reference, rep))
@@ -217,7 +238,9 @@ def test_sigkill_mid_run_then_resume_gives_the_uninterrupted_history(tmp_path: P
 
 
 @pytest.mark.slow
-def test_sigint_stops_at_a_generation_boundary_and_resumes(tmp_path: Path) -> None:
+def test_sigint_stops_at_a_generation_boundary_and_resumes(
+    tmp_path: Path, kill_reference: Path
+) -> None:
     (tmp_path / "tiny.toml").write_text(dumps(KILL_CONFIG))
     out = tmp_path / "interrupted"
     proc = _cli(out, env=SLOW_FAKE)
@@ -234,6 +257,131 @@ def test_sigint_stops_at_a_generation_boundary_and_resumes(tmp_path: Path) -> No
     assert np.load(out / "rep_00" / "best_genomes.npy").shape[0] == done
 
     evolve(tmp_path / "tiny.toml", out, resume=True, progress=False)
-    reference = tmp_path / "reference"
-    evolve(tmp_path / "tiny.toml", reference, progress=False)
-    assert without_wall(history(out)) == without_wall(history(reference))
+    assert without_wall(history(out)) == without_wall(history(kill_reference))
+
+
+# --- concurrent replications -----------------------------------------------------------
+
+CONCURRENT_CONFIG: dict[str, Any] = tiny_config(generations=4, replications=3)
+RESULT_FILES = ("best_genomes.npy", "final_population.npy", "final_fitness.npy")
+
+
+@pytest.fixture(scope="module")
+def sequential_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """CONCURRENT_CONFIG with one replication after the other (the default)."""
+    out = tmp_path_factory.mktemp("sequential") / "run"
+    evolve(CONCURRENT_CONFIG, out, progress=False)
+    return out
+
+
+def assert_identical_runs(a: Path, b: Path, replications: int = 3) -> None:
+    """Byte-for-byte the same results, apart from the measured wall times."""
+    for rep in range(replications):
+        da, db = a / f"rep_{rep:02d}", b / f"rep_{rep:02d}"
+        lines_a, lines_b = (
+            [line.rsplit(",", 1)[0] for line in (d / "history.csv").read_text().splitlines()]
+            for d in (da, db)
+        )
+        assert lines_a == lines_b, rep  # wall_s is the last column
+        for name in RESULT_FILES:
+            assert (da / name).read_bytes() == (db / name).read_bytes(), (rep, name)
+        with np.load(da / "checkpoint.npz") as ca, np.load(db / "checkpoint.npz") as cb:
+            assert ca.files == cb.files
+            for key in ca.files:
+                left, right = ca[key], cb[key]
+                if key == "history":
+                    left, right = left[:, :-1], right[:, :-1]
+                assert left.dtype == right.dtype and left.tobytes() == right.tobytes(), key
+    summaries = [json.loads((d / "summary.json").read_text()) for d in (a, b)]
+    for summary in summaries:
+        for result in summary["results"]:
+            del result["wall_s"]
+    assert summaries[0] == summaries[1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("concurrent", [2, 3, 5])
+def test_concurrent_replications_give_the_sequential_run(
+    sequential_run: Path, tmp_path: Path, concurrent: int
+) -> None:
+    # 2: the third replication takes the first free place; 5: more places than replications.
+    (tmp_path / "tiny.toml").write_text(dumps(CONCURRENT_CONFIG))
+    out = tmp_path / "run"
+    argv = ["evolve", "--config", str(tmp_path / "tiny.toml"), "--out", str(out)]
+    assert main([*argv, "--no-progress", "--concurrent", str(concurrent)]) == 0
+    assert_identical_runs(sequential_run, out)
+
+
+class _CtrlCAfter:
+    """The local evaluator, pressing Ctrl-C during its ``calls``-th ``evaluate``: the run
+    stops cleanly at the end of that generation."""
+
+    def __init__(self, resolved: str, threads: int | None, calls: int) -> None:
+        self._evaluator = Evaluator(resolved, threads)
+        self.n_params = self._evaluator.n_params
+        self.batches: list[int] = []
+        self._calls = calls
+
+    def evaluate(self, genes: Any) -> Any:
+        self.batches.append(len(genes))
+        if len(self.batches) == self._calls:
+            signal.raise_signal(signal.SIGINT)
+        return self._evaluator.evaluate(genes)
+
+    def evaluate_trials(self, genes: Any) -> Any:
+        return self._evaluator.evaluate_trials(genes)
+
+
+def test_a_stopped_run_resumes_with_replications_at_different_generations(
+    sequential_run: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    first = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=6)
+    summary = evolve(CONCURRENT_CONFIG, out, progress=False, backend=lambda r, t: first)
+    # One after the other: replication 0 has its 4 generations, replication 1 two.
+    assert summary["interrupted"]
+    assert [r["generations_done"] for r in summary["results"]] == [4, 2]
+    assert not (out / "rep_02").exists()
+
+    # Together: 1 (at generation 2) and 2 (new) share a batch, then 2 goes on alone.
+    second = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=0)
+    summary = evolve(
+        CONCURRENT_CONFIG,
+        out,
+        resume=True,
+        progress=False,
+        concurrent=3,
+        backend=lambda r, t: second,
+    )
+    assert summary["complete"]
+    assert second.batches == [8 + 10, 8 + 8, 8, 8]
+    assert_identical_runs(sequential_run, out)
+
+
+def test_a_concurrent_run_stopped_part_way_resumes_to_the_same_run(
+    sequential_run: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    first = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=2)
+    summary = evolve(
+        CONCURRENT_CONFIG, out, progress=False, concurrent=3, backend=lambda r, t: first
+    )
+    assert first.batches == [30, 24]  # every replication's genomes in one call
+    assert [r["generations_done"] for r in summary["results"]] == [2, 2, 2]
+    # Fewer places on resume: replication 2 joins, with its 2 generations, when 0 finishes.
+    summary = evolve(CONCURRENT_CONFIG, out, resume=True, progress=True, concurrent=2)
+    assert summary["complete"]
+    assert_identical_runs(sequential_run, out)
+
+
+@pytest.mark.parametrize("value", ["0", "-1"])
+def test_concurrent_below_one_is_one_line_and_exit_2(
+    value: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert main(["evolve", "--preset", "quick", "--out", str(out), "--concurrent", value]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"prehension-rs: error: argument --concurrent: must be >= 1, got {value}"]
+    with pytest.raises(ConfigError, match="concurrent must be an integer >= 1, got 0"):
+        evolve(tiny_config(), out, progress=False, concurrent=0)
+    assert not out.exists()

@@ -152,21 +152,43 @@ def test_ray_run_is_bit_identical_to_the_local_run(
 
 
 @pytest.mark.slow
+def test_concurrent_replications_on_ray_give_the_sequential_local_run(
+    ray_session: Any, local_run: Path, tmp_path: Path
+) -> None:
+    # Both replications' genomes in one call per generation, split over two actors.
+    out = tmp_path / "ray"
+    summary = evolve(
+        tiny_config(generations=3, replications=2),
+        out,
+        progress=False,
+        threads=1,
+        backend="ray",
+        concurrent=2,
+    )
+    assert summary["complete"]
+    assert_same_run(local_run, out)
+    wait_for_free_cpus(ray_session)
+
+
+@pytest.mark.slow
 def test_chunking_gives_the_local_fitness_for_any_actor_layout(ray_session: Any) -> None:
     config = resolve_run_config(tiny_config())
     local = Evaluator(config, 2)
     genes = np.random.default_rng(5).integers(0, 1 << 16, size=(7, local.n_params), dtype=np.uint16)
     expected = local.evaluate(genes)
-    trials = local.evaluate_trials(genes[:1])
+    trials = local.evaluate_trials(genes)
     for threads, actors in ((1, 2), (2, 1), (1, 1)):
         with RayEvaluator(config, threads, actors=actors) as remote:
             assert remote.actors == actors and remote.n_params == local.n_params
             assert remote.evaluate(genes).tobytes() == expected.tobytes()
             assert remote.evaluate(genes[:1]).tobytes() == expected[:1].tobytes()
-            got = remote.evaluate_trials(genes[:1])
-            assert set(got) == set(trials)
-            for key, value in trials.items():
-                assert np.asarray(got[key]).tobytes() == np.asarray(value).tobytes(), key
+            for n in (1, len(genes)):  # one genome; several, chunked over the actors
+                got = remote.evaluate_trials(genes[:n])
+                assert set(got) == set(trials)
+                for key, value in trials.items():
+                    want = np.asarray(value)[:n]
+                    assert np.asarray(got[key]).dtype == want.dtype, key
+                    assert np.asarray(got[key]).tobytes() == want.tobytes(), key
 
 
 @pytest.mark.slow

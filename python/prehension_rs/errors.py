@@ -11,3 +11,7 @@ class RunDirError(PrehensionError):
 
 class CheckpointError(PrehensionError):
     """A checkpoint is missing, truncated, corrupted or belongs to another run."""
+
+
+class GltfError(PrehensionError):
+    """A trial record cannot be exported as glTF, or a file is not a glTF 2.0 binary."""

@@ -55,7 +55,8 @@ __all__ = [
 ]
 
 #: Columns of ``history.csv``; ``evaluations`` is cumulative and ``wall_s`` is cumulative
-#: wall time of the replication (including time before a resume).
+#: wall time of the replication (including time before a resume; with concurrent
+#: replications, each one counts the whole time of the steps it took part in).
 HISTORY_COLUMNS: tuple[str, ...] = (
     "generation",
     "best",
@@ -120,6 +121,7 @@ def evolve(
     backend: Union[str, BackendFactory] = "local",
     address: Optional[str] = None,
     actors: Optional[int] = None,
+    concurrent: int = 1,
 ) -> dict[str, Any]:
     """Run (or resume) the paper's evolution and write its results to ``out_dir``.
 
@@ -134,7 +136,14 @@ def evolve(
     ``address``, ``actors`` actors of ``threads`` threads each), or a callable
     ``(resolved_config_toml, threads) -> evaluator`` with ``n_params``, ``evaluate`` and
     ``evaluate_trials`` (and optionally ``close``). Results do not depend on the backend.
+
+    ``concurrent`` replications (1: one after the other) advance in lockstep: each step
+    evaluates the new genomes of all of them in one backend call, so that a cluster gets
+    ``concurrent`` times more work per call. Each keeps its own generator and files, so
+    results do not depend on ``concurrent`` either, and a run may resume with another value.
     """
+    if isinstance(concurrent, bool) or not isinstance(concurrent, int) or concurrent < 1:
+        raise ConfigError(f"concurrent must be an integer >= 1, got {concurrent!r}")
     resolved = resolve_run_config(
         config, replications=replications, generations=generations, seed=seed
     )
@@ -145,7 +154,15 @@ def evolve(
     evaluator = factory(resolved, threads)
     try:
         _prepare_out_dir(out, resolved, resume=resume)
-        return _evolve(out, resolved, settings, evaluator, resume=resume, progress=progress)
+        return _evolve(
+            out,
+            resolved,
+            settings,
+            evaluator,
+            resume=resume,
+            progress=progress,
+            concurrent=concurrent,
+        )
     finally:
         close = getattr(evaluator, "close", None)
         if callable(close):
@@ -160,6 +177,7 @@ def _evolve(
     *,
     resume: bool,
     progress: bool,
+    concurrent: int,
 ) -> dict[str, Any]:
     trials = _toml.loads(resolved).get("trials", {})
     scored_steps = int(trials.get("steps", 400)) - int(trials.get("score_from_step", 200))
@@ -172,12 +190,7 @@ def _evolve(
         progress=progress,
     )
     with _StopOnSigint() as stop:
-        results = []
-        for replication in range(settings.replications):
-            result = run.replication(replication, resume=resume, stop=stop)
-            results.append(result)
-            if not result["complete"] or stop.requested:
-                break
+        results = run.replications(resume=resume, stop=stop, concurrent=concurrent)
     finished = len(results) == settings.replications and all(r["complete"] for r in results)
     summary = _summary(settings, results, interrupted=not finished)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
@@ -298,7 +311,7 @@ def _first_difference(a: Any, b: Any, path: str = "") -> Optional[str]:
     return None
 
 
-# --- one replication --------------------------------------------------------------------
+# --- the replications -------------------------------------------------------------------
 
 
 @dataclass
@@ -318,6 +331,22 @@ class _RepState:
 
 
 @dataclass
+class _Replication:
+    """One replication in progress: its GA (with its own generator), state and directory."""
+
+    index: int
+    dir: Path
+    ga: TruncationGA
+    state: _RepState
+    #: Grasp fraction of the latest best genome (it rarely changes; one entry bounds memory).
+    grasp_cache: dict[bytes, float] = field(default_factory=dict)
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.dir / "checkpoint.npz"
+
+
+@dataclass
 class _Run:
     out: Path
     settings: EvolutionSettings
@@ -325,7 +354,6 @@ class _Run:
     evaluator: PopulationEvaluator
     scored_steps: int
     progress: bool
-    _grasp_cache: dict[bytes, float] = field(default_factory=dict)
 
     def new_ga(self, replication: int) -> TruncationGA:
         s = self.settings
@@ -338,84 +366,117 @@ class _Run:
             rng=make_rng(s.seed, replication),
         )
 
-    def replication(self, replication: int, *, resume: bool, stop: _StopOnSigint) -> dict[str, Any]:
+    def replications(
+        self, *, resume: bool, stop: _StopOnSigint, concurrent: int
+    ) -> list[dict[str, Any]]:
+        """Evolve the replications, up to ``concurrent`` at a time in lockstep; returns the
+        summaries of those started, in order.
+
+        The next replication starts as soon as one finishes, and none starts once a stop is
+        requested. Each step is one generation of every running replication, however far
+        each one is (after a resume they may stand at different generations).
+        """
+        waiting = list(range(self.settings.replications))
+        running: list[_Replication] = []
+        results: dict[int, dict[str, Any]] = {}
+        bars = _Progress(self.progress, self.settings, overall=concurrent > 1)
+        try:
+            while True:
+                while waiting and len(running) < concurrent and not stop.requested:
+                    rep = self._open(waiting.pop(0), resume=resume)
+                    bars.start(rep)
+                    if self._complete(rep):
+                        results[rep.index] = self._finish(rep)
+                        bars.finish(rep)
+                    else:
+                        running.append(rep)
+                if not running or stop.requested:
+                    break
+                try:
+                    self._step(running)
+                except KeyboardInterrupt:
+                    stop.requested = True
+                    break
+                for rep in running:
+                    self._save_checkpoint(rep.checkpoint, rep.ga, rep.state, rep.index)
+                    self._write_logs(rep.dir, rep.state)
+                bars.advance(running)
+                for rep in [r for r in running if self._complete(r)]:
+                    results[rep.index] = self._finish(rep)
+                    bars.finish(rep)
+                    running.remove(rep)
+        finally:
+            bars.close()
+        for rep in running:  # stopped part-way
+            results[rep.index] = self._finish(rep)
+        return [results[index] for index in sorted(results)]
+
+    def _open(self, replication: int, *, resume: bool) -> _Replication:
         rep_dir = self.out / f"rep_{replication:02d}"
-        checkpoint = rep_dir / "checkpoint.npz"
-        ga = self.new_ga(replication)
-        state = _RepState()
-        if resume and checkpoint.exists():
-            state = self._load_checkpoint(checkpoint, ga, replication)
-            self._write_logs(rep_dir, state)
+        rep = _Replication(replication, rep_dir, self.new_ga(replication), _RepState())
+        if resume and rep.checkpoint.exists():
+            rep.state = self._load_checkpoint(rep.checkpoint, rep.ga, replication)
+            self._write_logs(rep_dir, rep.state)
         elif resume and (rep_dir / "history.csv").exists():
             raise CheckpointError(
-                f"cannot resume: {os.fspath(checkpoint)!r} is missing "
+                f"cannot resume: {os.fspath(rep.checkpoint)!r} is missing "
                 f"but {rep_dir.name} has a history"
             )
         elif resume and replication == 0:
             raise CheckpointError(f"cannot resume: no checkpoint in {os.fspath(self.out)!r}")
         rep_dir.mkdir(parents=True, exist_ok=True)
+        return rep
 
-        total = self.settings.generations
-        done = len(state.history)
-        bar = _progress_bar(self.progress, total, done, f"rep {replication:02d}")
-        try:
-            while len(state.history) < total and not stop.requested:
-                try:
-                    self._generation(ga, state)
-                except KeyboardInterrupt:
-                    stop.requested = True
-                    break
-                self._save_checkpoint(checkpoint, ga, state, replication)
-                self._write_logs(rep_dir, state)
-                row = state.history[-1]
-                if bar is not None:
-                    last_wall = state.history[-2][6] if len(state.history) > 1 else 0.0
-                    last_evals = state.history[-2][5] if len(state.history) > 1 else 0.0
-                    rate = (row[5] - last_evals) / max(row[6] - last_wall, 1e-9)
-                    bar.set_postfix(
-                        {"best": f"{row[1]:.5f}", "mean": f"{row[2]:.5f}", "evals/s": f"{rate:.1f}"}
-                    )
-                    bar.update(1)
-        finally:
-            if bar is not None:
-                bar.close()
+    def _complete(self, rep: _Replication) -> bool:
+        return len(rep.state.history) >= self.settings.generations
 
-        complete = len(state.history) >= total
+    def _finish(self, rep: _Replication) -> dict[str, Any]:
+        complete = self._complete(rep)
         if complete:
-            np_save(rep_dir / "final_population.npy", ga.population)
-            np_save(rep_dir / "final_fitness.npy", ga.fitness)
-        return self._rep_summary(replication, rep_dir, state, complete)
+            np_save(rep.dir / "final_population.npy", rep.ga.population)
+            np_save(rep.dir / "final_fitness.npy", rep.ga.fitness)
+        return self._rep_summary(rep.index, rep.dir, rep.state, complete)
 
-    def _generation(self, ga: TruncationGA, state: _RepState) -> None:
+    def _step(self, reps: Sequence[_Replication]) -> None:
+        """One generation of each of ``reps``, their genomes evaluated in one batch."""
         started = time.perf_counter()
-        genes = ga.ask()
-        ga.tell(self.evaluator.evaluate(genes))
-        best = ga.best()
-        best_genome = ga.population[best].copy()
-        grasp = self._grasp_fraction(best_genome)
-        fitness = ga.fitness
-        wall = state.wall_s + (time.perf_counter() - started)
-        state.history.append(
-            (
-                float(ga.generation),
-                float(fitness[best]),
-                float(fitness.mean()),
-                float(fitness.min()),
-                grasp,
-                float(state.evaluations + len(genes)),
-                wall,
+        asked = [rep.ga.ask() for rep in reps]
+        fitness = self.evaluator.evaluate(np.concatenate(asked))
+        offsets = np.cumsum([len(genes) for genes in asked])[:-1]
+        for rep, part in zip(reps, np.split(np.asarray(fitness), offsets)):
+            rep.ga.tell(part)
+        bests = [rep.ga.best() for rep in reps]
+        best_genomes = [rep.ga.population[best].copy() for rep, best in zip(reps, bests)]
+        grasps = self._grasp_fractions(reps, best_genomes)
+        elapsed = time.perf_counter() - started
+        for rep, genes, best, best_genome, grasp in zip(reps, asked, bests, best_genomes, grasps):
+            state, ga = rep.state, rep.ga
+            state.history.append(
+                (
+                    float(ga.generation),
+                    float(ga.fitness[best]),
+                    float(ga.fitness.mean()),
+                    float(ga.fitness.min()),
+                    grasp,
+                    float(state.evaluations + len(genes)),
+                    state.wall_s + elapsed,
+                )
             )
-        )
-        state.best_genomes.append(best_genome)
+            state.best_genomes.append(best_genome)
 
-    def _grasp_fraction(self, genome: npt.NDArray[np.uint16]) -> float:
-        key = genome.tobytes()
-        if key not in self._grasp_cache:
-            details = self.evaluator.evaluate_trials(genome[np.newaxis, :])
+    def _grasp_fractions(
+        self, reps: Sequence[_Replication], genomes: Sequence[npt.NDArray[np.uint16]]
+    ) -> list[float]:
+        """Grasped share of the scored steps of each replication's best genome; the genomes
+        not seen at the previous step are evaluated together in one call."""
+        keys = [genome.tobytes() for genome in genomes]
+        new = [i for i, (rep, key) in enumerate(zip(reps, keys)) if key not in rep.grasp_cache]
+        if new:
+            details = self.evaluator.evaluate_trials(np.stack([genomes[i] for i in new]))
             steps = np.asarray(details["grasp_steps"], dtype=np.float64)
-            # The best genome rarely changes; keep only the latest to bound memory.
-            self._grasp_cache = {key: float(steps.sum() / (steps.size * self.scored_steps))}
-        return self._grasp_cache[key]
+            for i, row in zip(new, steps):
+                reps[i].grasp_cache = {keys[i]: float(row.sum() / (row.size * self.scored_steps))}
+        return [rep.grasp_cache[key] for rep, key in zip(reps, keys)]
 
     def _save_checkpoint(
         self, path: Path, ga: TruncationGA, state: _RepState, replication: int
@@ -579,9 +640,85 @@ class _StopOnSigint:
             signal.signal(signal.SIGINT, self._previous or signal.default_int_handler)
 
 
-def _progress_bar(enabled: bool, total: int, initial: int, desc: str) -> Any:
-    if not enabled:
-        return None
-    from tqdm import tqdm
+class _Progress:
+    """Progress bars: one per replication or, with ``overall``, one for the whole run
+    (readable while several replications advance together)."""
 
-    return tqdm(total=total, initial=initial, desc=desc, unit="gen", dynamic_ncols=True, leave=True)
+    def __init__(self, enabled: bool, settings: EvolutionSettings, *, overall: bool) -> None:
+        self._enabled = enabled
+        self._overall = overall
+        self._generations = settings.generations
+        self._replications = settings.replications
+        self._bars: dict[int, Any] = {}  # by replication
+        self._run_bar: Any = None
+        self._run_initial = 0  # generations done before the run bar is drawn
+        self._running: set[int] = set()
+
+    def _new_bar(self, total: int, initial: int, desc: str) -> Any:
+        from tqdm import tqdm
+
+        return tqdm(
+            total=total, initial=initial, desc=desc, unit="gen", dynamic_ncols=True, leave=True
+        )
+
+    def start(self, rep: _Replication) -> None:
+        """``rep`` joins, with the generations it already has."""
+        if not self._enabled:
+            return
+        done = len(rep.state.history)
+        if not self._overall:
+            self._bars[rep.index] = self._new_bar(self._generations, done, f"rep {rep.index:02d}")
+        elif self._run_bar is None:
+            self._run_initial += done
+        elif done:  # a late joiner after a resume
+            self._run_bar.update(done)
+        self._running.add(rep.index)
+
+    def advance(self, reps: Sequence[_Replication]) -> None:
+        """Each of ``reps`` has just finished one more generation."""
+        if not self._enabled:
+            return
+        steps = []  # (evaluations, seconds) of each replication's last generation
+        for rep in reps:
+            history = rep.state.history
+            before = history[-2] if len(history) > 1 else (0.0,) * len(HISTORY_COLUMNS)
+            evaluations, seconds = history[-1][5] - before[5], max(history[-1][6] - before[6], 1e-9)
+            steps.append((evaluations, seconds))
+            if not self._overall:
+                self._bars[rep.index].set_postfix(
+                    {
+                        "best": f"{history[-1][1]:.5f}",
+                        "mean": f"{history[-1][2]:.5f}",
+                        "evals/s": f"{evaluations / seconds:.1f}",
+                    }
+                )
+                self._bars[rep.index].update(1)
+        if self._overall:
+            if self._run_bar is None:
+                total = self._generations * self._replications
+                self._run_bar = self._new_bar(total, self._run_initial, "replications")
+            # The replications of a step share its time: evaluations add up, seconds do not.
+            rate = sum(e for e, _ in steps) / max(s for _, s in steps)
+            self._run_bar.set_postfix(
+                {
+                    "running": ",".join(f"{i:02d}" for i in sorted(self._running)),
+                    "best": f"{max(rep.state.history[-1][1] for rep in reps):.5f}",
+                    "evals/s": f"{rate:.1f}",
+                }
+            )
+            self._run_bar.update(len(reps))
+
+    def finish(self, rep: _Replication) -> None:
+        """``rep`` leaves (it is complete)."""
+        self._running.discard(rep.index)
+        bar = self._bars.pop(rep.index, None)
+        if bar is not None:
+            bar.close()
+
+    def close(self) -> None:
+        """Close every bar still open."""
+        for bar in [*self._bars.values(), self._run_bar]:
+            if bar is not None:
+                bar.close()
+        self._bars.clear()
+        self._run_bar = None

@@ -335,11 +335,16 @@ class RayEvaluator:
         return out
 
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
-        """Per-trial details of ``genes`` (few genomes: one chunk on the first actor)."""
+        """Per-trial details of ``genes``, chunked like :meth:`evaluate` (the best genomes of
+        concurrent replications spread over the actors); the same arrays as the local
+        ``Evaluator``'s."""
         genes = np.ascontiguousarray(genes)
-        bounds = [(0, len(genes))] + [(len(genes), len(genes))] * (len(self._actors) - 1)
-        result: dict[str, npt.NDArray[Any]] = self._run("evaluate_trials", genes, bounds)[0]
-        return result
+        bounds = chunk_bounds(len(genes), self._threads)
+        parts = [part for part in self._run("evaluate_trials", genes, bounds) if part is not None]
+        if len(parts) == 1:
+            first: dict[str, npt.NDArray[Any]] = parts[0]
+            return first
+        return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
     def _run(self, method: str, genes: npt.NDArray[Any], bounds: list[tuple[int, int]]) -> Any:
         """Run ``method`` on every non-empty chunk; returns the results by chunk index."""

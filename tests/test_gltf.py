@@ -1,0 +1,241 @@
+"""The glTF export of a recorded trial, read back byte by byte: the GLB container, one node per
+link, the object and the table, and one animation that replays the record exactly."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from prehension_rs import Evaluator, PrehensionError, resolve_config
+from prehension_rs._toml import dumps, loads
+from prehension_rs.errors import GltfError
+from prehension_rs.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
+
+STEPS = 12
+CONFIG = resolve_config(dumps({"trials": {"count": 2, "steps": STEPS, "score_from_step": 6}}))
+DTYPES = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}
+WIDTHS = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
+
+#: A record, its .glb, and the JSON and BIN chunks read back from it.
+Exported = tuple[dict[str, Any], Path, dict[str, Any], bytes]
+
+
+@pytest.fixture(scope="module", params=[(0, "sphere"), (1, "cylinder")], ids=lambda p: p[1])
+def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Exported:
+    """A real recorded trial (random genome, so the arm moves), exported and read back."""
+    trial, kind = request.param
+    evaluator = Evaluator(CONFIG, 1)
+    genome = np.random.default_rng(3).integers(0, 2**16, evaluator.n_params, dtype=np.uint16)
+    record = evaluator.record(genome, trial)
+    path = write_glb(
+        record, tmp_path_factory.mktemp("gltf") / "trial.glb", object_kind=kind, config=CONFIG
+    )
+    doc, bin_chunk = read_glb(path)
+    return record, path, doc, bin_chunk
+
+
+def accessor(doc: dict[str, Any], bin_chunk: bytes, index: int) -> npt.NDArray[Any]:
+    """An accessor's elements as a (count, width) array, decoded from the BIN chunk."""
+    acc = doc["accessors"][index]
+    view = doc["bufferViews"][acc["bufferView"]]
+    width = WIDTHS[acc["type"]]
+    start = view["byteOffset"] + acc.get("byteOffset", 0)
+    data = np.frombuffer(
+        bin_chunk, dtype=DTYPES[acc["componentType"]], count=acc["count"] * width, offset=start
+    )
+    return data.reshape(acc["count"], width)
+
+
+def nodes_by_name(doc: dict[str, Any]) -> dict[str, int]:
+    return {node["name"]: i for i, node in enumerate(doc["nodes"])}
+
+
+def test_glb_container(exported: Exported) -> None:
+    _, path, doc, bin_chunk = exported
+    data = path.read_bytes()
+    magic, version, length = struct.unpack_from("<4sII", data)
+    assert (magic, version, length) == (b"glTF", 2, len(data))
+    json_length, json_type = struct.unpack_from("<II", data, 12)
+    bin_length, bin_type = struct.unpack_from("<II", data, 20 + json_length)
+    assert (json_type, bin_type) == (0x4E4F534A, 0x004E4942)
+    assert json_length % 4 == 0 and bin_length % 4 == 0
+    assert 12 + 8 + json_length + 8 + bin_length == len(data)
+    assert doc["asset"]["version"] == "2.0"
+    assert doc["buffers"] == [{"byteLength": len(bin_chunk)}]
+
+
+def test_one_node_per_link_plus_object_and_table(exported: Exported) -> None:
+    record, _, doc, _ = exported
+    names = list(record["link_names"])
+    assert len(names) == 27
+    by_name = nodes_by_name(doc)
+    assert len(by_name) == len(doc["nodes"]) == 27 + 3
+    for name in [*names, OBJECT_NODE, TABLE_NODE]:
+        node = doc["nodes"][by_name[name]]
+        assert "children" not in node, name  # world poses: no hierarchy among the parts
+        primitive = doc["meshes"][node["mesh"]]["primitives"][0]
+        assert {"POSITION", "NORMAL"} <= set(primitive["attributes"]) and "indices" in primitive
+        assert "baseColorFactor" in doc["materials"][primitive["material"]]["pbrMetallicRoughness"]
+    materials = {m["name"] for m in doc["materials"]}
+    assert materials == {"arm", "hand", "object", "table"}
+    # One root turns the Z-up simulation into glTF's Y-up and holds every part.
+    root = doc["nodes"][by_name[ROOT_NODE]]
+    assert doc["scenes"][doc["scene"]]["nodes"] == [by_name[ROOT_NODE]]
+    assert sorted(root["children"]) == sorted(v for k, v in by_name.items() if k != ROOT_NODE)
+    np.testing.assert_allclose(root["rotation"], [-np.sqrt(0.5), 0, 0, np.sqrt(0.5)])
+
+
+def test_animation_replays_the_record(exported: Exported) -> None:
+    record, _, doc, bin_chunk = exported
+    time_s = np.asarray(record["time_s"])
+    poses = np.asarray(record["link_poses"])
+    tracks = np.concatenate([poses, np.asarray(record["object_pose"])[:, None]], axis=1)
+    assert len(time_s) == STEPS
+    (animation,) = doc["animations"]
+    by_name = nodes_by_name(doc)
+    targets = {(c["target"]["node"], c["target"]["path"]): c for c in animation["channels"]}
+    assert len(targets) == len(animation["channels"]) == 2 * 28
+    for k, name in enumerate([*record["link_names"], OBJECT_NODE]):
+        for path, width in (("translation", 3), ("rotation", 4)):
+            sampler = animation["samplers"][targets[(by_name[name], path)]["sampler"]]
+            assert sampler["interpolation"] == "LINEAR"
+            times = doc["accessors"][sampler["input"]]
+            assert times["count"] == STEPS and times["type"] == "SCALAR"
+            assert times["min"] == [float(np.float32(time_s[0]))]
+            assert times["max"] == [float(np.float32(time_s[-1]))]
+            np.testing.assert_array_equal(
+                accessor(doc, bin_chunk, sampler["input"])[:, 0], time_s.astype(np.float32)
+            )
+            out = doc["accessors"][sampler["output"]]
+            assert (out["count"], out["componentType"], out["type"]) == (STEPS, 5126, f"VEC{width}")
+            values = accessor(doc, bin_chunk, sampler["output"])
+            if path == "translation":
+                np.testing.assert_array_equal(values, tracks[:, k, :3].astype(np.float32))
+            else:
+                np.testing.assert_allclose(np.linalg.norm(values, axis=1), 1.0, atol=1e-6)
+                # Rotations are the record's up to the sign (q and -q are one rotation).
+                sign = np.sign(np.sum(values * tracks[:, k, 3:], axis=1))[:, None]
+                np.testing.assert_allclose(values * sign, tracks[:, k, 3:], atol=1e-6)
+                assert np.all(np.sum(values[1:] * values[:-1], axis=1) > 0)
+    # The arm did move, so the checks above compared moving data.
+    assert np.ptp(poses[:, -1, :3], axis=0).max() > 1e-4
+
+
+def test_scene_stands_upright(exported: Exported) -> None:
+    record, _, doc, _ = exported
+    by_name = nodes_by_name(doc)
+    scene = loads(CONFIG)["scene"]
+    # The root's -90 degrees about x maps (x, y, z) to (x, z, -y): up is +y.
+    obj = np.asarray(record["object_pose"])[0, :3]
+    upright = np.array([obj[0], obj[2], -obj[1]])
+    assert upright[1] > scene["table_top_z_m"]
+    table = doc["nodes"][by_name[TABLE_NODE]]
+    table_mesh = doc["meshes"][table["mesh"]]["primitives"][0]["attributes"]["POSITION"]
+    top = table["translation"][2] + doc["accessors"][table_mesh]["max"][2]
+    assert top == pytest.approx(scene["table_top_z_m"], abs=1e-6)
+    # The object's mesh has the scene's size; a cylinder stands along its body's y axis,
+    # which the record's start orientation turns upright.
+    mesh = doc["meshes"][doc["nodes"][by_name[OBJECT_NODE]]["mesh"]]["primitives"][0]
+    extent = np.subtract(
+        *(doc["accessors"][mesh["attributes"]["POSITION"]][k] for k in ("max", "min"))
+    )
+    if np.ptp(extent) > 1e-6:
+        np.testing.assert_allclose(extent[1], scene["cylinder_height_m"], rtol=1e-6)
+    else:
+        np.testing.assert_allclose(extent, 2 * scene["sphere_radius_m"], rtol=1e-2)
+
+
+def test_buffers_and_meshes_are_well_formed(exported: Exported) -> None:
+    _, _, doc, bin_chunk = exported
+    for view in doc["bufferViews"]:
+        assert view["buffer"] == 0 and view["byteOffset"] % 4 == 0
+        assert view["byteOffset"] + view["byteLength"] <= len(bin_chunk)
+    for acc in doc["accessors"]:
+        view = doc["bufferViews"][acc["bufferView"]]
+        size = np.dtype(DTYPES[acc["componentType"]]).itemsize * WIDTHS[acc["type"]]
+        assert acc["count"] * size <= view["byteLength"]
+    for mesh in doc["meshes"]:
+        (primitive,) = mesh["primitives"]
+        pos_index = primitive["attributes"]["POSITION"]
+        positions = accessor(doc, bin_chunk, pos_index)
+        normals = accessor(doc, bin_chunk, primitive["attributes"]["NORMAL"])
+        triangles = accessor(doc, bin_chunk, primitive["indices"]).reshape(-1, 3)
+        assert triangles.max() < len(positions) and len(triangles) >= 12
+        np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-6)
+        assert doc["accessors"][pos_index]["min"] == positions.min(axis=0).tolist()
+        assert doc["accessors"][pos_index]["max"] == positions.max(axis=0).tolist()
+        # Counter-clockwise seen from outside: each face agrees with its vertex normals.
+        p = positions[triangles].astype(np.float64)
+        face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        assert np.all(np.linalg.norm(face, axis=1) > 0), mesh["name"]
+        assert np.all(np.sum(face * normals[triangles].sum(axis=1), axis=1) > 0), mesh["name"]
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+
+def small_record() -> dict[str, Any]:
+    steps, links = 3, 2
+    poses = np.zeros((steps, links, 7))
+    poses[..., 6] = 1.0
+    return {
+        "link_names": ["a", "b"],
+        "time_s": np.array([0.01, 0.02, 0.03]),
+        "link_poses": poses,
+        "object_pose": poses[:, 0].copy(),
+    }
+
+
+def test_a_consistent_small_record_is_accepted(tmp_path: Path) -> None:
+    doc, _ = read_glb(write_glb(small_record(), tmp_path / "small.glb"))
+    assert [n["name"] for n in doc["nodes"][:3]] == ["a", "b", OBJECT_NODE]
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"time_s": np.array([0.01, 0.02])}, "link_poses has shape"),
+        ({"link_names": ["a", "b", "c"]}, "3 link names"),
+        ({"object_pose": np.zeros((2, 7))}, "object_pose has shape"),
+        ({"time_s": np.array([0.01, 0.03, 0.02])}, "strictly increasing"),
+        ({"time_s": np.array([0.01, np.nan, 0.03])}, "non-finite"),
+        ({"link_poses": np.zeros((3, 2, 7))}, "unit quaternion"),
+    ],
+)
+def test_inconsistent_records_raise(tmp_path: Path, change: dict[str, Any], needle: str) -> None:
+    record = {**small_record(), **change}
+    with pytest.raises(GltfError, match=needle) as info:
+        write_glb(record, tmp_path / "bad.glb")
+    assert isinstance(info.value, PrehensionError)
+    assert not (tmp_path / "bad.glb").exists()
+
+
+def test_missing_key_and_unknown_object_raise(tmp_path: Path) -> None:
+    record = small_record()
+    del record["object_pose"]
+    with pytest.raises(GltfError, match="object_pose"):
+        write_glb(record, tmp_path / "bad.glb")
+    with pytest.raises(GltfError, match="unknown object kind 'cube'"):
+        write_glb(small_record(), tmp_path / "bad.glb", object_kind="cube")
+
+
+def test_read_glb_rejects_other_files(tmp_path: Path) -> None:
+    good = write_glb(small_record(), tmp_path / "good.glb").read_bytes()
+    cases = {
+        "magic": b"glTX" + good[4:],
+        "version 1": good[:4] + struct.pack("<I", 1) + good[8:],
+        "bytes long": good[:-4],
+        "JSON chunk": good[:16] + struct.pack("<I", 0x004E4942) + good[20:],
+    }
+    for needle, data in cases.items():
+        path = tmp_path / "bad.glb"
+        path.write_bytes(data)
+        with pytest.raises(GltfError, match=needle):
+            read_glb(path)
+    with pytest.raises(GltfError, match="cannot read"):
+        read_glb(tmp_path / "missing.glb")
