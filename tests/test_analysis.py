@@ -1,9 +1,11 @@
-"""Analysis commands on a tiny run (plot, replay, test positions), their bad input, and the
-ablation switches (each changes what it should)."""
+"""Analysis commands on a tiny run (plot, replay, test positions, test objects), their bad
+input, how replays draw each object, and the ablation switches (each changes what it
+should)."""
 
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 from typing import Any
 
@@ -12,9 +14,17 @@ import pytest
 
 from conftest import tiny_config
 from prehension_rs import Evaluator, evolve, model_info, resolve_config
-from prehension_rs._toml import dumps
-from prehension_rs.analysis import POSITION_COLUMNS, open_run, position_grid
+from prehension_rs._toml import dumps, loads
+from prehension_rs.analysis import (
+    OBJECT_COLUMNS,
+    POSITION_COLUMNS,
+    object_specs,
+    object_test,
+    open_run,
+    position_grid,
+)
 from prehension_rs.cli import main
+from prehension_rs.gltf import OBJECT_NODE, read_glb
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -53,7 +63,7 @@ def test_plot_defaults_to_run_dir_figs(run_dir: Path) -> None:
 # --- replay ---------------------------------------------------------------------------------
 
 
-def test_replay_writes_series_snapshots_and_gif(run_dir: Path, tmp_path: Path) -> None:
+def test_replay_writes_series_snapshots_gif_and_glb(run_dir: Path, tmp_path: Path) -> None:
     from PIL import Image
 
     args = ["replay", str(run_dir), "--replication", "1", "--trial", "1", "--out", str(tmp_path)]
@@ -62,6 +72,11 @@ def test_replay_writes_series_snapshots_and_gif(run_dir: Path, tmp_path: Path) -
         assert (tmp_path / name).read_bytes().startswith(PNG), name
     with Image.open(tmp_path / "replay_r01_t01.gif") as gif:
         assert gif.n_frames == 4  # 40 steps, every 10th
+    doc, _ = read_glb(tmp_path / "replay_r01_t01.glb")
+    assert OBJECT_NODE in {node["name"] for node in doc["nodes"]}
+    (animation,) = doc["animations"]
+    times = doc["accessors"][animation["samplers"][0]["input"]]
+    assert times["count"] == 40
 
 
 def test_replay_of_a_genome_file(run_dir: Path, tmp_path: Path) -> None:
@@ -70,7 +85,105 @@ def test_replay_of_a_genome_file(run_dir: Path, tmp_path: Path) -> None:
     argv = ["replay", str(run_dir), "--genome", str(genome), "--out", str(tmp_path), "--no-gif"]
     assert main(argv) == 0
     assert (tmp_path / "replay_g_t00_series.png").is_file()
+    assert (tmp_path / "replay_g_t00.glb").read_bytes().startswith(b"glTF")
     assert not list(tmp_path.glob("*.gif"))
+
+
+def test_replay_glb_error_is_one_line(
+    run_dir: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from prehension_rs import gltf
+    from prehension_rs.errors import GltfError
+
+    def refuse(*args: Any, **kwargs: Any) -> Path:
+        raise GltfError("the record holds non-finite object poses (a diverged trial?)")
+
+    monkeypatch.setattr(gltf, "write_glb", refuse)
+    argv = ["replay", str(run_dir), "--out", str(tmp_path), "--no-gif"]
+    assert main(argv) == 2
+    one_error_line(capsys, "non-finite object poses")
+
+
+BOX = '{ name = "brick", shape = "box", size_m = [0.03, 0.04, 0.05] }'
+
+
+def test_replay_of_a_test_object(run_dir: Path, tmp_path: Path) -> None:
+    """--set scene.test_object replaces the trial's object in the title and in the glTF."""
+    argv = ["replay", str(run_dir), "--replication", "0", "--out", str(tmp_path), "--no-gif"]
+    assert main([*argv, "--set", f"scene.test_object={BOX}"]) == 0
+    assert (tmp_path / "replay_r00_t00_snapshots.png").read_bytes().startswith(PNG)
+    doc, _ = read_glb(tmp_path / "replay_r00_t00.glb")
+    mesh = next(m for m in doc["meshes"] if m["name"] == OBJECT_NODE)
+    position = doc["accessors"][mesh["primitives"][0]["attributes"]["POSITION"]]
+    np.testing.assert_allclose(position["max"], [0.015, 0.02, 0.025], atol=1e-6)
+    np.testing.assert_allclose(position["min"], [-0.015, -0.02, -0.025], atol=1e-6)
+
+
+def _drawn_extent(shape: str, size: list[float]) -> list[float]:
+    """The world-axis extent of an object resting as the simulation starts it."""
+    if shape == "sphere":
+        return [2 * size[0]] * 3
+    if shape == "cylinder":  # upright
+        return [2 * size[0], 2 * size[0], size[1]]
+    if shape == "capsule":  # lying along y
+        return [2 * size[0], size[1], 2 * size[0]]
+    if shape == "ellipsoid":
+        return [2 * v for v in size]
+    return list(size)
+
+
+#: The default ``[analysis] test_objects``, in order (their sizes come from the config).
+TEST_OBJECT_NAMES = [
+    "small sphere",
+    "large sphere",
+    "thin cylinder",
+    "wide cylinder",
+    "tall cylinder",
+    "box",
+    "capsule",
+    "ellipsoid",
+]
+
+
+def paper_or_test_object(name: str) -> dict[str, Any]:
+    """The paper's sphere or cylinder (as the scene sizes them), or a default test object."""
+    scene = loads(resolve_config(""))["scene"]
+    if name == "sphere":
+        return {"name": name, "shape": name, "size_m": [scene["sphere_radius_m"]]}
+    if name == "cylinder":
+        size = [scene["cylinder_radius_m"], scene["cylinder_height_m"]]
+        return {"name": name, "shape": name, "size_m": size}
+    return next(o for o in object_specs(resolve_config("")) if o["name"] == name)
+
+
+@pytest.mark.parametrize("name", ["sphere", "cylinder", *TEST_OBJECT_NAMES])
+def test_replay_draws_each_object_resting_on_the_table(name: str) -> None:
+    """Regression: replays drew the cylinder along its body's z, lying on its side, while
+    Rapier's cylinder lies along its body's y and the body starts turned to stand upright.
+    At the first step every drawn object spans its sizes along the right world axes and
+    sits on the table top."""
+    from prehension_rs import plots
+
+    obj = paper_or_test_object(name)
+    trials = {"count": 2, "steps": 3, "score_from_step": 1}
+    scene: dict[str, Any] = {}
+    if name not in ("sphere", "cylinder"):
+        scene["test_object"] = obj
+    config = resolve_config(dumps({"trials": trials, "scene": scene}))
+    trial = 1 if obj["name"] == "cylinder" else 0
+    evaluator = Evaluator(config, 1)
+    record = evaluator.record(np.zeros(evaluator.n_params, dtype=np.uint16), trial)
+    resolved = loads(config)["scene"]
+    style = plots._object_style(obj["name"], resolved)
+    assert (style["shape"], style["size_m"]) == (obj["shape"], pytest.approx(obj["size_m"]))
+    surface = plots._object_surface(record["object_pose"][0], style["shape"], style["size_m"])
+    points = surface.reshape(-1, 3)
+    extent = points.max(axis=0) - points.min(axis=0)
+    np.testing.assert_allclose(extent, _drawn_extent(obj["shape"], obj["size_m"]), atol=1.5e-3)
+    assert points[:, 2].min() == pytest.approx(resolved["table_top_z_m"], abs=1.5e-3)
 
 
 # --- test positions -------------------------------------------------------------------------
@@ -128,10 +241,73 @@ def test_position_condition_matches_a_direct_evaluation(run_dir: Path) -> None:
     assert row["fitness"] == direct
 
 
+# --- test objects ---------------------------------------------------------------------------
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        assert tuple(reader.fieldnames or ()) == OBJECT_COLUMNS
+        return list(reader)
+
+
+def test_objects_writes_8_objects_x_trials(run_dir: Path, tmp_path: Path) -> None:
+    from PIL import Image
+
+    argv = ["test", "objects", str(run_dir), "--replications", "1", "--out", str(tmp_path)]
+    assert main([*argv, "--no-progress", "--threads", "2"]) == 0
+    rows = read_csv(tmp_path / "objects_rep_01.csv")
+    assert len(rows) == 8 * 2  # the tiny config has 2 trials
+    assert list(dict.fromkeys(r["object"] for r in rows)) == TEST_OBJECT_NAMES
+    for r in rows:
+        spec = paper_or_test_object(r["object"])
+        assert r["group"] == "test"
+        assert r["shape"] == spec["shape"]
+        assert json.loads(r["size_m"]) == pytest.approx(spec["size_m"])
+        assert (int(r["grasp_steps"]) > 0) == (r["grasped"] == "True")
+        assert 0.0 <= float(r["fitness"]) <= 0.5  # a trial's share of F, 2 trials
+    assert [int(r["trial"]) for r in rows] == [0, 1] * 8
+    assert {r["shape"] for r in rows} == {"sphere", "cylinder", "box", "capsule", "ellipsoid"}
+    training = read_csv(tmp_path / "objects_rep_01_training.csv")
+    assert [(r["group"], r["object"], r["trial"]) for r in training] == [
+        ("training", "sphere", "0"),
+        ("training", "cylinder", "1"),
+    ]
+    png = tmp_path / "objects_rep_01.png"
+    assert png.read_bytes().startswith(PNG)
+    with Image.open(png) as image:
+        image.verify()
+    svg = (tmp_path / "objects_rep_01.svg").read_text()
+    assert "<svg" in svg and "grasp rate" in svg and "tall cylinder" in svg
+    assert not (tmp_path / "objects_rep_00.csv").exists()
+
+
+def test_object_rows_match_a_direct_evaluation(run_dir: Path) -> None:
+    """An object's rows are the Evaluator's trials on a config with that test object, and
+    the training rows are the run's own trials."""
+    cube = '[{ name = "cube", shape = "box", size_m = [0.04, 0.04, 0.04] }]'
+    run = open_run(run_dir, [f"analysis.test_objects={cube}"])
+    genomes = np.stack([run.best_genome(0), run.best_genome(1)])
+    rows = object_test(run.config, genomes, progress=False)
+    assert [len(r) for r in rows] == [4, 4]  # 1 object x 2 trials + 2 training trials
+    doc = loads(run.config)
+    doc["scene"]["test_object"] = {"name": "cube", "shape": "box", "size_m": [0.04] * 3}
+    direct = Evaluator(resolve_config(dumps(doc)), 1).evaluate_trials(genomes)
+    own = Evaluator(run.config, 1).evaluate_trials(genomes)
+    for k in range(2):
+        assert [r["group"] for r in rows[k]] == ["test", "test", "training", "training"]
+        assert [r["fitness"] for r in rows[k][:2]] == list(direct["fitness"][k])
+        assert [r["grasp_steps"] for r in rows[k][:2]] == list(direct["grasp_steps"][k])
+        assert [r["fitness"] for r in rows[k][2:]] == list(own["fitness"][k])
+        assert sum(r["fitness"] for r in rows[k][:2]) == pytest.approx(direct["total"][k])
+
+
 # --- bad input ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", [["plot"], ["replay"], ["test", "positions"]])
+@pytest.mark.parametrize(
+    "command", [["plot"], ["replay"], ["test", "positions"], ["test", "objects"]]
+)
 def test_missing_run_dir_is_one_line(
     command: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -151,6 +327,10 @@ def test_run_without_best_genome_and_without_config(
     one_error_line(capsys, "best genome")
     assert main(["test", "positions", str(bare)]) == 2
     one_error_line(capsys, "best genome")
+    assert main(["test", "objects", str(bare)]) == 2
+    one_error_line(capsys, "best genome")
+    assert main(["test", "objects", str(bare / "rep_00")]) == 2
+    one_error_line(capsys, "config.toml")
     assert main(["replay", str(run_dir), "--replication", "7"]) == 2
     one_error_line(capsys, "no replication 7")
 
@@ -172,13 +352,39 @@ def test_incompatible_config_bad_set_and_bad_trial(
     assert main(["replay", str(run_dir), "--genome", str(bad)]) == 2
     one_error_line(capsys, "uint16")
     assert main(["test"]) == 2
-    one_error_line(capsys, "positions")
+    one_error_line(capsys, "positions or objects")
+
+
+@pytest.mark.parametrize(
+    ("setting", "needle"),
+    [
+        ('scene.test_object={ name = "c", shape = "cone", size_m = [0.02] }', "cone"),
+        ('scene.test_object={ name = "b", shape = "box", size_m = [0.03, 0.04] }', "3 sizes"),
+        ('scene.test_object={ name = "s", shape = "sphere", size_m = [2.0] }', "size_m[0]"),
+        ('scene.test_object={ shape = "sphere", size_m = [0.02] }', "name"),
+        ('analysis.test_objects=[{ name = "b", shape = "box", size_m = [0.03] }]', "3 sizes"),
+        (
+            'analysis.test_objects=[{ name = "a", shape = "sphere", size_m = [0.02] }, '
+            '{ name = "a", shape = "sphere", size_m = [0.03] }]',
+            "more than one object",
+        ),
+        ("analysis.test_objects=[]", "empty"),
+    ],
+)
+def test_bad_test_object_is_one_line(
+    setting: str, needle: str, run_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["test", "objects", str(run_dir), "--no-progress", "--set", setting]
+    assert main(argv) == 2
+    one_error_line(capsys, needle)
 
 
 def test_every_analysis_command_has_help(capsys: pytest.CaptureFixture[str]) -> None:
-    for command in (["plot"], ["replay"], ["test"], ["test", "positions"]):
+    for command in (["plot"], ["replay"], ["test"], ["test", "positions"], ["test", "objects"]):
         assert main([*command, "--help"]) == 0
         assert "usage:" in capsys.readouterr().out
+    assert main(["replay", "--help"]) == 0
+    assert ".glb" in capsys.readouterr().out
 
 
 # --- ablations ------------------------------------------------------------------------------
@@ -225,12 +431,14 @@ def test_pd_arm_moves_differently_from_muscles() -> None:
     assert np.abs(muscle["joint_angles"][1:, :7] - pd["joint_angles"][1:, :7]).max() > 1e-3
 
 
-def test_stiff_fingers_are_the_same_as_compliant_ones_in_free_air() -> None:
-    """Compliance only caps the servo's force: without contact the fingers move alike (the
-    Rust test ``stiff_fingers_do_not_yield_on_an_obstacle`` shows the difference on one)."""
+def test_stiff_fingers_follow_the_compliant_path_in_free_air() -> None:
+    """The stiff fingers' position servo holds each joint on the path the compliant servo
+    takes when nothing resists it, so in free air the two hands move within a degree of each
+    other (the Rust test ``a_stiff_finger_does_not_yield_where_a_compliant_one_does`` shows
+    the difference under a load)."""
     compliant = _record(_config())
     stiff = _record(_config(hand={"compliant": False}))
     assert "compliant = false" in _config(hand={"compliant": False})
-    np.testing.assert_allclose(
-        compliant["joint_angles"][:, 7:], stiff["joint_angles"][:, 7:], atol=1e-6
-    )
+    hand_c, hand_s = compliant["joint_angles"][:, 7:], stiff["joint_angles"][:, 7:]
+    assert np.abs(hand_c).max() > np.radians(5.0)  # the hand did move
+    np.testing.assert_allclose(hand_c, hand_s, atol=np.radians(1.0))

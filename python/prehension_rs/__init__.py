@@ -7,6 +7,13 @@ command line. See ``prehension-rs --help``.
 
 from __future__ import annotations
 
+import os
+
+# All heavy work runs in the Rust core; numpy's OpenBLAS worker threads would only spin beside
+# the evaluator's threads (measured: 3.8% of a 1-thread bench's CPU samples). A user's own
+# setting wins, and nothing changes if numpy was imported first.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from prehension_rs._native import (
     ConfigError,
     Evaluator,
@@ -19,7 +26,7 @@ from prehension_rs._native import (
     resolve_config,
 )
 from prehension_rs.config import load_config
-from prehension_rs.errors import CheckpointError, RunDirError
+from prehension_rs.errors import CheckpointError, GltfError, RunDirError
 from prehension_rs.evolve import evolve
 from prehension_rs.ga import TruncationGA
 
@@ -28,6 +35,7 @@ __all__ = [
     "ConfigError",
     "Evaluator",
     "GenomeError",
+    "GltfError",
     "PrehensionError",
     "RunDirError",
     "TruncationGA",

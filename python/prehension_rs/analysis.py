@@ -1,5 +1,6 @@
 """Analysis of a finished (or running) evolution: its run directory, best genomes, replays
-and the generalisation test over object positions (SPEC.md section 7).
+and the generalisation tests over object positions and over objects of other shapes and
+sizes (SPEC.md section 7).
 
 Every simulation runs in Rust through :class:`Evaluator`; this module only builds configs
 (one per test condition), stacks the genomes into one population per call, and reduces the
@@ -9,6 +10,7 @@ per-trial results into tables. It never loops over genomes.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import re
 from collections.abc import Iterable, Sequence
@@ -20,18 +22,23 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import _toml
-from prehension_rs._native import Evaluator, resolve_config
+from prehension_rs._native import ConfigError, Evaluator, resolve_config
 from prehension_rs.config import apply_overrides
 from prehension_rs.errors import RunDirError
 
 __all__ = [
+    "OBJECT_COLUMNS",
     "POSITION_COLUMNS",
     "RunData",
     "hand_points",
     "load_genome",
+    "object_specs",
+    "object_test",
     "open_run",
     "position_grid",
     "position_test",
+    "scene_object",
+    "write_objects_csv",
     "write_positions_csv",
 ]
 
@@ -52,6 +59,24 @@ POSITION_COLUMNS: tuple[str, ...] = (
     "mean_grasp_fraction",
     "mean_final_height_m",
     "fell_trials",
+)
+
+#: Columns of an ``objects_rep_XX.csv``: one row per (object, trial). ``group`` is ``test``
+#: for the ``[analysis] test_objects``, ``training`` for the sphere and cylinder of the
+#: evolution's own trials; ``size_m`` is the object's sizes as a JSON list; ``fitness`` is the
+#: trial's share of F (eq. 3), so an object's rows sum to F when it is in every trial.
+OBJECT_COLUMNS: tuple[str, ...] = (
+    "group",
+    "object",
+    "shape",
+    "size_m",
+    "trial",
+    "fitness",
+    "grasp_steps",
+    "grasped",
+    "final_height_m",
+    "fell",
+    "diverged",
 )
 
 
@@ -231,6 +256,122 @@ def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str,
         writer = csv.DictWriter(handle, fieldnames=POSITION_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
+
+
+def object_specs(config: str) -> list[dict[str, Any]]:
+    """The objects of the object test (``[analysis] test_objects``), in config order: each a
+    dict of ``name``, ``shape`` and ``size_m`` (a list of floats).
+
+    ConfigError if there is none or two share a name (the name labels the CSV and figure).
+    """
+    specs = _toml.loads(config).get("analysis", {}).get("test_objects", [])
+    if not specs:
+        raise ConfigError("analysis.test_objects is empty: there is no object to test")
+    out = [_spec(s) for s in specs]
+    names = [s["name"] for s in out]
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice is not None:
+        raise ConfigError(
+            f"analysis.test_objects: the name {twice!r} is used by more than one object; "
+            "each object needs a name of its own"
+        )
+    return out
+
+
+def scene_object(config: str, trial: int) -> dict[str, Any]:
+    """The object of trial ``trial`` under ``config`` (name, shape, size_m): the scene's
+    ``test_object`` if it has one (it replaces the sphere and cylinder in every trial), else
+    the trial's own object, ``trials.objects[trial % len(trials.objects)]``."""
+    doc = _toml.loads(config)
+    scene = doc["scene"]
+    if scene.get("test_object"):
+        return _spec(scene["test_object"])
+    objects: Sequence[str] = doc["trials"]["objects"]
+    kind = objects[trial % len(objects)]
+    if kind == "cylinder":
+        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
+    else:
+        size = [float(scene["sphere_radius_m"])]
+    return {"name": kind, "shape": kind, "size_m": size}
+
+
+def _spec(table: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "name": str(table["name"]),
+        "shape": str(table["shape"]),
+        "size_m": [float(v) for v in table["size_m"]],
+    }
+
+
+def _object_config(config: str, spec: Optional[dict[str, Any]]) -> str:
+    """``config`` with ``spec`` as the scene's test object (``None``: the paper's objects)."""
+    doc = _toml.loads(config)
+    if spec is None:
+        doc["scene"].pop("test_object", None)
+    else:
+        doc["scene"]["test_object"] = dict(spec)
+    return resolve_config(_toml.dumps(doc))
+
+
+def object_test(
+    config: str,
+    genomes: npt.NDArray[np.uint16],
+    *,
+    threads: Optional[int] = None,
+    progress: bool = True,
+    training: bool = True,
+) -> list[list[dict[str, Any]]]:
+    """Evaluate ``genomes`` (k, n_params) with each object of ``[analysis] test_objects`` in
+    every one of the config's trials (starting postures): one evaluation of all genomes per
+    object. With ``training``, also the evolution's own trials (sphere and cylinder, any
+    ``scene.test_object`` removed) as a reference, one more evaluation.
+
+    Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS): the test objects in
+    config order, trials in order, then the ``training`` group's trials.
+    """
+    conditions: list[Optional[dict[str, Any]]] = [*object_specs(config)]
+    if training:
+        conditions.append(None)
+    rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
+    bar = _progress(len(conditions), "objects", progress)
+    try:
+        for spec in conditions:
+            condition = _object_config(config, spec)
+            evaluator = Evaluator(condition, threads)
+            res = evaluator.evaluate_trials(genomes)
+            trials = range(evaluator.n_trials)
+            objects = [spec or scene_object(condition, t) for t in trials]
+            grasp_steps = np.asarray(res["grasp_steps"])
+            for k in range(len(genomes)):
+                for t, obj in zip(trials, objects):
+                    rows[k].append(
+                        {
+                            "group": "test" if spec else "training",
+                            "object": obj["name"],
+                            "shape": obj["shape"],
+                            "size_m": list(obj["size_m"]),
+                            "trial": t,
+                            "fitness": float(res["fitness"][k, t]),
+                            "grasp_steps": int(grasp_steps[k, t]),
+                            "grasped": bool(grasp_steps[k, t] > 0),
+                            "final_height_m": float(res["final_height_m"][k, t]),
+                            "fell": bool(res["fell"][k, t]),
+                            "diverged": bool(res["diverged"][k, t]),
+                        }
+                    )
+            bar.update(1)
+    finally:
+        bar.close()
+    return rows
+
+
+def write_objects_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
+    """Write object-test rows as CSV (header OBJECT_COLUMNS; ``size_m`` as a JSON list)."""
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=OBJECT_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({**row, "size_m": json.dumps(list(row["size_m"]))})
 
 
 class _NoBar:

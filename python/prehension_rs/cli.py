@@ -1,5 +1,5 @@
 """The ``prehension-rs`` command: ``info``, ``figure muscle``, ``bench``, ``evolve``, and the
-analysis of a run: ``plot``, ``replay`` and ``test positions``.
+analysis of a run: ``plot``, ``replay``, ``test positions`` and ``test objects``.
 
 Every error a user can cause (bad option, bad config, unusable output directory) ends with
 one line ``prehension-rs: error: ...`` on stderr and exit code 2.
@@ -207,6 +207,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --backend ray: number of actors, each with --threads threads "
         "(default: one per node with all its CPUs)",
     )
+    evolve.add_argument(
+        "--concurrent",
+        type=_int_at_least(1),
+        default=1,
+        metavar="K",
+        help="evolve up to K replications in lockstep, their genomes evaluated in one batch "
+        "per generation (default 1: one after the other); results are identical",
+    )
     evolve.set_defaults(func=_cmd_evolve)
     _add_analysis_commands(commands)
     return parser
@@ -380,6 +388,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         backend=args.backend,
         address=args.address,
         actors=args.actors,
+        concurrent=args.concurrent,
     )
     best = summary.get("best") or {}
     if summary.get("complete"):
@@ -435,10 +444,14 @@ def _add_analysis_commands(commands: Any) -> None:
 
     replay = commands.add_parser(
         "replay",
-        help="Figure 6: replay one trial of a best genome (time series, snapshots, GIF)",
+        help="Figure 6: replay one trial of a best genome (time series, snapshots, GIF, glTF)",
         description="Record one trial of the best genome of the last generation and write "
         "replay_rKK_tII_series.png (joint angles, hand-object distance, hand speed, finger "
-        "flexion, touch, grasp), _snapshots.png (five superimposed 3-D snapshots) and .gif.",
+        "flexion, touch, grasp), _snapshots.png (five superimposed 3-D snapshots), .gif "
+        "(an animation) and .glb (the trial as an animated glTF 2.0 scene of the arm, hand, "
+        "object and table, one keyframe per control step, for Blender, three.js or any glTF "
+        "viewer). A scene.test_object in the run's config or in --set replaces the sphere "
+        "and cylinder, as in the simulation.",
     )
     _add_run_options(replay)
     replay.add_argument(
@@ -462,7 +475,9 @@ def _add_analysis_commands(commands: Any) -> None:
         metavar="N",
         help="animate every N-th control step (default 4)",
     )
-    replay.add_argument("--no-gif", action="store_true", help="skip the animation")
+    replay.add_argument(
+        "--no-gif", action="store_true", help="skip the GIF animation (the .glb is written)"
+    )
     replay.set_defaults(func=_cmd_replay)
 
     test = commands.add_parser(
@@ -488,6 +503,27 @@ def _add_analysis_commands(commands: Any) -> None:
         help="replications to test (default: all)",
     )
     positions.set_defaults(func=_cmd_test_positions)
+    objects = tests.add_parser(
+        "objects",
+        help="Figure 9: objects of other shapes and sizes x the config's trials",
+        description="Evaluate the best genome of each replication with every object of "
+        "[analysis] test_objects (sphere, cylinder, box, capsule or ellipsoid, each in place "
+        "of the sphere and cylinder) in every one of the config's trials, and with the "
+        "evolution's own sphere and cylinder as a reference; writes objects_rep_KK.csv (one "
+        "row per test object x trial), objects_rep_KK_training.csv (the reference trials) "
+        "and objects_rep_KK.png and .svg (per object, the grasp rate and fitness F). Other "
+        'objects: --set \'analysis.test_objects=[{ name = "cube", shape = "box", size_m '
+        "= [0.04, 0.04, 0.04] }]' (sizes as `prehension-rs config` documents them).",
+    )
+    _add_run_options(objects)
+    objects.add_argument(
+        "--replications",
+        type=_int_at_least(0),
+        nargs="+",
+        metavar="K",
+        help="replications to test (default: all)",
+    )
+    objects.set_defaults(func=_cmd_test_objects)
     test.set_defaults(func=_cmd_test_missing)
 
 
@@ -527,12 +563,13 @@ def _best_replication(run: Any) -> int:
         from prehension_rs.errors import RunDirError
 
         raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
-    return which
+    return int(which)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from prehension_rs import plots
-    from prehension_rs.analysis import hand_points, load_genome, open_run
+    from prehension_rs.analysis import hand_points, load_genome, open_run, scene_object
+    from prehension_rs.gltf import write_glb
 
     run = open_run(args.run_dir, args.overrides)
     if args.genome is not None:
@@ -557,8 +594,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     hand = hand_points(record)
     out = _figs_dir(args)
     stem = out / f"replay_{label}_t{args.trial:02d}"
+    shown = scene_object(run.config, args.trial)["name"]
     title = (
-        f"{Path(args.run_dir).name} {label}, trial {args.trial} ({obj}), "
+        f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
         f"trial fitness {fitness:.4g}"
     )
     dt = float(doc["physics"]["control_dt_s"])
@@ -588,13 +626,15 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
             )
         )
+    # Last: a record it cannot export (a diverged trial's non-finite poses) is a GltfError.
+    written.append(write_glb(record, f"{stem}.glb", object_kind=obj, config=run.config))
     for path in written:
         print(f"wrote {path}")
     return 0
 
 
 def _cmd_test_missing(args: argparse.Namespace) -> int:
-    return _fail(f"test needs a name: positions; see {PROG} test --help")
+    return _fail(f"test needs a name: positions or objects; see {PROG} test --help")
 
 
 def _cmd_test_positions(args: argparse.Namespace) -> int:
@@ -629,6 +669,45 @@ def _cmd_test_positions(args: argparse.Namespace) -> int:
         rate = np.mean([r["grasp_rate"] for r in genome_rows])
         print(f"replication {rep}: grasp rate {rate:.3f} over {len(genome_rows)} conditions")
         print(f"wrote {csv_path}\nwrote {png}")
+    return 0
+
+
+def _cmd_test_objects(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import object_test, open_run, write_objects_csv
+
+    run = open_run(args.run_dir, args.overrides)
+    reps = args.replications if args.replications else list(run.replications)
+    if not reps:
+        return _fail(f"{args.run_dir!r} has no replication (no rep_XX directory)")
+    genomes = np.stack([run.best_genome(rep) for rep in reps])
+    rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
+    out = _figs_dir(args)
+    out.mkdir(parents=True, exist_ok=True)
+    for rep, genome_rows in zip(reps, rows):
+        test = [r for r in genome_rows if r["group"] == "test"]
+        training = [r for r in genome_rows if r["group"] == "training"]
+        stem = f"objects_rep_{rep:02d}"
+        written = [out / f"{stem}.csv", out / f"{stem}_training.csv"]
+        write_objects_csv(written[0], test)
+        write_objects_csv(written[1], training)
+        n_objects = len({r["object"] for r in test})
+        n_trials = len(test) // max(n_objects, 1)
+        objects = f"{n_objects} test object{'s' if n_objects != 1 else ''}"
+        written += plots.plot_objects(
+            genome_rows,
+            out,
+            stem,
+            title=f"{Path(args.run_dir).name} replication {rep}: {objects}, {n_trials} trials each",
+        )
+        rate = np.mean([r["grasped"] for r in test])
+        reference = np.mean([r["grasped"] for r in training])
+        print(
+            f"replication {rep}: grasp rate {rate:.3f} over {objects} x {n_trials} trials "
+            f"(the evolution's own trials: {reference:.3f})"
+        )
+        for path in written:
+            print(f"wrote {path}")
     return 0
 
 

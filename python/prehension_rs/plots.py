@@ -1,5 +1,6 @@
 """Figures of a run: fitness curves (Figure 5), a trial's time series and its snapshots
-(Figure 6), an animation of the trial, and the position-test heat maps (Figure 7).
+(Figure 6), an animation of the trial, the position-test heat maps (Figure 7) and the
+object-test bars (Figure 9).
 
 Everything is drawn headless with matplotlib's Agg backend from arrays that Rust produced;
 no function here simulates anything.
@@ -27,6 +28,7 @@ __all__ = [
     "FINGERS",
     "animate_trial",
     "plot_fitness",
+    "plot_objects",
     "plot_positions",
     "plot_snapshots",
     "plot_time_series",
@@ -239,24 +241,63 @@ def _clip(a: Any, b: Any, lo: Any, hi: Any) -> Optional[tuple[Any, Any]]:
     return a + t0 * d, a + t1 * d
 
 
-def _object_surface(
-    pose: npt.NDArray[np.float64], kind: str, radius: float, height: float
-) -> tuple[Any, Any, Any]:
-    u = np.linspace(0, 2 * np.pi, 24)
-    if kind == "cylinder":
-        z = np.linspace(-height / 2, height / 2, 6)
-        uu, zz = np.meshgrid(u, z)
-        local = np.stack([radius * np.cos(uu), radius * np.sin(uu), zz], axis=-1)
-    else:
-        v = np.linspace(0, np.pi, 12)
-        uu, vv = np.meshgrid(u, v)
-        local = radius * np.stack(
-            [np.cos(uu) * np.sin(vv), np.sin(uu) * np.sin(vv), np.cos(vv)], axis=-1
+def _revolved(profile: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """A surface of revolution about the local y axis: ``profile`` is (n, 2) of (distance
+    from the axis, position along it); returns the (n, around, 3) grid."""
+    u = np.linspace(0, 2 * np.pi, 25)
+    rho, along = profile[:, :1], profile[:, 1:]
+    return np.stack(
+        [rho * np.cos(u), np.broadcast_to(along, (len(profile), len(u))), rho * np.sin(u)],
+        axis=-1,
+    )
+
+
+def _arc(radius: float, centre: float, a0: float, a1: float, n: int) -> npt.NDArray[np.float64]:
+    a = np.linspace(a0, a1, n)
+    return np.stack([radius * np.cos(a), centre + radius * np.sin(a)], axis=-1)
+
+
+def _object_local(shape: str, size: Sequence[float]) -> Any:
+    """The object's surface in its body's frame, as the simulation builds it: a (n, m, 3)
+    grid, or for a box a (6, 4, 3) array of faces. Cylinders and capsules lie along the
+    body's y axis, as Rapier's do (the cylinder's body starts turned 90 degrees about x, so
+    that it stands on the table; the capsule lies along the world's y)."""
+    if shape == "cylinder":
+        r, h = size[0], size[1]
+        rim = np.linspace(0.0, r, 4)
+        side = np.linspace(-h / 2, h / 2, 6)
+        profile = np.concatenate(
+            [
+                np.stack([rim, np.full_like(rim, -h / 2)], axis=-1),
+                np.stack([np.full_like(side, r), side], axis=-1),
+                np.stack([rim[::-1], np.full_like(rim, h / 2)], axis=-1),
+            ]
         )
+        return _revolved(profile)
+    if shape == "capsule":
+        r, half = size[0], size[1] / 2 - size[0]
+        profile = np.concatenate(
+            [_arc(r, -half, -np.pi / 2, 0.0, 7), _arc(r, half, 0.0, np.pi / 2, 7)]
+        )
+        return _revolved(profile)
+    if shape == "box":
+        hx, hy, hz = (0.5 * float(v) for v in size[:3])
+        c = np.array(
+            [[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+        )
+        faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
+        return c[np.array(faces)]
+    unit = _revolved(_arc(1.0, 0.0, -np.pi / 2, np.pi / 2, 13))
+    radii = np.array(size[:3] if shape == "ellipsoid" else [size[0]] * 3, dtype=float)
+    return unit * radii
+
+
+def _object_surface(pose: npt.NDArray[np.float64], shape: str, size: Sequence[float]) -> Any:
+    """The object's surface (see _object_local) moved to ``pose`` (x y z qx qy qz qw)."""
+    local = _object_local(shape, size)
     flat = local.reshape(-1, 3)
     world = np.array([_rotate(pose[3:], v) for v in flat]) + pose[:3]
-    world = world.reshape(local.shape)
-    return world[..., 0], world[..., 1], world[..., 2]
+    return world.reshape(local.shape)
 
 
 def _draw_frame(
@@ -291,12 +332,29 @@ def _draw_frame(
         poly = Poly3DCollection([palm], facecolor=colour, edgecolor=colour, alpha=0.5 * alpha)
         ax.add_collection3d(poly)
         artists.append(poly)
-    x, y, z = _object_surface(obj_pose, obj["kind"], obj["radius_m"], obj["height_m"])
-    artists.append(
-        ax.plot_surface(
-            x, y, z, color=obj["colour"], alpha=0.55 * alpha + 0.2, linewidth=0, shade=True
+    surface = _object_surface(obj_pose, obj["shape"], obj["size_m"])
+    if obj["shape"] == "box":
+        box = Poly3DCollection(
+            list(surface),
+            facecolor=obj["colour"],
+            edgecolor="saddlebrown",
+            linewidth=0.4,
+            alpha=0.55 * alpha + 0.2,
         )
-    )
+        ax.add_collection3d(box)
+        artists.append(box)
+    else:
+        artists.append(
+            ax.plot_surface(
+                surface[..., 0],
+                surface[..., 1],
+                surface[..., 2],
+                color=obj["colour"],
+                alpha=0.55 * alpha + 0.2,
+                linewidth=0,
+                shade=True,
+            )
+        )
     return artists
 
 
@@ -335,19 +393,17 @@ def _frame_axes(
 
 
 def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
-    if kind == "cylinder":
-        return {
-            "kind": kind,
-            "radius_m": scene["cylinder_radius_m"],
-            "height_m": scene["cylinder_height_m"],
-            "colour": "tab:orange",
-        }
-    return {
-        "kind": kind,
-        "radius_m": scene["sphere_radius_m"],
-        "height_m": 0.0,
-        "colour": "tab:orange",
-    }
+    """How to draw the trial's object: the scene's ``test_object`` if it has one (it replaces
+    the sphere and cylinder in every trial, as in the simulation), else ``kind``."""
+    test = scene.get("test_object")
+    if test:
+        shape, size = str(test["shape"]), [float(v) for v in test["size_m"]]
+    elif kind == "cylinder":
+        shape = "cylinder"
+        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
+    else:
+        shape, size = "sphere", [float(scene["sphere_radius_m"])]
+    return {"shape": shape, "size_m": size, "colour": "tab:orange"}
 
 
 def plot_snapshots(
@@ -531,3 +587,102 @@ def plot_positions(
     fig.savefig(out_file)
     plt.close(fig)
     return out_file
+
+
+# --- Figure 9 -------------------------------------------------------------------------------
+
+#: Bar colours of the object test (Okabe-Ito blue and orange: distinct for colour-blind eyes).
+_GRASP_COLOUR, _FITNESS_COLOUR = "#0072B2", "#E69F00"
+
+
+def _size_label(shape: str, size: Sequence[float]) -> str:
+    """An object's sizes in cm, as a short tick label line."""
+    cm = [f"{100.0 * float(v):.3g}" for v in size]
+    if shape == "sphere":
+        return f"r {cm[0]} cm"
+    if shape == "cylinder":
+        return f"r {cm[0]}, h {cm[1]} cm"
+    if shape == "capsule":
+        return f"r {cm[0]}, l {cm[1]} cm"
+    if shape == "ellipsoid":
+        return "r " + " x ".join(cm) + " cm"
+    return " x ".join(cm) + " cm"
+
+
+def plot_objects(
+    rows: list[dict[str, Any]],
+    out: PathLike,
+    stem: str,
+    *,
+    title: str,
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Per object, the grasp rate (fraction of its trials with a grasp) and the fitness F
+    (eq. 3) over its trials, as paired bars; the ``training`` group's objects (the sphere and
+    cylinder of evolution), if any, come first on a grey ground as the reference.
+
+    ``rows`` are object-test rows (``analysis.OBJECT_COLUMNS``; ``size_m`` a list or its
+    JSON text). An object's F is its trials' mean share times the trials of its condition,
+    so a test object's F is the genome's F with that object in every trial.
+    """
+    import json
+
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in sorted(rows, key=lambda r: r["group"] != "training"):
+        groups.setdefault((str(r["group"]), str(r["object"])), []).append(r)
+    trials = {
+        g: len({int(r["trial"]) for r in rows if r["group"] == g}) for g in {k[0] for k in groups}
+    }
+    labels, grasp, fitness = [], [], []
+    for (group, name), members in groups.items():
+        size = members[0]["size_m"]
+        size = json.loads(size) if isinstance(size, str) else size
+        labels.append(
+            f"{name}\n{_size_label(str(members[0]['shape']), size)}"
+            + ("\n(evolved with)" if group == "training" else "")
+        )
+        grasp.append(float(np.mean([_truthy(r["grasped"]) for r in members])))
+        fitness.append(trials[group] * float(np.mean([float(r["fitness"]) for r in members])))
+    x = np.arange(len(labels))
+    width = 0.38
+    fig, ax = plt.subplots(figsize=(1.2 * len(labels) + 1.6, 5.0), dpi=150, layout="constrained")
+    n_training = sum(1 for group, _ in groups if group == "training")
+    if n_training:
+        ax.axvspan(-0.5, n_training - 0.5, color="0.9", zorder=0)
+        ax.axvline(n_training - 0.5, color="0.5", linewidth=0.8, linestyle="--", zorder=1)
+    bars = [
+        ax.bar(
+            x - width / 2,
+            grasp,
+            width,
+            color=_GRASP_COLOUR,
+            zorder=2,
+            label="grasp rate: fraction of trials with a grasp",
+        ),
+        ax.bar(
+            x + width / 2,
+            fitness,
+            width,
+            color=_FITNESS_COLOUR,
+            zorder=2,
+            label="fitness F (eq. 3) over the object's trials",
+        ),
+    ]
+    for container in bars:
+        ax.bar_label(container, fmt="%.2f", fontsize=7, padding=1.5)
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_xlim(-0.5, len(labels) - 0.5)
+    ax.set_ylim(0.0, 1.12)
+    ax.set_ylabel("grasp rate, fitness F (both 0..1)")
+    ax.set_xlabel("object (sizes: r radius or radii x y z, h height, l total length)")
+    ax.grid(True, axis="y", alpha=0.3, zorder=0)
+    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=2, frameon=False)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, Path(out), stem, formats)
+
+
+def _truthy(value: Any) -> bool:
+    """A CSV cell or a Python value as a bool (``True``/``False``, ``1``/``0``)."""
+    if isinstance(value, str):
+        return value.strip().lower() in ("true", "1", "yes")
+    return bool(value)

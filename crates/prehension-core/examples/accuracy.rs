@@ -14,8 +14,8 @@ use prehension_core::world::World;
 use rand::{Rng, SeedableRng};
 
 /// One physics setting: label, articulation, Rapier steps per 10 ms, substeps, PGS iterations,
-/// continuous collision detection.
-type Setting = (&'static str, Articulation, usize, usize, usize, bool);
+/// continuous collision detection, contact natural frequency (Hz).
+type Setting = (&'static str, Articulation, usize, usize, usize, bool, f64);
 
 /// What one scripted trial did, control step by control step.
 struct Run {
@@ -36,6 +36,7 @@ fn config(s: &Setting) -> Config {
     cfg.physics.substeps = s.3;
     cfg.physics.pgs_iterations = s.4;
     cfg.physics.ccd = s.5;
+    cfg.physics.contact_natural_frequency = s.6;
     // The scripted grasp drives the arm with stiff PD servos (as tests/robot.rs does).
     cfg.arm.pd_stiffness_nm_rad = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
     cfg.arm.pd_damping_nms = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
@@ -172,19 +173,21 @@ fn network_section(all: &[Setting], quick: bool) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
-    let reference: Setting = ("one 4x2x32 (reference)", Articulation::One, 4, 2, 32, true);
-    let split_reference: Setting = ("split 4x2x32", Articulation::Split, 4, 2, 32, true);
+    let reference: Setting = ("one 4x2x32 (reference)", Articulation::One, 4, 2, 32, true, 30.0);
+    let split_reference: Setting = ("split 4x2x32", Articulation::Split, 4, 2, 32, true, 30.0);
     let settings: Vec<Setting> = vec![
-        ("one 1x4x1 (first default)", Articulation::One, 1, 4, 1, true),
-        ("one 1x1x16", Articulation::One, 1, 1, 16, true),
-        ("split 1x1x16", Articulation::Split, 1, 1, 16, true),
-        ("split 1x1x8", Articulation::Split, 1, 1, 8, true),
-        ("split 1x1x4", Articulation::Split, 1, 1, 4, true),
-        ("split 1x2x4", Articulation::Split, 1, 2, 4, true),
-        ("split 2x1x8", Articulation::Split, 2, 1, 8, true),
-        ("split 1x1x32", Articulation::Split, 1, 1, 32, true),
-        ("split 1x1x16, no CCD", Articulation::Split, 1, 1, 16, false),
-        ("one 1x1x16, no CCD", Articulation::One, 1, 1, 16, false),
+        ("one 1x4x1 (first default)", Articulation::One, 1, 4, 1, true, 30.0),
+        ("one 1x1x16", Articulation::One, 1, 1, 16, true, 30.0),
+        ("split 1x1x16", Articulation::Split, 1, 1, 16, true, 30.0),
+        ("split 1x1x8", Articulation::Split, 1, 1, 8, true, 30.0),
+        ("split 1x1x4", Articulation::Split, 1, 1, 4, true, 30.0),
+        ("split 1x2x4", Articulation::Split, 1, 2, 4, true, 30.0),
+        ("split 2x1x8", Articulation::Split, 2, 1, 8, true, 30.0),
+        ("split 1x1x32", Articulation::Split, 1, 1, 32, true, 30.0),
+        ("split 1x1x16, no CCD", Articulation::Split, 1, 1, 16, false, 30.0),
+        ("one 1x1x16, no CCD", Articulation::One, 1, 1, 16, false, 30.0),
+        ("split 1x1x16, contacts 100 Hz", Articulation::Split, 1, 1, 16, true, 100.0),
+        ("split 1x1x16, contacts 300 Hz", Articulation::Split, 1, 1, 16, true, 300.0),
     ];
     let postures: &[usize] = if quick { &[4] } else { &[0, 4, 8, 13, 17] };
     let cases: Vec<(ObjectKind, usize)> = [ObjectKind::Sphere, ObjectKind::Cylinder]

@@ -250,3 +250,25 @@ fn the_18_start_postures_are_distinct_collision_free_and_above_the_table() {
         assert!(low > cfg.scene.table_top_z_m + 0.03, "posture {i}: hand at z = {low}");
     }
 }
+
+#[test]
+fn a_non_finite_state_stops_the_stepping_without_a_panic_until_the_next_reset() {
+    let cfg = Config::default();
+    let mut w = World::new(&cfg);
+    let p = cfg.trials.postures_deg[0];
+    w.reset(ObjectKind::Sphere, &p);
+    let mut q = [0.0; N_DOFS];
+    w.joint_angles(&mut q);
+    q[1] = f64::NAN;
+    w.set_joint_angles(&q);
+    assert!(!w.is_finite());
+    // Rapier itself panics on a NaN joint coordinate; the world refuses to step it.
+    w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
+    w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
+    assert_eq!(w.time_s(), 0.0);
+    assert!(!w.is_finite());
+    w.reset(ObjectKind::Sphere, &p);
+    assert!(w.is_finite());
+    w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
+    assert!(w.time_s() > 0.0 && w.is_finite());
+}
