@@ -58,7 +58,10 @@ pub struct PhysicsConfig {
     pub gravity_m_s2: f64,
     /// Friction coefficient of the robot's segments.
     pub robot_friction: f64,
-    /// Contact constraint natural frequency (Rapier's contact softness), Hz.
+    /// Contact constraint natural frequency (Rapier's contact softness), Hz. Rapier's default,
+    /// 30, let the 1 g phalanges sink 8 mm into the objects under the servo force (the
+    /// softness scales with the light bodies' effective mass); 300 holds them to 1.3 mm and the
+    /// scripted grasps hold better (docs/accuracy.md).
     pub contact_natural_frequency: f64,
     /// Contact constraint damping ratio (Rapier's contact softness).
     pub contact_damping_ratio: f64,
@@ -101,7 +104,7 @@ impl Default for PhysicsConfig {
             pgs_iterations: 16,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
-            contact_natural_frequency: 30.0,
+            contact_natural_frequency: 300.0,
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,

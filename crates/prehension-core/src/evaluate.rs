@@ -126,7 +126,7 @@ impl Evaluator {
                     let mut net = self.net.clone();
                     net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
                     let mut world = self.take_world();
-                    let o = run_trial(&mut world, &mut net, &self.cfg, t, None);
+                    let o = guarded_trial(&mut world, &mut net, &self.cfg, t, None);
                     self.give_world(world);
                     o
                 })
@@ -148,7 +148,7 @@ impl Evaluator {
         net.set_params(params)?;
         let mut world = self.take_world();
         let mut trace = Trace::default();
-        trace.outcome = run_trial(&mut world, &mut net, &self.cfg, trial, Some(&mut trace));
+        trace.outcome = guarded_trial(&mut world, &mut net, &self.cfg, trial, Some(&mut trace));
         self.give_world(world);
         Ok(trace)
     }
@@ -161,4 +161,22 @@ impl Evaluator {
     fn give_world(&self, w: World) {
         self.worlds.lock().unwrap_or_else(|e| e.into_inner()).push(w);
     }
+}
+
+/// [`run_trial`], with a panic inside Rapier counted as a diverged trial. The world checks
+/// that its state is finite before every Rapier step, but with several substeps per step a
+/// NaN born in one substep reaches Rapier's next one (which panics on a NaN joint
+/// coordinate: measured with 2 substeps x 4 PGS iterations on a random genome). The world is
+/// rebuilt from its templates at the next reset, so it stays usable.
+fn guarded_trial(
+    world: &mut World,
+    net: &mut Network,
+    cfg: &Config,
+    index: usize,
+    trace: Option<&mut Trace>,
+) -> TrialOutcome {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_trial(world, net, cfg, index, trace)
+    }))
+    .unwrap_or(TrialOutcome { diverged: true, ..TrialOutcome::default() })
 }

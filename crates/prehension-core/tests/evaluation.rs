@@ -145,3 +145,34 @@ fn another_topology_changes_the_parameter_count() {
     assert_eq!(ev.n_params(), 42 + 12 + 7 + 8);
     assert_eq!(Evaluator::new(Config::default(), Some(1)).unwrap().n_params(), 381);
 }
+
+/// Random genomes under 2 substeps x 4 PGS iterations (a coarse setting the accuracy study
+/// tries): one of these trials drives a finger's state to NaN in one substep, on which
+/// Rapier's next substep panics. The evaluation must survive it and score the trial 0.
+#[test]
+fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected() {
+    let mut cfg = Config::default();
+    cfg.physics.substeps = 2;
+    cfg.physics.pgs_iterations = 4;
+    cfg.physics.contact_natural_frequency = 30.0;
+    let ev = Evaluator::new(cfg, Some(2)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let genes: Vec<u16> = (0..3 * ev.n_params()).map(|_| rng.random()).collect();
+    let out = ev.evaluate_genes(&genes, 3).unwrap();
+    let broken: Vec<usize> = (0..out.len()).filter(|&i| out[i].diverged).collect();
+    assert!(!broken.is_empty(), "no trial broke down: find another reproducer");
+    for (i, o) in out.iter().enumerate() {
+        if o.diverged {
+            assert_eq!(o.fitness, 0.0);
+        } else {
+            assert!(o.fitness.is_finite() && o.fitness > 0.0, "trial {i}: {o:?}");
+        }
+    }
+    // The same outcomes on one thread, where the worlds are reused in another order.
+    let mut one = Config::default();
+    one.physics.substeps = 2;
+    one.physics.pgs_iterations = 4;
+    one.physics.contact_natural_frequency = 30.0;
+    let again = Evaluator::new(one, Some(1)).unwrap().evaluate_genes(&genes, 3).unwrap();
+    assert_eq!(out, again);
+}
