@@ -182,8 +182,54 @@ def test_replay_draws_each_object_resting_on_the_table(name: str) -> None:
     surface = plots._object_surface(record["object_pose"][0], style["shape"], style["size_m"])
     points = surface.reshape(-1, 3)
     extent = points.max(axis=0) - points.min(axis=0)
-    np.testing.assert_allclose(extent, _drawn_extent(obj["shape"], obj["size_m"]), atol=1.5e-3)
+    # 3 mm: the 9 cm tall cylinder rocks by ~1 degree in its first step as the stiff (300 Hz)
+    # contacts settle, which widens its footprint by 2 mm; lying on its side it would be 5 cm
+    # off.
+    np.testing.assert_allclose(extent, _drawn_extent(obj["shape"], obj["size_m"]), atol=3e-3)
     assert points[:, 2].min() == pytest.approx(resolved["table_top_z_m"], abs=1.5e-3)
+
+
+def test_replay_frames_the_robot_when_the_object_falls_off_the_table() -> None:
+    """Regression: an object knocked off the table falls without end (no floor), and the
+    snapshots were scaled to include it at z = -8 m, the robot a speck in a corner. Now both
+    views stay around the robot (within 1.5 m of the shoulder), at one scale on all three
+    axes, with the table top in view; the object is left out once far away, and a note says
+    when it left. A trial whose object stays on the table has it in view and no note."""
+    import matplotlib.pyplot as plt
+
+    from prehension_rs import plots
+
+    trials = {"count": 2, "steps": 40, "score_from_step": 20}
+    config = resolve_config(dumps({"trials": trials}))
+    scene = loads(config)["scene"]
+    evaluator = Evaluator(config, 1)
+    record = evaluator.record(np.zeros(evaluator.n_params, dtype=np.uint16), 0)
+    shoulder = record["link_poses"][0, 0, :3]
+    resting = record["object_pose"].copy()
+    fallen = dict(record, object_pose=resting.copy())
+    fallen["object_pose"][20:, 0] += np.linspace(0.0, 2.0, 20)  # knocked forward,
+    fallen["object_pose"][20:, 2] = np.linspace(resting[20, 2], -8.0, 20)  # then down
+
+    for rec, falls in ((fallen, True), (record, False)):
+        fig = plots.snapshot_figure(rec, object_kind="sphere", scene=scene, title="t")
+        try:
+            notes = [text.get_text() for text in fig.texts]
+            assert any("object left the table at t = " in n for n in notes) == falls, notes
+            for ax in fig.axes[:2]:
+                lo, hi = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()]).T
+                assert np.all(np.abs(lo - shoulder) < 1.5) and np.all(np.abs(hi - shoulder) < 1.5)
+                assert lo[2] < scene["table_top_z_m"] < hi[2]
+                assert np.all(lo <= resting[0, :3]) and np.all(resting[0, :3] <= hi)
+                # Equal aspect: the drawn box is proportional to the limits.
+                box = np.asarray(ax.get_box_aspect())
+                np.testing.assert_allclose(box / box[0], (hi - lo) / (hi - lo)[0], rtol=1e-6)
+        finally:
+            plt.close(fig)
+    near = plots.object_near(fallen, scene["table_top_z_m"])
+    assert near[:20].all() and not near[-1]
+    # The GIF's view is the snapshots' "hand" view.
+    lo, hi = plots.trial_views(fallen, scene, plots._object_style("sphere", scene))["hand"]
+    assert np.all(np.abs(lo - shoulder) < 1.5) and np.all(np.abs(hi - shoulder) < 1.5)
 
 
 # --- test positions -------------------------------------------------------------------------

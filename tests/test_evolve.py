@@ -385,3 +385,53 @@ def test_concurrent_below_one_is_one_line_and_exit_2(
     with pytest.raises(ConfigError, match="concurrent must be an integer >= 1, got 0"):
         evolve(tiny_config(), out, progress=False, concurrent=0)
     assert not out.exists()
+
+
+def test_early_termination_selects_the_same_genomes_and_logs_the_same_best(
+    tmp_path: Path,
+) -> None:
+    """evolution.early_stop stops the genomes that cannot be selected. With no grasp term the
+    most a step can add is 1, so the bound bites often in this small run."""
+
+    def run(early: bool) -> Path:
+        config = tiny_config(generations=6, seed=3)
+        config["trials"]["grasp_weight"] = 0
+        config["evolution"]["early_stop"] = early
+        out = tmp_path / f"early_{early}"
+        evolve(config, out, progress=False, threads=2)
+        return out / "rep_00"
+
+    plain, early = run(False), run(True)
+    rows_p, rows_e = read_history(plain / "history.csv"), read_history(early / "history.csv")
+    assert [r["best"] for r in rows_p] == [r["best"] for r in rows_e]
+    assert [r["best_grasp_fraction"] for r in rows_p] == [r["best_grasp_fraction"] for r in rows_e]
+    for name in ("best_genomes.npy", "final_population.npy"):
+        assert (plain / name).read_bytes() == (early / name).read_bytes(), name
+    # Stopped genomes carry an upper bound of their fitness, never a lower one...
+    assert all(e["mean"] >= p["mean"] for p, e in zip(rows_p, rows_e))
+    # ...and some were stopped: the final generation's fitness differs only where bounded.
+    fp, fe = np.load(plain / "final_fitness.npy"), np.load(early / "final_fitness.npy")
+    bounded = fe != fp
+    assert bounded.any()
+    assert (fe[bounded] > fp[bounded]).all()
+    parents = np.sort(fp)[::-1][:2]
+    assert (fe[bounded] < parents.min()).all()
+
+
+def test_early_termination_is_refused_by_a_backend_without_bounds(tmp_path: Path) -> None:
+    class Plain:
+        def __init__(self, resolved: str, threads: int | None) -> None:
+            self.inner = Evaluator(resolved, threads)
+            self.n_params = self.inner.n_params
+
+        def evaluate(self, genes: Any) -> Any:
+            return self.inner.evaluate(genes)
+
+        def evaluate_trials(self, genes: Any) -> Any:
+            return self.inner.evaluate_trials(genes)
+
+    config = tiny_config()
+    config["evolution"]["early_stop"] = True
+    with pytest.raises(ConfigError, match="early_stop"):
+        evolve(config, tmp_path / "run", progress=False, backend=Plain)
+    assert not (tmp_path / "run").exists()

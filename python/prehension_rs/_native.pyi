@@ -5,6 +5,7 @@ functions release the GIL while they run. Configs cross the boundary as TOML tex
 Rust owns the schema (unknown keys, ranges and types are checked there).
 """
 
+from collections.abc import Sequence
 from typing import Any, Optional, final
 
 import numpy as np
@@ -89,6 +90,12 @@ class Evaluator:
         """float64 parameter values -> nearest uint16 genes (each clamped to its range)."""
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
         """Fitness (n,) of a population: uint16 genes or float64 parameters, (n, n_params)."""
+    def evaluate_bounded(
+        self, genes: npt.NDArray[Any], bounds: Sequence[float]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        """Fitness (n,) with exact early termination, and which genomes stopped (n,): a
+        genome stops once it cannot reach its bound (-inf: none); a stopped genome's fitness
+        is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``final_height_m``,

@@ -154,6 +154,7 @@ class EvolutionSettings:
     generations: int
     replications: int
     seed: int
+    early_stop: bool = False
 
     @classmethod
     def from_toml(cls, resolved: str) -> EvolutionSettings:
@@ -170,6 +171,7 @@ class EvolutionSettings:
                 generations=int(section["generations"]),
                 replications=int(section["replications"]),
                 seed=int(section["seed"]),
+                early_stop=bool(section.get("early_stop", False)),
             )
         except KeyError as exc:
             raise ConfigError(f"the resolved config lacks evolution.{exc.args[0]}") from None

@@ -152,6 +152,14 @@ def evolve(
     factory = _backend_factory(backend, address=address, actors=actors)
     # The evaluator first: a cluster that does not answer leaves ``out_dir`` untouched.
     evaluator = factory(resolved, threads)
+    if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
+        close = getattr(evaluator, "close", None)
+        if callable(close):
+            close()
+        raise ConfigError(
+            "evolution.early_stop = true needs the local backend (this backend has no "
+            "evaluate_bounded); set it to false or use backend 'local'"
+        )
     try:
         _prepare_out_dir(out, resolved, resume=resume)
         return _evolve(
@@ -441,7 +449,14 @@ class _Run:
         """One generation of each of ``reps``, their genomes evaluated in one batch."""
         started = time.perf_counter()
         asked = [rep.ga.ask() for rep in reps]
-        fitness = self.evaluator.evaluate(np.concatenate(asked))
+        if self.settings.early_stop:
+            # Each replication's intact copies already have their fitness: a new genome
+            # below the lowest of them cannot be selected (exact early termination).
+            bounds = [r.ga.stop_bound() for r, a in zip(reps, asked) for _ in range(len(a))]
+            bounded = self.evaluator.evaluate_bounded  # type: ignore[attr-defined]
+            fitness, _ = bounded(np.concatenate(asked), bounds)
+        else:
+            fitness = self.evaluator.evaluate(np.concatenate(asked))
         offsets = np.cumsum([len(genes) for genes in asked])[:-1]
         for rep, part in zip(reps, np.split(np.asarray(fitness), offsets)):
             rep.ga.tell(part)

@@ -135,6 +135,15 @@ class TruncationGA:
             raise ValueError("fitness values must be finite")
         self.fitness[pending] = values
 
+    def stop_bound(self) -> float:
+        """The lowest fitness already known in the current generation (its intact copies',
+        one per parent), or -inf if none is: a genome scoring below it ranks below every
+        parent's copy, so it cannot be among the ``parents`` selected."""
+        known = self.fitness[~np.isnan(self.fitness)]
+        if known.size < self.parents:
+            return float("-inf")
+        return float(known.min())
+
     def ranking(self) -> npt.NDArray[np.intp]:
         """Indices of the current (complete) generation from best to worst."""
         if not self.complete:

@@ -27,12 +27,15 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-u
 __all__ = [
     "FINGERS",
     "animate_trial",
+    "object_near",
     "plot_fitness",
     "plot_objects",
     "plot_positions",
     "plot_snapshots",
     "plot_time_series",
     "skeleton",
+    "snapshot_figure",
+    "trial_views",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -105,7 +108,9 @@ def plot_time_series(
     table_top_z_m: Optional[float] = None,
 ) -> Path:
     """Joint angles, hand-object distance, hand speed, finger flexion, touch and grasp of
-    one recorded trial, stacked on one time axis."""
+    one recorded trial, stacked on one time axis. If the object left the table
+    (``object_near``), a dotted line marks when, and the distance and height scales stop at
+    what it did near the table (down to 16 cm below the table top)."""
     t = np.asarray(record["time_s"])
     q = np.degrees(np.asarray(record["joint_angles"]))
     names = list(record["link_names"])
@@ -121,10 +126,34 @@ def plot_time_series(
     ax.set_ylabel("arm joint (deg)")
     ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
+    # An object knocked off the table falls without end (there is no floor): its distance
+    # and height would set the scales, so they stop at what the object did near the table.
+    note, left_s, height = None, None, None
+    if table_top_z_m is not None:
+        height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
+        near = object_near(record, table_top_z_m)
+        note = _object_note(record, near, short=True)
+        left_s = float(t[np.flatnonzero(~near)[0]]) if note is not None else None
+
     ax = axes[1]
-    ax.plot(t, 100.0 * np.asarray(record["distance_m"]), color="tab:blue")
+    distance = 100.0 * np.asarray(record["distance_m"])
+    ax.plot(t, distance, color="tab:blue")
     ax.set_ylabel("hand-object\ndistance (cm)")
     ax.set_ylim(bottom=0)
+    if height is not None and note is not None:
+        shown = np.isfinite(height) & (height >= -100.0 * NEAR_M - 1.0)
+        top = float(np.nanmax(distance[shown])) if shown.any() else 5.0
+        ax.set_ylim(0.0, max(5.0, 1.1 * top))
+        ax.text(
+            0.01,
+            0.93,
+            note,
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            color="0.25",
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+        )
 
     ax = axes[2]
     ax.plot(t, speed, color="tab:red")
@@ -150,11 +179,15 @@ def plot_time_series(
     ax.fill_between(t, 0, grasp, step="post", color="tab:green", alpha=0.35, label="grasped")
     ax.set_ylim(-0.05, 1.05)
     ax.set_yticks([0, 1], ["no", "yes"])
-    if table_top_z_m is not None:
-        height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
+    if height is not None:
         twin = ax.twinx()
         twin.plot(t, height, color="0.2", linewidth=1.2)
-        twin.set_ylim(min(0.0, float(height.min())), max(5.0, float(height.max()) + 1.0))
+        finite = height[np.isfinite(height)]
+        low = float(finite.min()) if len(finite) else 0.0
+        high = float(finite.max()) if len(finite) else 0.0
+        # Down to 16 cm below the table top at most: a fallen object goes off the scale.
+        low = max(low, -100.0 * NEAR_M - 1.0) if note is not None else low
+        twin.set_ylim(min(0.0, low), max(5.0, high + 1.0))
         twin.set_ylabel("object centre above\ntable (cm), black line")
     ax.set_ylabel("grasp (green)")
     ax.set_xlabel("time (s)")
@@ -164,6 +197,9 @@ def plot_time_series(
         ax.grid(True, alpha=0.3)
         if score_from_s is not None:
             ax.axvspan(score_from_s, t[-1], color="0.92", zorder=-1)
+    if left_s is not None:
+        for ax in (axes[1], axes[5]):
+            ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
     axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
     fig.tight_layout()
     out_file = Path(out_file)
@@ -184,6 +220,10 @@ def _rotate(q: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArr
     )
 
 
+#: Line widths (points) of the arm's and the hand's segments in ``skeleton``.
+_ARM_WIDTH, _HAND_WIDTH = 7.0, 3.0
+
+
 def skeleton(
     names: Sequence[str], poses: npt.NDArray[np.float64]
 ) -> tuple[list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]], Any]:
@@ -198,7 +238,7 @@ def skeleton(
     arm = list(range(min(7, len(names))))  # the arm DOFs A..G come first
     for a, b in zip(arm, arm[1:]):
         if np.linalg.norm(p[b] - p[a]) > 1e-6:
-            segs.append((p[a], p[b], 7.0))
+            segs.append((p[a], p[b], _ARM_WIDTH))
     wrist = p[idx["wrist_abduction"]] if "wrist_abduction" in idx else p[arm[-1]]
     chains = [
         [f"{f}_{j}" for j in ("mp_abduction", "mp_flexion", "pip_flexion", "dip_flexion")]
@@ -215,7 +255,7 @@ def skeleton(
         if len(pts) >= 2:
             pts.append(pts[-1] + 0.8 * (pts[-1] - pts[-2]))
         for a, b in zip(pts, pts[1:]):
-            segs.append((a, b, 3.0))
+            segs.append((a, b, _HAND_WIDTH))
     palm = None
     knuckles = [f"{f}_mp_abduction" for f in ("index", "pinky")]
     if all(k in idx for k in knuckles):
@@ -300,15 +340,186 @@ def _object_surface(pose: npt.NDArray[np.float64], shape: str, size: Sequence[fl
     return world.reshape(local.shape)
 
 
+#: An object is drawn, and framed, only while its centre is within this distance of the
+#: table top's height or of the hand: one knocked off the table falls without end (there is
+#: no floor), and framing it would shrink the robot to a speck.
+NEAR_M = 0.15
+
+
+def _hand_links(names: Sequence[str]) -> slice:
+    """The links from the wrist onwards: the hand."""
+    return slice(list(names).index("wrist_abduction") if "wrist_abduction" in names else 6, None)
+
+
+def _hand_distance(record: dict[str, Any]) -> npt.NDArray[np.float64]:
+    """(T,) distance from the object's centre to the nearest hand link origin."""
+    centre = np.asarray(record["object_pose"])[:, :3]
+    hand = np.asarray(record["link_poses"])[:, _hand_links(record["link_names"]), :3]
+    return np.asarray(np.linalg.norm(hand - centre[:, None, :], axis=-1).min(axis=1))
+
+
+def object_near(
+    record: dict[str, Any], table_top_z_m: float, within_m: float = NEAR_M
+) -> npt.NDArray[np.bool_]:
+    """(T,) whether the object's centre is within ``within_m`` of the table top's height or
+    of a hand link, step by step: the steps at which replays draw the object (the first
+    other step is when it "left the table")."""
+    centre = np.asarray(record["object_pose"])[:, :3]
+    with np.errstate(invalid="ignore"):
+        near = (np.abs(centre[:, 2] - table_top_z_m) <= within_m) | (
+            _hand_distance(record) <= within_m
+        )
+    return np.asarray(near & np.isfinite(centre).all(axis=1))
+
+
+def _object_note(
+    record: dict[str, Any], near: npt.NDArray[np.bool_], *, short: bool = False
+) -> Optional[str]:
+    """A line saying when the object left the table and hand (``object_near``), or None if
+    it never did; ``short`` leaves out that it is drawn only while near."""
+    away = np.flatnonzero(~near)
+    if not len(away):
+        return None
+    t = np.asarray(record["time_s"])
+    z_end = float(np.asarray(record["object_pose"])[-1, 2])
+    where = f"z = {z_end:.2f} m at the end" if np.isfinite(z_end) else "non-finite at the end"
+    note = f"object left the table at t = {t[away[0]]:.2f} s ({where})"
+    if short:
+        return note + "; its curves run off the scale"
+    return note + f"; drawn only within {100 * NEAR_M:.0f} cm of the table top or hand"
+
+
+def _skeleton_points(
+    names: Sequence[str], poses: npt.NDArray[np.float64], *, hand_only: bool = False
+) -> npt.NDArray[np.float64]:
+    """(N, 3) every segment end and palm corner that ``skeleton`` draws, over the steps of
+    ``poses`` (T, n_links, 7): the arm and hand, or the hand only."""
+    pts: list[Any] = []
+    for step in poses:
+        segs, palm = skeleton(names, step)
+        pts.extend(p for a, b, w in segs if not hand_only or w < _ARM_WIDTH for p in (a, b))
+        if palm is not None:
+            pts.extend(palm)
+    return np.asarray(pts, dtype=float).reshape(-1, 3)
+
+
+def _object_points(
+    obj_poses: npt.NDArray[np.float64], near: npt.NDArray[np.bool_], obj: dict[str, Any]
+) -> npt.NDArray[np.float64]:
+    """The corners of a box around the object at every step that it is drawn."""
+    radius = float(np.linalg.norm(_object_local(obj["shape"], obj["size_m"]), axis=-1).max())
+    centres = obj_poses[near, :3]
+    return np.concatenate([centres - radius, centres + radius]).reshape(-1, 3)
+
+
+def _limits(
+    points: npt.NDArray[np.float64], margin: float, min_span: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The box around the finite ``points``, ``margin`` wider on each side and at least
+    ``min_span`` along each axis."""
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):  # a diverged trial: any box, the drawing is cut to it
+        points = np.zeros((1, 3))
+    lo, hi = points.min(axis=0) - margin, points.max(axis=0) + margin
+    grow = 0.5 * np.maximum(min_span - (hi - lo), 0.0)
+    return lo - grow, hi + grow
+
+
+def trial_views(
+    record: dict[str, Any], scene: dict[str, Any], obj: dict[str, Any]
+) -> dict[str, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
+    """The (lo, hi) corners of the replay views of a trial: ``"arm"`` frames the robot
+    (shoulder to fingertips, over the whole trial) and the table top, ``"hand"`` the hand
+    over the trial and the table's height; both add the object while ``object_near`` and
+    near the table or hand."""
+    names = list(record["link_names"])
+    poses = np.asarray(record["link_poses"])
+    obj_poses = np.asarray(record["object_pose"])
+    table_z = float(scene["table_top_z_m"])
+    (cx, cy), (hx, hy) = scene["table_centre_xy_m"], scene["table_half_extents_m"]
+    # The object while it is drawn, and over the table (give or take NEAR_M) or at the hand:
+    # not flying far out at the table's height (it is drawn then only if it is in view).
+    beside = np.hypot(
+        np.maximum(np.abs(obj_poses[:, 0] - cx) - hx, 0.0),
+        np.maximum(np.abs(obj_poses[:, 1] - cy) - hy, 0.0),
+    )
+    with np.errstate(invalid="ignore"):
+        framed = object_near(record, table_z) & (
+            (beside <= NEAR_M) | (_hand_distance(record) <= NEAR_M)
+        )
+    objects = _object_points(obj_poses, framed, obj)
+    table = np.array(
+        [[cx + sx * hx, cy + sy * hy, table_z] for sx in (-1, 1) for sy in (-1, 1)], dtype=float
+    )
+    robot = _skeleton_points(names, poses)
+    arm = _limits(np.concatenate([robot, table, objects]), 0.03, 0.2)
+    hand = _skeleton_points(names, poses, hand_only=True)
+    lo, hi = _limits(np.concatenate([hand, objects]), 0.02, 0.12)
+    lo[2] = min(lo[2], table_z - 0.01)  # the table top in view, as the reference
+    return {"arm": arm, "hand": (lo, hi)}
+
+
+def _nice_step(span: float, ticks: int) -> float:
+    """A 1, 2 or 5 times a power of ten tick step giving about ``ticks`` ticks on ``span``."""
+    raw = span / max(ticks, 1)
+    power = 10.0 ** np.floor(np.log10(raw))
+    return float(power * min(m for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw))
+
+
+def _frame_axes(
+    ax: Any,
+    limits: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+    scene: dict[str, Any],
+    *,
+    ticks: int = 8,
+    zoom: float = 1.05,
+) -> None:
+    """Set the view box ``limits`` at one scale on all three axes (equal aspect, the same
+    tick step on each), the axis labels, and the table top cut to the view. ``zoom`` is
+    for a box no taller than it is wide; a taller one is drawn smaller, to leave room for
+    the tick labels below it."""
+    lo, hi = limits
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    span = hi - lo
+    tall = span[2] > max(span[0], span[1])
+    ax.set_box_aspect(tuple(span), zoom=zoom * (0.9 if tall else 1.0))
+    ax.set_proj_type("ortho")
+    step = _nice_step(float(np.max(hi - lo)), ticks)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(matplotlib.ticker.MultipleLocator(step))
+    ax.set_xlabel("x forward (m)", fontsize=8, labelpad=2)
+    ax.set_ylabel("y left (m)", fontsize=8, labelpad=2)
+    ax.set_zlabel("z up (m)", fontsize=8, labelpad=2)
+    ax.tick_params(labelsize=6, pad=0)
+    # The table top (its real extent, cut to the view) as a translucent plane.
+    table_z = float(scene["table_top_z_m"])
+    (cx, cy), (hx, hy) = scene["table_centre_xy_m"], scene["table_half_extents_m"]
+    x0, x1 = max(cx - hx, lo[0]), min(cx + hx, hi[0])
+    y0, y1 = max(cy - hy, lo[1]), min(cy + hy, hi[1])
+    if x0 < x1 and y0 < y1 and lo[2] <= table_z <= hi[2]:
+        table = Poly3DCollection(
+            [[(x0, y0, table_z), (x1, y0, table_z), (x1, y1, table_z), (x0, y1, table_z)]],
+            facecolor="burlywood",
+            edgecolor="saddlebrown",
+            linewidth=0.6,
+            alpha=0.35,
+        )
+        ax.add_collection3d(table)
+
+
 def _draw_frame(
     ax: Any,
     names: Sequence[str],
     poses: npt.NDArray[np.float64],
-    obj_pose: npt.NDArray[np.float64],
+    obj_pose: Optional[npt.NDArray[np.float64]],
     obj: dict[str, Any],
     colour: Any,
     alpha: float,
 ) -> list[Any]:
+    """Draw the arm and hand at one step, cut to the axes' box, and the object if
+    ``obj_pose`` is given and its centre is in the box."""
     artists: list[Any] = []
     segs, palm = skeleton(names, poses)
     lo = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
@@ -332,6 +543,8 @@ def _draw_frame(
         poly = Poly3DCollection([palm], facecolor=colour, edgecolor=colour, alpha=0.5 * alpha)
         ax.add_collection3d(poly)
         artists.append(poly)
+    if obj_pose is None or not np.all((obj_pose[:3] >= lo) & (obj_pose[:3] <= hi)):
+        return artists
     surface = _object_surface(obj_pose, obj["shape"], obj["size_m"])
     if obj["shape"] == "box":
         box = Poly3DCollection(
@@ -358,38 +571,10 @@ def _draw_frame(
     return artists
 
 
-def _frame_axes(
-    ax: Any, points: npt.NDArray[np.float64], margin: float, scene: dict[str, Any]
-) -> None:
-    """Cube-shaped limits around ``points``, axis labels, and the table top within view."""
-    table_z = float(scene["table_top_z_m"])
-    lo = points.min(axis=0) - margin
-    hi = points.max(axis=0) + margin
-    lo[2] = min(lo[2], table_z - 0.01)
-    centre = 0.5 * (lo + hi)
-    half = 0.5 * float(np.max(hi - lo))
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    zlo = max(centre[2] - half, lo[2])
-    ax.set_zlim(zlo, zlo + 2 * half)
-    ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x forward (m)", fontsize=8, labelpad=2)
-    ax.set_ylabel("y left (m)", fontsize=8, labelpad=2)
-    ax.set_zlabel("z up (m)", fontsize=8, labelpad=2)
-    ax.tick_params(labelsize=6, pad=0)
-    # The table top (its real extent, cut to the view) as a translucent plane.
-    (cx, cy), (hx, hy) = scene["table_centre_xy_m"], scene["table_half_extents_m"]
-    x0, x1 = max(cx - hx, ax.get_xlim()[0]), min(cx + hx, ax.get_xlim()[1])
-    y0, y1 = max(cy - hy, ax.get_ylim()[0]), min(cy + hy, ax.get_ylim()[1])
-    if x0 < x1 and y0 < y1:
-        table = Poly3DCollection(
-            [[(x0, y0, table_z), (x1, y0, table_z), (x1, y1, table_z), (x0, y1, table_z)]],
-            facecolor="burlywood",
-            edgecolor="saddlebrown",
-            linewidth=0.6,
-            alpha=0.35,
-        )
-        ax.add_collection3d(table)
+#: The camera of the 3-D views: above the robot's right side and a little behind it, so that
+#: the hand reaching forward and the object before it are side by side, not one behind the
+#: other; looking along parallel rays (orthographic: lengths at one scale, as the axes are).
+_ELEV, _AZIM = 25.0, -110.0
 
 
 def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
@@ -406,6 +591,54 @@ def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
     return {"shape": shape, "size_m": size, "colour": "tab:orange"}
 
 
+def snapshot_figure(
+    record: dict[str, Any],
+    *,
+    object_kind: str,
+    scene: dict[str, Any],
+    title: str,
+    n: int = 5,
+) -> Figure:
+    """The figure of ``plot_snapshots``, not saved: its two 3-D axes are ``fig.axes[:2]``,
+    framed by ``trial_views``."""
+    names = list(record["link_names"])
+    poses = np.asarray(record["link_poses"])
+    obj_poses = np.asarray(record["object_pose"])
+    t = np.asarray(record["time_s"])
+    steps = np.linspace(0, len(t) - 1, n).round().astype(int)
+    obj = _object_style(object_kind, scene)
+    near = object_near(record, float(scene["table_top_z_m"]))
+    views = trial_views(record, scene, obj)
+    colours = plt.get_cmap("viridis")(np.linspace(0.85, 0.0, n))
+    fig = plt.figure(figsize=(12.0, 6.0), dpi=130)
+    for k, (label, view) in enumerate((("whole arm", "arm"), ("hand and object", "hand"))):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        _frame_axes(ax, views[view], scene)
+        for i, s in enumerate(steps):
+            shown = obj_poses[s] if near[s] else None
+            alpha = 0.35 + 0.65 * i / (n - 1 or 1)
+            _draw_frame(ax, names, poses[s], shown, obj, colours[i], alpha)
+        ax.view_init(elev=_ELEV, azim=_AZIM)
+        ax.set_title(label, fontsize=10)
+    handles = [
+        Line2D(
+            [],
+            [],
+            color=colours[i],
+            linewidth=4,
+            label=f"t = {t[s]:.2f} s" + ("" if near[s] else " (object not shown)"),
+        )
+        for i, s in enumerate(steps)
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=n, fontsize=9, frameon=False)
+    note = _object_note(record, near)
+    if note is not None:
+        fig.text(0.5, 0.945, note, ha="center", va="top", fontsize=8, color="0.3")
+    fig.suptitle(title, fontsize=11, y=0.99)
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.88, bottom=0.08, wspace=0.05)
+    return fig
+
+
 def plot_snapshots(
     record: dict[str, Any],
     hand_xyz: npt.NDArray[np.float64],
@@ -417,37 +650,11 @@ def plot_snapshots(
     n: int = 5,
 ) -> Path:
     """Five superimposed snapshots of arm, hand and object, early (light) to late (dark):
-    the whole arm on the left, a close-up of the hand and object on the right."""
-    names = list(record["link_names"])
-    poses = np.asarray(record["link_poses"])
-    obj_poses = np.asarray(record["object_pose"])
-    t = np.asarray(record["time_s"])
-    steps = np.linspace(0, len(t) - 1, n).round().astype(int)
-    obj = _object_style(object_kind, scene)
-    colours = plt.get_cmap("viridis")(np.linspace(0.85, 0.0, n))
-    fig = plt.figure(figsize=(12.0, 6.0), dpi=130)
-    views = [("whole arm", None), ("hand and object", steps)]
-    for k, (label, _) in enumerate(views):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        if k == 0:
-            pts = np.concatenate([poses[steps, :, :3].reshape(-1, 3), obj_poses[steps, :3]])
-            _frame_axes(ax, pts, 0.03, scene)
-        else:
-            pts = np.concatenate([hand_xyz[steps], obj_poses[steps, :3]])
-            _frame_axes(ax, pts, 0.06, scene)
-        for i, s in enumerate(steps):
-            _draw_frame(
-                ax, names, poses[s], obj_poses[s], obj, colours[i], 0.35 + 0.65 * i / (n - 1 or 1)
-            )
-        ax.view_init(elev=22, azim=-60)
-        ax.set_title(label, fontsize=10)
-    handles = [
-        Line2D([], [], color=colours[i], linewidth=4, label=f"t = {t[s]:.2f} s")
-        for i, s in enumerate(steps)
-    ]
-    fig.legend(handles=handles, loc="lower center", ncol=n, fontsize=9, frameon=False)
-    fig.suptitle(title, fontsize=11)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.9, bottom=0.08, wspace=0.05)
+    the whole arm on the left, a close-up of the hand and object on the right. The object
+    is drawn only while ``object_near`` (a note gives the time it left the table).
+    ``hand_xyz`` is not needed (the views come from the record's link poses)."""
+    del hand_xyz
+    fig = snapshot_figure(record, object_kind=object_kind, scene=scene, title=title, n=n)
     out_file = Path(out_file)
     out_file.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_file)
@@ -466,25 +673,30 @@ def animate_trial(
     every: int = 5,
     progress: bool = False,
 ) -> Path:
-    """An animated GIF of the trial, every ``every``-th control step, played in real time."""
+    """An animated GIF of the trial, every ``every``-th control step, played in real time,
+    in the "hand" view of ``trial_views``; the object is drawn only while ``object_near``.
+    ``hand_xyz`` is not needed (the view comes from the record's link poses)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    del hand_xyz
     names = list(record["link_names"])
     poses = np.asarray(record["link_poses"])
     obj_poses = np.asarray(record["object_pose"])
     t = np.asarray(record["time_s"])
     obj = _object_style(object_kind, scene)
+    near = object_near(record, float(scene["table_top_z_m"]))
     frames = list(range(0, len(t), max(every, 1)))
     grasp = np.asarray(record["grasp"])
     fig = plt.figure(figsize=(6.0, 5.6), dpi=90)
     ax = fig.add_subplot(projection="3d")
-    pts = np.concatenate([hand_xyz, obj_poses[:, :3], poses[:, 4:, :3].reshape(-1, 3)])
-    _frame_axes(ax, pts, 0.03, scene)
-    ax.view_init(elev=22, azim=-60)
+    _frame_axes(ax, trial_views(record, scene, obj)["hand"], scene, zoom=0.95)
+    ax.view_init(elev=_ELEV, azim=_AZIM)
     artists: list[Any] = []
     text = fig.text(0.02, 0.95, "", fontsize=10, family="monospace")
+    away = fig.text(0.02, 0.02, "", fontsize=8, color="0.3")
+    away_from = np.flatnonzero(~near)
     fig.suptitle(title, fontsize=10, x=0.55, y=0.99)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.93, bottom=0.02)
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.93, bottom=0.05)
 
     bar = None
     if progress:
@@ -496,8 +708,16 @@ def animate_trial(
         for a in artists:
             a.remove()
         artists.clear()
-        artists.extend(_draw_frame(ax, names, poses[s], obj_poses[s], obj, "tab:blue", 1.0))
+        shown = obj_poses[s] if near[s] else None
+        artists.extend(_draw_frame(ax, names, poses[s], shown, obj, "tab:blue", 1.0))
         text.set_text(f"t = {t[s]:4.2f} s" + ("   GRASP" if grasp[s] else ""))
+        if len(away_from) and s >= away_from[0]:
+            away.set_text(
+                f"object left the table at t = {t[away_from[0]]:.2f} s"
+                + ("" if near[s] else f", now at z = {obj_poses[s, 2]:.2f} m (not shown)")
+            )
+        else:
+            away.set_text("")
         if bar is not None:
             bar.update(1)
         return artists

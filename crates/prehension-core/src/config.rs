@@ -635,6 +635,12 @@ pub struct EvolutionConfig {
     pub replications: usize,
     /// Base seed; replication k uses a seed derived from (seed, k).
     pub seed: u64,
+    /// Exact early termination: before a generation is evaluated its intact copies' fitness
+    /// is known, and a new genome whose score so far plus the most it could still gain falls
+    /// below the lowest of them cannot be selected; its evaluation stops and that upper bound
+    /// is recorded as its fitness. Selection and the best fitness per generation are those of
+    /// the plain evaluation; the mean and min columns then include the bounds.
+    pub early_stop: bool,
 }
 
 impl Default for EvolutionConfig {
@@ -647,6 +653,7 @@ impl Default for EvolutionConfig {
             generations: 400,
             replications: 10,
             seed: 1,
+            early_stop: false,
         }
     }
 }

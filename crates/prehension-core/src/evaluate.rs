@@ -14,7 +14,9 @@ use rayon::prelude::*;
 use crate::config::Config;
 use crate::error::{CoreError, Result};
 use crate::network::Network;
-use crate::trial::{run_trial, Trace, TrialOutcome};
+use crate::trial::{
+    run_trial, run_trial_bounded, trial_max_fitness, StopRule, Trace, TrialOutcome,
+};
 use crate::world::World;
 
 /// Evaluates genomes of one config.
@@ -135,6 +137,84 @@ impl Evaluator {
         Ok(out)
     }
 
+    /// [`Self::evaluate_params_bounded`] for genomes of 16-bit genes.
+    pub fn evaluate_genes_bounded(
+        &self,
+        genes: &[u16],
+        n: usize,
+        bounds: &[f64],
+    ) -> Result<(Vec<f64>, Vec<bool>)> {
+        self.check_rows(genes.len(), n)?;
+        let mut params = Vec::with_capacity(genes.len());
+        for row in genes.chunks(self.n_params()) {
+            params.extend(self.net.decode(row)?);
+        }
+        self.evaluate_params_bounded(&params, n, bounds)
+    }
+
+    /// Evaluates `n` genomes with exact early termination (`evolution.early_stop`): genome
+    /// `g`'s evaluation stops as soon as its fitness cannot reach `bounds[g]` (use
+    /// `f64::NEG_INFINITY` for no bound). Its trials run in order, one genome per task.
+    /// Returns per genome the fitness (the plain evaluation's, bit for bit, when not stopped;
+    /// else an upper bound below `bounds[g]`) and whether it stopped.
+    pub fn evaluate_params_bounded(
+        &self,
+        params: &[f64],
+        n: usize,
+        bounds: &[f64],
+    ) -> Result<(Vec<f64>, Vec<bool>)> {
+        self.check_rows(params.len(), n)?;
+        if bounds.len() != n {
+            return Err(CoreError::Genome(format!(
+                "expected {n} bounds, one per genome, got {}",
+                bounds.len()
+            )));
+        }
+        if let Some(g) = bounds.iter().position(|b| b.is_nan()) {
+            return Err(CoreError::Genome(format!("bound of genome {g} is NaN")));
+        }
+        let p = self.n_params();
+        let mut probe = self.net.clone();
+        for (g, row) in params.chunks(p).enumerate() {
+            probe.set_params(row).map_err(|e| CoreError::Genome(format!("genome {g}: {e}")))?;
+        }
+        let nt = self.n_trials();
+        let trial_max = trial_max_fitness(&self.cfg);
+        let results: Vec<(f64, bool)> = self.pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|g| {
+                    let mut net = self.net.clone();
+                    net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
+                    let mut world = self.take_world();
+                    let mut outcomes = Vec::with_capacity(nt);
+                    let mut stopped = None;
+                    for t in 0..nt {
+                        let before: f64 = outcomes.iter().map(|o: &TrialOutcome| o.fitness).sum();
+                        let rule = StopRule {
+                            before,
+                            after_max: (nt - 1 - t) as f64 * trial_max,
+                            bound: bounds[g],
+                        };
+                        let (o, stop) =
+                            guarded(|| run_trial_bounded(&mut world, &mut net, &self.cfg, t, rule));
+                        if stop {
+                            stopped = Some(before + o.fitness + rule.after_max);
+                            break;
+                        }
+                        outcomes.push(o);
+                    }
+                    self.give_world(world);
+                    match stopped {
+                        Some(upper) => (upper, true),
+                        None => (total_fitness(&outcomes, nt)[0], false),
+                    }
+                })
+                .collect()
+        });
+        Ok(results.into_iter().unzip())
+    }
+
     /// Runs trial `trial` of one genome of parameter values and records every step.
     pub fn record(&self, params: &[f64], trial: usize) -> Result<Trace> {
         if trial >= self.n_trials() {
@@ -175,8 +255,11 @@ fn guarded_trial(
     index: usize,
     trace: Option<&mut Trace>,
 ) -> TrialOutcome {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_trial(world, net, cfg, index, trace)
-    }))
-    .unwrap_or(TrialOutcome { diverged: true, ..TrialOutcome::default() })
+    guarded(|| (run_trial(world, net, cfg, index, trace), false)).0
+}
+
+/// Runs `f`, a trial; a panic inside it becomes a diverged, unstopped trial.
+fn guarded(f: impl FnOnce() -> (TrialOutcome, bool)) -> (TrialOutcome, bool) {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .unwrap_or((TrialOutcome { diverged: true, ..TrialOutcome::default() }, false))
 }

@@ -112,8 +112,49 @@ pub fn run_trial(
     net: &mut Network,
     cfg: &Config,
     index: usize,
-    mut trace: Option<&mut Trace>,
+    trace: Option<&mut Trace>,
 ) -> TrialOutcome {
+    simulate(world, net, cfg, index, trace, None).0
+}
+
+/// The most one trial can add to the normalised fitness F: every scored step at distance 0
+/// with a grasp.
+pub fn trial_max_fitness(cfg: &Config) -> f64 {
+    1.0 / cfg.trials.count as f64
+}
+
+/// When a genome's evaluation may stop (exact early termination, `evolution.early_stop`).
+#[derive(Debug, Clone, Copy)]
+pub struct StopRule {
+    /// The genome's fitness from the trials before this one.
+    pub before: f64,
+    /// The most the trials after this one can add.
+    pub after_max: f64,
+    /// Stop as soon as the genome's upper bound falls below this.
+    pub bound: f64,
+}
+
+/// [`run_trial`] that stops as soon as `before` + this trial's score + the most its remaining
+/// steps could add + `after_max` is below `bound`. Returns the outcome and whether it stopped;
+/// a stopped trial's `fitness` is that upper bound of its own share, not its score.
+pub fn run_trial_bounded(
+    world: &mut World,
+    net: &mut Network,
+    cfg: &Config,
+    index: usize,
+    rule: StopRule,
+) -> (TrialOutcome, bool) {
+    simulate(world, net, cfg, index, None, Some(rule))
+}
+
+fn simulate(
+    world: &mut World,
+    net: &mut Network,
+    cfg: &Config,
+    index: usize,
+    mut trace: Option<&mut Trace>,
+    rule: Option<StopRule>,
+) -> (TrialOutcome, bool) {
     let norm = fitness_norm(cfg);
     let tc = &cfg.trials;
     let (posture, object) = trial_setup(cfg, index);
@@ -133,7 +174,18 @@ pub fn run_trial(
             ..Trace::default()
         };
     }
+    let per_step_max = 1.0 + tc.grasp_weight;
     for step in 0..tc.steps {
+        if let Some(r) = rule {
+            let left = (tc.steps - step.max(tc.score_from_step)) as f64;
+            let own = (score + left * per_step_max) / norm;
+            // The margin covers rounding in the sums still to come: a genome is stopped only
+            // if it stays below the bound whatever it does.
+            if r.before + own + r.after_max + 1e-12 < r.bound {
+                out.fitness = own;
+                return (out, true);
+            }
+        }
         world.joint_angles(&mut q);
         sensors::read(world, &cfg.sensors, &hand_dofs, &q, &contacts, &mut s);
         net.step(&s, &mut m);
@@ -142,7 +194,7 @@ pub fn run_trial(
         let theta = [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]];
         world.step_control(&ArmCommand::Muscles(act), theta);
         if !world.is_finite() {
-            return TrialOutcome { diverged: true, ..TrialOutcome::default() };
+            return (TrialOutcome { diverged: true, ..TrialOutcome::default() }, false);
         }
         contacts = world.contacts();
         let dist = (world.object_position() - world.hand_barycentre()).length();
@@ -175,5 +227,5 @@ pub fn run_trial(
     out.final_height_m = world.object_bottom_z() - table;
     out.fell = world.object_position().z < table;
     out.fitness = score / norm;
-    out
+    (out, false)
 }

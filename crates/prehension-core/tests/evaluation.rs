@@ -176,3 +176,48 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
     let again = Evaluator::new(one, Some(1)).unwrap().evaluate_genes(&genes, 3).unwrap();
     assert_eq!(out, again);
 }
+
+fn small_config() -> Config {
+    let mut cfg = Config::default();
+    cfg.trials.count = 4;
+    cfg.trials.steps = 60;
+    cfg.trials.score_from_step = 30;
+    cfg
+}
+
+#[test]
+fn early_termination_is_exact() {
+    let ev = Evaluator::new(small_config(), Some(2)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let n = 3;
+    let genes: Vec<u16> = (0..n * ev.n_params()).map(|_| rng.random()).collect();
+    let plain = total_fitness(&ev.evaluate_genes(&genes, n).unwrap(), ev.n_trials());
+
+    // No bound, or a bound equal to the genome's own fitness: never stopped, bit-identical.
+    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &[f64::NEG_INFINITY; 3]).unwrap();
+    assert_eq!((f, stopped), (plain.clone(), vec![false; 3]));
+    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &plain).unwrap();
+    assert_eq!((f, stopped), (plain.clone(), vec![false; 3]));
+
+    // A bound the genome cannot reach: stopped, with an upper bound between its real
+    // fitness and the bound.
+    let bounds: Vec<f64> = plain.iter().map(|f| f + 0.02).collect();
+    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &bounds).unwrap();
+    assert_eq!(stopped, vec![true; 3]);
+    for g in 0..n {
+        assert!(
+            plain[g] <= f[g] && f[g] < bounds[g],
+            "genome {g}: {} {} {}",
+            plain[g],
+            f[g],
+            bounds[g]
+        );
+    }
+    // An unreachable bound stops before the first step: the bound is a perfect score.
+    let (f, stopped) = ev.evaluate_genes_bounded(&genes[..ev.n_params()], 1, &[1.5]).unwrap();
+    assert!(stopped[0] && (f[0] - 1.0).abs() < 1e-12, "{f:?}");
+
+    // Bad bounds are errors.
+    assert!(ev.evaluate_genes_bounded(&genes, n, &[0.0; 2]).is_err());
+    assert!(ev.evaluate_genes_bounded(&genes, n, &[f64::NAN; 3]).is_err());
+}

@@ -147,6 +147,26 @@ impl PyEvaluator {
         Ok(fitness.into_pyarray(py))
     }
 
+    /// Fitness (n,) with exact early termination, and which genomes stopped (n,): genome
+    /// `g` stops once it cannot reach `bounds[g]` (-inf: no bound); a stopped genome's fitness
+    /// is an upper bound below its bound, the others' are `evaluate`'s, bit for bit.
+    fn evaluate_bounded<'py>(
+        &self,
+        py: Python<'py>,
+        genes: &Bound<'py, PyAny>,
+        bounds: Vec<f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>)> {
+        let g = self.population(genes, true)?;
+        let ev = &self.inner;
+        let (fitness, stopped) = py
+            .detach(|| match &g.values {
+                Values::Genes(genes) => ev.evaluate_genes_bounded(genes, g.rows, &bounds),
+                Values::Params(params) => ev.evaluate_params_bounded(params, g.rows, &bounds),
+            })
+            .map_err(to_py)?;
+        Ok((fitness.into_pyarray(py), stopped.into_pyarray(py)))
+    }
+
     /// Per-trial details, each (n, n_trials), plus `total` (n,).
     fn evaluate_trials<'py>(
         &self,
