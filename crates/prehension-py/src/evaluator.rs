@@ -17,6 +17,9 @@ use pyo3::types::PyDict;
 use crate::arrays::{genomes, Genomes, Values};
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
+/// Fitness and stopped flags of a bounded evaluation.
+type Bounded<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>);
+
 /// Evaluates populations of genomes on a rayon pool (GIL released).
 #[pyclass(frozen, name = "Evaluator", module = "prehension_rs._native")]
 pub struct PyEvaluator {
@@ -155,7 +158,7 @@ impl PyEvaluator {
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
         bounds: Vec<f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>)> {
+    ) -> PyResult<Bounded<'py>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
         let (fitness, stopped) = py
