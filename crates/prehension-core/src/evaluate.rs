@@ -82,6 +82,15 @@ impl Evaluator {
         &self.net
     }
 
+    /// Every genome's parameter values are valid (checked before simulating any).
+    fn check_values(&self, params: &[f64]) -> Result<()> {
+        let mut probe = self.net.clone();
+        for (g, row) in params.chunks(self.n_params()).enumerate() {
+            probe.set_params(row).map_err(|e| CoreError::Genome(format!("genome {g}: {e}")))?;
+        }
+        Ok(())
+    }
+
     fn check_rows(&self, len: usize, n: usize) -> Result<()> {
         let p = self.n_params();
         if n == 0 {
@@ -114,11 +123,7 @@ impl Evaluator {
     pub fn evaluate_params(&self, params: &[f64], n: usize) -> Result<Vec<TrialOutcome>> {
         self.check_rows(params.len(), n)?;
         let p = self.n_params();
-        // Validate every genome before simulating any.
-        let mut probe = self.net.clone();
-        for (g, row) in params.chunks(p).enumerate() {
-            probe.set_params(row).map_err(|e| CoreError::Genome(format!("genome {g}: {e}")))?;
-        }
+        self.check_values(params)?;
         let nt = self.n_trials();
         let out = self.pool.install(|| {
             (0..n * nt)
@@ -174,10 +179,7 @@ impl Evaluator {
             return Err(CoreError::Genome(format!("bound of genome {g} is NaN")));
         }
         let p = self.n_params();
-        let mut probe = self.net.clone();
-        for (g, row) in params.chunks(p).enumerate() {
-            probe.set_params(row).map_err(|e| CoreError::Genome(format!("genome {g}: {e}")))?;
-        }
+        self.check_values(params)?;
         let nt = self.n_trials();
         let trial_max = trial_max_fitness(&self.cfg);
         let results: Vec<(f64, bool)> = self.pool.install(|| {
