@@ -110,13 +110,17 @@ impl Evaluator {
     /// Evaluates `n` genomes of 16-bit genes (row-major, `n x n_params`): `n * n_trials`
     /// outcomes, genome-major.
     pub fn evaluate_genes(&self, genes: &[u16], n: usize) -> Result<Vec<TrialOutcome>> {
+        self.evaluate_params(&self.decode_rows(genes, n)?, n)
+    }
+
+    /// `n` genomes of genes (row-major) as parameter values.
+    fn decode_rows(&self, genes: &[u16], n: usize) -> Result<Vec<f64>> {
         self.check_rows(genes.len(), n)?;
-        let p = self.n_params();
         let mut params = Vec::with_capacity(genes.len());
-        for row in genes.chunks(p) {
+        for row in genes.chunks(self.n_params()) {
             params.extend(self.net.decode(row)?);
         }
-        self.evaluate_params(&params, n)
+        Ok(params)
     }
 
     /// Evaluates `n` genomes of parameter values (row-major, `n x n_params`).
@@ -149,12 +153,7 @@ impl Evaluator {
         n: usize,
         bounds: &[f64],
     ) -> Result<(Vec<f64>, Vec<bool>)> {
-        self.check_rows(genes.len(), n)?;
-        let mut params = Vec::with_capacity(genes.len());
-        for row in genes.chunks(self.n_params()) {
-            params.extend(self.net.decode(row)?);
-        }
-        self.evaluate_params_bounded(&params, n, bounds)
+        self.evaluate_params_bounded(&self.decode_rows(genes, n)?, n, bounds)
     }
 
     /// Evaluates `n` genomes with exact early termination (`evolution.early_stop`): genome
@@ -189,28 +188,26 @@ impl Evaluator {
                     let mut net = self.net.clone();
                     net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
                     let mut world = self.take_world();
-                    let mut outcomes = Vec::with_capacity(nt);
-                    let mut stopped = None;
+                    // The same left-to-right sum as `total_fitness`, so bit for bit equal.
+                    let mut total = 0.0;
+                    let mut stopped = false;
                     for t in 0..nt {
-                        let before: f64 = outcomes.iter().map(|o: &TrialOutcome| o.fitness).sum();
                         let rule = StopRule {
-                            before,
+                            before: total,
                             after_max: (nt - 1 - t) as f64 * trial_max,
                             bound: bounds[g],
                         };
                         let (o, stop) =
                             guarded(|| run_trial_bounded(&mut world, &mut net, &self.cfg, t, rule));
+                        total += o.fitness;
                         if stop {
-                            stopped = Some(before + o.fitness + rule.after_max);
+                            total += rule.after_max;
+                            stopped = true;
                             break;
                         }
-                        outcomes.push(o);
                     }
                     self.give_world(world);
-                    match stopped {
-                        Some(upper) => (upper, true),
-                        None => (total_fitness(&outcomes, nt)[0], false),
-                    }
+                    (total, stopped)
                 })
                 .collect()
         });

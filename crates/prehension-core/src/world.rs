@@ -99,7 +99,8 @@ pub struct World {
     hand_setpoints: [f64; N_DOFS],
     time_s: f64,
     /// The state stopped being finite: nothing is stepped until the next reset (Rapier
-    /// panics on NaN joint coordinates).
+    /// panics on NaN joint coordinates). Checked once wherever the state changes: after each
+    /// Rapier step and each overwrite of joints or object.
     diverged: bool,
 }
 
@@ -267,6 +268,7 @@ impl World {
             rb.set_linvel(Vector::ZERO, true);
             rb.set_angvel(Vector::ZERO, true);
         }
+        self.check_finite();
     }
 
     /// Simulated time since the last reset, s.
@@ -347,6 +349,7 @@ impl World {
         rb.set_position(Pose::from_parts(p, rot), true);
         rb.set_linvel(Vector::ZERO, true);
         rb.set_angvel(Vector::ZERO, true);
+        self.check_finite();
     }
 
     /// The object's lowest point (its bounding box's bottom), m.
@@ -362,7 +365,12 @@ impl World {
     /// Whether every body's position and velocity and every joint coordinate and speed is
     /// finite (and has been since the last reset).
     pub fn is_finite(&self) -> bool {
-        !self.diverged && self.state_is_finite()
+        !self.diverged
+    }
+
+    /// Marks the world diverged if its state is no longer finite.
+    fn check_finite(&mut self) {
+        self.diverged = self.diverged || !self.state_is_finite();
     }
 
     fn state_is_finite(&self) -> bool {
@@ -430,8 +438,7 @@ impl World {
         let mut q = [0.0; N_DOFS];
         hand::joint_targets(&self.body, &self.cfg.hand, theta[0], theta[1], &mut self.hand_targets);
         for _ in 0..self.cfg.physics.steps_per_control {
-            if self.diverged || !self.state_is_finite() {
-                self.diverged = true;
+            if self.diverged {
                 return;
             }
             self.joint_angles(&mut q);
@@ -452,6 +459,7 @@ impl World {
                 &(),
             );
             self.time_s += self.params.dt;
+            self.check_finite();
         }
     }
 
