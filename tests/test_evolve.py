@@ -320,6 +320,7 @@ class _CtrlCAfter:
         self._evaluator = Evaluator(resolved, threads)
         self.n_params = self._evaluator.n_params
         self.batches: list[int] = []
+        self.trial_rows = 0  # genomes sent to evaluate_trials
         self._calls = calls
 
     def evaluate(self, genes: Any) -> Any:
@@ -329,6 +330,7 @@ class _CtrlCAfter:
         return self._evaluator.evaluate(genes)
 
     def evaluate_trials(self, genes: Any) -> Any:
+        self.trial_rows += len(genes)
         return self._evaluator.evaluate_trials(genes)
 
 
@@ -372,6 +374,29 @@ def test_a_concurrent_run_stopped_part_way_resumes_to_the_same_run(
     summary = evolve(CONCURRENT_CONFIG, out, resume=True, progress=True, concurrent=2)
     assert summary["complete"]
     assert_identical_runs(sequential_run, out)
+
+
+def test_only_new_best_genomes_get_their_grasp_fraction_evaluated_also_after_a_resume(
+    sequential_run: Path, tmp_path: Path
+) -> None:
+    resolved = resolve_config(dumps(CONCURRENT_CONFIG))
+    out = tmp_path / "run"
+    first = _CtrlCAfter(resolved, None, calls=3)  # replication 0 stops after 3 generations
+    evolve(CONCURRENT_CONFIG, out, progress=False, backend=lambda r, t: first)
+    second = _CtrlCAfter(resolved, None, calls=0)
+    evolve(CONCURRENT_CONFIG, out, resume=True, progress=False, backend=lambda r, t: second)
+    assert_identical_runs(sequential_run, out)
+
+    bests = [np.load(out / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
+    # Replication 0 resumes with the best genome of its checkpoint: its grasp fraction is
+    # in the history, so only the new best genomes of the resumed run are evaluated again.
+    assert np.array_equal(bests[0][3], bests[0][2])
+    new_best = [
+        g == 0 or not np.array_equal(b[g], b[g - 1])
+        for b, start in zip(bests, (3, 0, 0))
+        for g in range(start, len(b))
+    ]
+    assert second.trial_rows == sum(new_best)
 
 
 @pytest.mark.parametrize("value", ["0", "-1"])

@@ -77,6 +77,25 @@ def test_each_parent_has_exactly_one_intact_copy() -> None:
     assert ga.ask().shape == (80, N_PARAMS)
 
 
+def test_stop_bound_is_the_last_parents_fitness_and_nothing_below_it_is_selected() -> None:
+    ga = paper_ga()
+    ga.ask()
+    assert ga.stop_bound() == -np.inf  # generation 0: no fitness known yet
+    fitness = popcount_fitness(ga.population)
+    ga.tell(fitness)
+    ga.ask()
+    bound = ga.stop_bound()
+    assert bound == np.sort(fitness)[::-1][19]  # the 20th best, the weakest parent
+    # Mutants just below the bound rank below every parent's intact copy.
+    ga.tell(np.full(80, bound - 1e-9))
+    assert sorted(ga.ranking()[:20]) == list(range(0, 100, 5))
+
+    again = paper_ga(reuse_parent_fitness=False)  # intact copies re-evaluated: no bound
+    again.tell(popcount_fitness(again.ask()))
+    again.ask()
+    assert again.stop_bound() == -np.inf
+
+
 def test_mutation_replaces_bits_at_rate_0015_so_flips_at_00075() -> None:
     rng = make_rng(11, 0)
     genes = rng.integers(0, 1 << 16, size=(4000, N_PARAMS), dtype=np.uint16)

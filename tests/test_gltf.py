@@ -27,13 +27,14 @@ Exported = tuple[dict[str, Any], Path, dict[str, Any], bytes]
 
 @pytest.fixture(scope="module", params=[(0, "sphere"), (1, "cylinder")], ids=lambda p: p[1])
 def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Exported:
-    """A real recorded trial (random genome, so the arm moves), exported and read back."""
+    """A real recorded trial (random genome, so the arm moves), exported as ``<kind>.glb``
+    and read back."""
     trial, kind = request.param
     evaluator = Evaluator(CONFIG, 1)
     genome = np.random.default_rng(3).integers(0, 2**16, evaluator.n_params, dtype=np.uint16)
     record = evaluator.record(genome, trial)
     path = write_glb(
-        record, tmp_path_factory.mktemp("gltf") / "trial.glb", object_kind=kind, config=CONFIG
+        record, tmp_path_factory.mktemp("gltf") / f"{kind}.glb", object_kind=kind, config=CONFIG
     )
     doc, bin_chunk = read_glb(path)
     return record, path, doc, bin_chunk
@@ -127,7 +128,7 @@ def test_animation_replays_the_record(exported: Exported) -> None:
 
 
 def test_scene_stands_upright(exported: Exported) -> None:
-    record, _, doc, _ = exported
+    record, path, doc, _ = exported
     by_name = nodes_by_name(doc)
     scene = loads(CONFIG)["scene"]
     # The root's -90 degrees about x maps (x, y, z) to (x, z, -y): up is +y.
@@ -144,7 +145,7 @@ def test_scene_stands_upright(exported: Exported) -> None:
     extent = np.subtract(
         *(doc["accessors"][mesh["attributes"]["POSITION"]][k] for k in ("max", "min"))
     )
-    if np.ptp(extent) > 1e-6:
+    if path.stem == "cylinder":  # the exported kind, not a guess from the mesh
         np.testing.assert_allclose(extent[1], scene["cylinder_height_m"], rtol=1e-6)
     else:
         np.testing.assert_allclose(extent, 2 * scene["sphere_radius_m"], rtol=1e-2)

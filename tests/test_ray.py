@@ -76,6 +76,23 @@ def assert_same_run(a: Path, b: Path, replications: int = 2) -> None:
             assert left.tobytes() == right.tobytes(), name  # bit-identical, NaN-safe
 
 
+def run_ray_cli(
+    config: dict[str, Any], out: Path, *extra: str, timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
+    """``evolve --backend ray`` of ``config`` into ``out`` in a fresh process (Ray is per
+    process), with no cluster address from the environment."""
+    path = out.parent / "tiny.toml"
+    path.write_text(dumps(config))
+    argv = ["evolve", "--config", str(path), "--out", str(out), "--backend", "ray", *extra]
+    return subprocess.run(
+        [sys.executable, str(TESTS_DIR / "run_cli.py"), *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env={**os.environ, "RAY_ADDRESS": ""},
+    )
+
+
 # --- pure parts (no Ray needed) ----------------------------------------------------------
 
 
@@ -228,26 +245,8 @@ def test_the_cli_starts_its_own_ray_and_gives_the_local_run(
     local_run: Path, tmp_path: Path
 ) -> None:
     pytest.importorskip("ray")
-    (tmp_path / "tiny.toml").write_text(dumps(tiny_config(generations=3, replications=2)))
     out = tmp_path / "ray"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(TESTS_DIR / "run_cli.py"),
-            "evolve",
-            "--config",
-            str(tmp_path / "tiny.toml"),
-            "--out",
-            str(out),
-            "--backend",
-            "ray",
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, "RAY_ADDRESS": ""},
-    )
+    proc = run_ray_cli(tiny_config(generations=3, replications=2), out, "--no-progress")
     assert proc.returncode == 0, proc.stderr
     assert_same_run(local_run, out)
 
@@ -265,27 +264,9 @@ def _free_port() -> int:
 @pytest.mark.slow
 def test_an_address_where_nothing_listens_is_one_line_and_exit_2(tmp_path: Path) -> None:
     pytest.importorskip("ray")
-    (tmp_path / "tiny.toml").write_text(dumps(tiny_config()))
     out = tmp_path / "run"
     started = time.monotonic()
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(TESTS_DIR / "run_cli.py"),
-            "evolve",
-            "--config",
-            str(tmp_path / "tiny.toml"),
-            "--out",
-            str(out),
-            "--backend",
-            "ray",
-            "--address",
-            f"127.0.0.1:{_free_port()}",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = run_ray_cli(tiny_config(), out, "--address", f"127.0.0.1:{_free_port()}", timeout=60)
     assert time.monotonic() - started < 30
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()

@@ -13,7 +13,7 @@ import csv
 import json
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -23,14 +23,14 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._native import ConfigError, Evaluator, resolve_config
-from prehension_rs.config import apply_overrides
+from prehension_rs.config import apply_overrides, merge
 from prehension_rs.errors import RunDirError
+from prehension_rs.evolve import read_history
 
 __all__ = [
     "OBJECT_COLUMNS",
     "POSITION_COLUMNS",
     "RunData",
-    "hand_points",
     "load_genome",
     "object_specs",
     "object_test",
@@ -38,6 +38,7 @@ __all__ = [
     "position_grid",
     "position_test",
     "scene_object",
+    "trial_object",
     "write_objects_csv",
     "write_positions_csv",
 ]
@@ -101,13 +102,12 @@ class RunData:
         path = self.rep_dir(replication) / "history.csv"
         if not path.is_file():
             raise RunDirError(f"{os.fspath(path)!r} does not exist: no history to plot")
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.DictReader(handle))
-        names = rows[0].keys() if rows else ("generation", "best", "mean", "worst")
         try:
-            return {k: np.array([float(r[k]) for r in rows]) for k in names}
+            rows = read_history(path)
         except (TypeError, ValueError):
             raise RunDirError(f"{os.fspath(path)!r} is not a history.csv") from None
+        names = rows[0].keys() if rows else ("generation", "best", "mean", "worst")
+        return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
     def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
         """The best genome of the last generation saved for ``replication``."""
@@ -119,9 +119,12 @@ class RunData:
         path = self.rep_dir(replication) / "best_genomes.npy"
         if not path.is_file():
             raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
-        return self._checked(load_genome(path), path)
+        return self.genome_file(path)
 
-    def _checked(self, genome: npt.NDArray[np.uint16], path: Path) -> npt.NDArray[np.uint16]:
+    def genome_file(self, path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
+        """One genome from a ``.npy`` file (see :func:`load_genome`), checked against the
+        config: RunDirError if it has not :attr:`n_params` genes."""
+        genome = load_genome(path)
         if genome.shape != (self.n_params,):
             raise RunDirError(
                 f"{os.fspath(path)!r} holds genomes of {genome.shape[-1]} genes but the config "
@@ -176,28 +179,41 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
     return np.ascontiguousarray(array)
 
 
-def hand_points(record: dict[str, Any]) -> npt.NDArray[np.float64]:
-    """(T, 3) mean position of the hand's links (wrist abduction onwards) per step."""
-    names: list[str] = list(record["link_names"])
-    poses = np.asarray(record["link_poses"])
-    start = names.index("wrist_abduction") if "wrist_abduction" in names else 6
-    return np.asarray(poses[:, start:, :3].mean(axis=1))
-
-
 def position_grid(config: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """The x values (near to far) and y values (right to left) of the position test."""
-    section = _toml.loads(config).get("analysis", {})
+    return _position_grid(_toml.loads(config))
+
+
+def _position_grid(
+    doc: Mapping[str, Any],
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    section = doc.get("analysis", {})
     nx, ny = section.get("position_grid", [10, 6])
     x0, x1 = section.get("position_x_m", [0.22, 0.38])
     y0, y1 = section.get("position_y_m", [-0.10, 0.10])
     return np.linspace(x0, x1, int(nx)), np.linspace(y0, y1, int(ny))
 
 
-def _condition_config(config: str, xy: tuple[float, float], obj: str) -> str:
-    doc = _toml.loads(config)
-    doc["scene"]["object_xy_m"] = [float(xy[0]), float(xy[1])]
-    doc["trials"]["objects"] = [obj]
-    return resolve_config(_toml.dumps(doc))
+def _evaluate_conditions(
+    configs: Sequence[str],
+    genomes: npt.NDArray[np.uint16],
+    *,
+    threads: Optional[int],
+    desc: str,
+    progress: bool,
+) -> list[tuple[int, dict[str, Any]]]:
+    """All ``genomes`` under each config, one ``evaluate_trials`` per config (a progress bar
+    counts them): per config, its number of trials and the per-trial results."""
+    out = []
+    bar = _progress(len(configs), desc, progress)
+    try:
+        for config in configs:
+            evaluator = Evaluator(config, threads)
+            out.append((evaluator.n_trials, evaluator.evaluate_trials(genomes)))
+            bar.update(1)
+    finally:
+        bar.close()
+    return out
 
 
 def position_test(
@@ -212,42 +228,54 @@ def position_test(
 
     Returns, per genome, one row per condition (POSITION_COLUMNS), x-major then object.
     """
-    xs, ys = position_grid(config)
     doc = _toml.loads(config)
+    xs, ys = _position_grid(doc)
     objects: Sequence[str] = doc["trials"].get("objects", ["sphere", "cylinder"])
     scored = max(int(doc["trials"]["steps"]) - int(doc["trials"]["score_from_step"]), 1)
     conditions = [
         (ix, iy, obj) for ix in range(len(xs)) for iy in range(len(ys)) for obj in objects
     ]
+    configs = [
+        _resolved(
+            merge(
+                doc,
+                {
+                    "scene": {"object_xy_m": [float(xs[ix]), float(ys[iy])]},
+                    "trials": {"objects": [obj]},
+                },
+            )
+        )
+        for ix, iy, obj in conditions
+    ]
+    results = _evaluate_conditions(
+        configs, genomes, threads=threads, desc="positions", progress=progress
+    )
     rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
-    bar = _progress(len(conditions), "positions", progress)
-    try:
-        for ix, iy, obj in conditions:
-            evaluator = Evaluator(_condition_config(config, (xs[ix], ys[iy]), obj), threads)
-            res = evaluator.evaluate_trials(genomes)
-            grasp = np.asarray(res["grasp_steps"]) > 0
-            for k in range(len(genomes)):
-                rows[k].append(
-                    {
-                        "ix": ix,
-                        "iy": iy,
-                        "x_m": float(xs[ix]),
-                        "y_m": float(ys[iy]),
-                        "object": obj,
-                        "trials": evaluator.n_trials,
-                        "fitness": float(res["total"][k]),
-                        "mean_trial_fitness": float(np.mean(res["fitness"][k])),
-                        "grasped_trials": int(grasp[k].sum()),
-                        "grasp_rate": float(grasp[k].mean()),
-                        "mean_grasp_fraction": float(np.mean(res["grasp_steps"][k]) / scored),
-                        "mean_final_height_m": float(np.mean(res["final_height_m"][k])),
-                        "fell_trials": int(np.sum(res["fell"][k])),
-                    }
-                )
-            bar.update(1)
-    finally:
-        bar.close()
+    for (ix, iy, obj), (n_trials, res) in zip(conditions, results):
+        grasp = np.asarray(res["grasp_steps"]) > 0
+        for k in range(len(genomes)):
+            rows[k].append(
+                {
+                    "ix": ix,
+                    "iy": iy,
+                    "x_m": float(xs[ix]),
+                    "y_m": float(ys[iy]),
+                    "object": obj,
+                    "trials": n_trials,
+                    "fitness": float(res["total"][k]),
+                    "mean_trial_fitness": float(np.mean(res["fitness"][k])),
+                    "grasped_trials": int(grasp[k].sum()),
+                    "grasp_rate": float(grasp[k].mean()),
+                    "mean_grasp_fraction": float(np.mean(res["grasp_steps"][k]) / scored),
+                    "mean_final_height_m": float(np.mean(res["final_height_m"][k])),
+                    "fell_trials": int(np.sum(res["fell"][k])),
+                }
+            )
     return rows
+
+
+def _resolved(doc: Mapping[str, Any]) -> str:
+    return resolve_config(_toml.dumps(doc))
 
 
 def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
@@ -278,39 +306,37 @@ def object_specs(config: str) -> list[dict[str, Any]]:
     return out
 
 
-def scene_object(config: str, trial: int) -> dict[str, Any]:
-    """The object of trial ``trial`` under ``config`` (name, shape, size_m): the scene's
-    ``test_object`` if it has one (it replaces the sphere and cylinder in every trial), else
-    the trial's own object, ``trials.objects[trial % len(trials.objects)]``."""
-    doc = _toml.loads(config)
-    scene = doc["scene"]
+def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any]:
+    """The object (name, shape, size_m) of a trial whose own object is ``kind`` (``None``
+    or anything but ``"cylinder"``: the sphere) under the config's ``[scene]``: the scene's
+    ``test_object`` if it has one (it replaces the sphere and cylinder in every trial, as in
+    the simulation), else the paper's sphere or cylinder at the scene's sizes."""
     if scene.get("test_object"):
         return _spec(scene["test_object"])
-    objects: Sequence[str] = doc["trials"]["objects"]
-    kind = objects[trial % len(objects)]
     if kind == "cylinder":
         size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
-    else:
-        size = [float(scene["sphere_radius_m"])]
-    return {"name": kind, "shape": kind, "size_m": size}
+        return {"name": "cylinder", "shape": "cylinder", "size_m": size}
+    return {"name": "sphere", "shape": "sphere", "size_m": [float(scene["sphere_radius_m"])]}
 
 
-def _spec(table: dict[str, Any]) -> dict[str, Any]:
+def scene_object(config: str, trial: int) -> dict[str, Any]:
+    """The object of trial ``trial`` under ``config`` (see :func:`trial_object`): the trial's
+    own object is ``trials.objects[trial % len(trials.objects)]``."""
+    doc = _toml.loads(config)
+    return trial_object(doc["scene"], _trial_kind(doc, trial))
+
+
+def _trial_kind(doc: Mapping[str, Any], trial: int) -> str:
+    objects: Sequence[str] = doc["trials"]["objects"]
+    return objects[trial % len(objects)]
+
+
+def _spec(table: Mapping[str, Any]) -> dict[str, Any]:
     return {
         "name": str(table["name"]),
         "shape": str(table["shape"]),
         "size_m": [float(v) for v in table["size_m"]],
     }
-
-
-def _object_config(config: str, spec: Optional[dict[str, Any]]) -> str:
-    """``config`` with ``spec`` as the scene's test object (``None``: the paper's objects)."""
-    doc = _toml.loads(config)
-    if spec is None:
-        doc["scene"].pop("test_object", None)
-    else:
-        doc["scene"]["test_object"] = dict(spec)
-    return resolve_config(_toml.dumps(doc))
 
 
 def object_test(
@@ -329,39 +355,47 @@ def object_test(
     Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS): the test objects in
     config order, trials in order, then the ``training`` group's trials.
     """
-    conditions: list[Optional[dict[str, Any]]] = [*object_specs(config)]
+    specs: list[Optional[dict[str, Any]]] = [*object_specs(config)]
     if training:
-        conditions.append(None)
+        specs.append(None)
+    # Per spec, ``config`` with it as the scene's test object (None: without one).
+    base = _toml.loads(config)
+    conditions = []
+    for spec in specs:
+        doc = merge(base, {})  # a copy
+        doc["scene"].pop("test_object", None)
+        if spec is not None:
+            doc["scene"]["test_object"] = dict(spec)
+        conditions.append(_resolved(doc))
+    results = _evaluate_conditions(
+        conditions, genomes, threads=threads, desc="objects", progress=progress
+    )
     rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
-    bar = _progress(len(conditions), "objects", progress)
-    try:
-        for spec in conditions:
-            condition = _object_config(config, spec)
-            evaluator = Evaluator(condition, threads)
-            res = evaluator.evaluate_trials(genomes)
-            trials = range(evaluator.n_trials)
-            objects = [spec or scene_object(condition, t) for t in trials]
-            grasp_steps = np.asarray(res["grasp_steps"])
-            for k in range(len(genomes)):
-                for t, obj in zip(trials, objects):
-                    rows[k].append(
-                        {
-                            "group": "test" if spec else "training",
-                            "object": obj["name"],
-                            "shape": obj["shape"],
-                            "size_m": list(obj["size_m"]),
-                            "trial": t,
-                            "fitness": float(res["fitness"][k, t]),
-                            "grasp_steps": int(grasp_steps[k, t]),
-                            "grasped": bool(grasp_steps[k, t] > 0),
-                            "final_height_m": float(res["final_height_m"][k, t]),
-                            "fell": bool(res["fell"][k, t]),
-                            "diverged": bool(res["diverged"][k, t]),
-                        }
-                    )
-            bar.update(1)
-    finally:
-        bar.close()
+    for spec, condition, (n_trials, res) in zip(specs, conditions, results):
+        trials = range(n_trials)
+        if spec is None:
+            resolved = _toml.loads(condition)
+            objects = [trial_object(resolved["scene"], _trial_kind(resolved, t)) for t in trials]
+        else:
+            objects = [spec] * n_trials
+        grasp_steps = np.asarray(res["grasp_steps"])
+        for k in range(len(genomes)):
+            for t, obj in zip(trials, objects):
+                rows[k].append(
+                    {
+                        "group": "test" if spec else "training",
+                        "object": obj["name"],
+                        "shape": obj["shape"],
+                        "size_m": list(obj["size_m"]),
+                        "trial": t,
+                        "fitness": float(res["fitness"][k, t]),
+                        "grasp_steps": int(grasp_steps[k, t]),
+                        "grasped": bool(grasp_steps[k, t] > 0),
+                        "final_height_m": float(res["final_height_m"][k, t]),
+                        "fell": bool(res["fell"][k, t]),
+                        "diverged": bool(res["diverged"][k, t]),
+                    }
+                )
     return rows
 
 

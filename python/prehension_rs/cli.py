@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn, Optional
+from typing import TYPE_CHECKING, Any, NoReturn, Optional
 
 import numpy as np
 
@@ -26,6 +26,10 @@ from prehension_rs._native import (
     model_info,
 )
 from prehension_rs.config import PRESETS, load_config, merge_layers
+from prehension_rs.errors import RunDirError
+
+if TYPE_CHECKING:
+    from prehension_rs.analysis import RunData
 
 __all__ = ["build_parser", "main"]
 
@@ -78,14 +82,21 @@ def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> Non
         metavar="FILE",
         help="TOML config merged over the preset (keys as printed by `prehension-rs config`)",
     )
+    _add_set_option(
+        parser,
+        "override one key; VALUE is a TOML literal (3, 0.5, true, [1, 2]) or else a string; "
+        "repeatable",
+    )
+
+
+def _add_set_option(parser: argparse.ArgumentParser, text: str) -> None:
     parser.add_argument(
         "--set",
         dest="overrides",
         action="append",
         default=[],
         metavar="SECTION.KEY=VALUE",
-        help="override one key; VALUE is a TOML literal (3, 0.5, true, [1, 2]) or else a string; "
-        "repeatable",
+        help=text,
     )
 
 
@@ -407,19 +418,25 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
 # --- analysis of a run (plot, replay, test) ---------------------------------------------------
 
 
-def _add_run_options(parser: argparse.ArgumentParser, *, threads: bool = True) -> None:
+def _add_run_options(
+    parser: argparse.ArgumentParser, *, threads: bool = True, replications: bool = False
+) -> None:
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a run directory made by evolve")
     parser.add_argument(
         "--out", metavar="DIR", help="where to write the files (default: RUN_DIR/figs)"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one key of the run's config.toml (e.g. sensors.touch=false); repeatable",
+    _add_set_option(
+        parser,
+        "override one key of the run's config.toml (e.g. sensors.touch=false); repeatable",
     )
+    if replications:
+        parser.add_argument(
+            "--replications",
+            type=_int_at_least(0),
+            nargs="+",
+            metavar="K",
+            help="replications to test (default: all)",
+        )
     if threads:
         parser.add_argument(
             "--threads",
@@ -494,14 +511,7 @@ def _add_analysis_commands(commands: Any) -> None:
         "object x the config's trials; writes positions_rep_KK.csv (one row per condition) "
         "and positions_rep_KK.png (a heat map per object).",
     )
-    _add_run_options(positions)
-    positions.add_argument(
-        "--replications",
-        type=_int_at_least(0),
-        nargs="+",
-        metavar="K",
-        help="replications to test (default: all)",
-    )
+    _add_run_options(positions, replications=True)
     positions.set_defaults(func=_cmd_test_positions)
     objects = tests.add_parser(
         "objects",
@@ -515,14 +525,7 @@ def _add_analysis_commands(commands: Any) -> None:
         'objects: --set \'analysis.test_objects=[{ name = "cube", shape = "box", size_m '
         "= [0.04, 0.04, 0.04] }]' (sizes as `prehension-rs config` documents them).",
     )
-    _add_run_options(objects)
-    objects.add_argument(
-        "--replications",
-        type=_int_at_least(0),
-        nargs="+",
-        metavar="K",
-        help="replications to test (default: all)",
-    )
+    _add_run_options(objects, replications=True)
     objects.set_defaults(func=_cmd_test_objects)
     test.set_defaults(func=_cmd_test_missing)
 
@@ -551,7 +554,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _best_replication(run: Any) -> int:
+def _best_replication(run: RunData) -> int:
     best, which = -np.inf, None
     for rep in run.replications:
         if (run.rep_dir(rep) / "best_genomes.npy").is_file():
@@ -560,20 +563,18 @@ def _best_replication(run: Any) -> int:
             if which is None or score > best:
                 best, which = score, rep
     if which is None:
-        from prehension_rs.errors import RunDirError
-
         raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
     return int(which)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from prehension_rs import plots
-    from prehension_rs.analysis import hand_points, load_genome, open_run, scene_object
+    from prehension_rs.analysis import open_run, trial_object
     from prehension_rs.gltf import write_glb
 
     run = open_run(args.run_dir, args.overrides)
     if args.genome is not None:
-        genome = run._checked(load_genome(args.genome), Path(args.genome))
+        genome = run.genome_file(args.genome)
         label = Path(args.genome).stem
     else:
         rep = args.replication if args.replication is not None else _best_replication(run)
@@ -591,10 +592,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     obj = objects[args.trial % len(objects)]
     record = evaluator.record(genome, args.trial)
     fitness = float(evaluator.evaluate_trials(genome[None, :])["fitness"][0, args.trial])
-    hand = hand_points(record)
     out = _figs_dir(args)
     stem = out / f"replay_{label}_t{args.trial:02d}"
-    shown = scene_object(run.config, args.trial)["name"]
+    shown = trial_object(scene, obj)["name"]
     title = (
         f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
         f"trial fitness {fitness:.4g}"
@@ -603,21 +603,19 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     written = [
         plots.plot_time_series(
             record,
-            hand,
             f"{stem}_series.png",
             title=title,
             score_from_s=dt * int(trials["score_from_step"]),
             table_top_z_m=float(scene["table_top_z_m"]),
         ),
         plots.plot_snapshots(
-            record, hand, f"{stem}_snapshots.png", object_kind=obj, scene=scene, title=title
+            record, f"{stem}_snapshots.png", object_kind=obj, scene=scene, title=title
         ),
     ]
     if not args.no_gif:
         written.append(
             plots.animate_trial(
                 record,
-                hand,
                 f"{stem}.gif",
                 object_kind=obj,
                 scene=scene,
@@ -627,7 +625,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             )
         )
     # Last: a record it cannot export (a diverged trial's non-finite poses) is a GltfError.
-    written.append(write_glb(record, f"{stem}.glb", object_kind=obj, config=run.config))
+    written.append(write_glb(record, f"{stem}.glb", object_kind=obj, config=doc))
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -637,20 +635,23 @@ def _cmd_test_missing(args: argparse.Namespace) -> int:
     return _fail(f"test needs a name: positions or objects; see {PROG} test --help")
 
 
-def _cmd_test_positions(args: argparse.Namespace) -> int:
-    from prehension_rs import plots
-    from prehension_rs.analysis import (
-        open_run,
-        position_grid,
-        position_test,
-        write_positions_csv,
-    )
+def _tested_genomes(args: argparse.Namespace) -> tuple[RunData, list[int], Any]:
+    """The run, the replications to test and their best genomes (k, n_params) of a ``test``
+    command."""
+    from prehension_rs.analysis import open_run
 
     run = open_run(args.run_dir, args.overrides)
     reps = args.replications if args.replications else list(run.replications)
     if not reps:
-        return _fail(f"{args.run_dir!r} has no replication (no rep_XX directory)")
-    genomes = np.stack([run.best_genome(rep) for rep in reps])
+        raise RunDirError(f"{args.run_dir!r} has no replication (no rep_XX directory)")
+    return run, reps, np.stack([run.best_genome(rep) for rep in reps])
+
+
+def _cmd_test_positions(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import position_grid, position_test, write_positions_csv
+
+    run, reps, genomes = _tested_genomes(args)
     rows = position_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     xs, ys = position_grid(run.config)
     out = _figs_dir(args)
@@ -674,13 +675,9 @@ def _cmd_test_positions(args: argparse.Namespace) -> int:
 
 def _cmd_test_objects(args: argparse.Namespace) -> int:
     from prehension_rs import plots
-    from prehension_rs.analysis import object_test, open_run, write_objects_csv
+    from prehension_rs.analysis import object_test, write_objects_csv
 
-    run = open_run(args.run_dir, args.overrides)
-    reps = args.replications if args.replications else list(run.replications)
-    if not reps:
-        return _fail(f"{args.run_dir!r} has no replication (no rep_XX directory)")
-    genomes = np.stack([run.best_genome(rep) for rep in reps])
+    run, reps, genomes = _tested_genomes(args)
     rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     out = _figs_dir(args)
     out.mkdir(parents=True, exist_ok=True)

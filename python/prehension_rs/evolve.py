@@ -152,15 +152,12 @@ def evolve(
     factory = _backend_factory(backend, address=address, actors=actors)
     # The evaluator first: a cluster that does not answer leaves ``out_dir`` untouched.
     evaluator = factory(resolved, threads)
-    if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
-        close = getattr(evaluator, "close", None)
-        if callable(close):
-            close()
-        raise ConfigError(
-            "evolution.early_stop = true needs the local backend (this backend has no "
-            "evaluate_bounded); set it to false or use backend 'local'"
-        )
     try:
+        if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
+            raise ConfigError(
+                "evolution.early_stop = true needs the local backend (this backend has no "
+                "evaluate_bounded); set it to false or use backend 'local'"
+            )
         _prepare_out_dir(out, resolved, resume=resume)
         return _evolve(
             out,
@@ -346,8 +343,6 @@ class _Replication:
     dir: Path
     ga: TruncationGA
     state: _RepState
-    #: Grasp fraction of the latest best genome (it rarely changes; one entry bounds memory).
-    grasp_cache: dict[bytes, float] = field(default_factory=dict)
 
     @property
     def checkpoint(self) -> Path:
@@ -452,7 +447,7 @@ class _Run:
         if self.settings.early_stop:
             # Each replication's intact copies already have their fitness: a new genome
             # below the lowest of them cannot be selected (exact early termination).
-            bounds = [r.ga.stop_bound() for r, a in zip(reps, asked) for _ in range(len(a))]
+            bounds = [b for r, a in zip(reps, asked) for b in [r.ga.stop_bound()] * len(a)]
             bounded = self.evaluator.evaluate_bounded  # type: ignore[attr-defined]
             fitness, _ = bounded(np.concatenate(asked), bounds)
         else:
@@ -482,16 +477,23 @@ class _Run:
     def _grasp_fractions(
         self, reps: Sequence[_Replication], genomes: Sequence[npt.NDArray[np.uint16]]
     ) -> list[float]:
-        """Grasped share of the scored steps of each replication's best genome; the genomes
-        not seen at the previous step are evaluated together in one call."""
-        keys = [genome.tobytes() for genome in genomes]
-        new = [i for i, (rep, key) in enumerate(zip(reps, keys)) if key not in rep.grasp_cache]
+        """Grasped share of the scored steps of each replication's best genome. A best genome
+        that is still the previous generation's (it rarely changes) has it in the history,
+        also after a resume; the others are evaluated together in one call."""
+        unchanged = [
+            bool(rep.state.best_genomes) and np.array_equal(rep.state.best_genomes[-1], genome)
+            for rep, genome in zip(reps, genomes)
+        ]
+        grasps = [
+            rep.state.history[-1][4] if same else np.nan for rep, same in zip(reps, unchanged)
+        ]
+        new = [i for i, same in enumerate(unchanged) if not same]
         if new:
             details = self.evaluator.evaluate_trials(np.stack([genomes[i] for i in new]))
             steps = np.asarray(details["grasp_steps"], dtype=np.float64)
             for i, row in zip(new, steps):
-                reps[i].grasp_cache = {keys[i]: float(row.sum() / (row.size * self.scored_steps))}
-        return [rep.grasp_cache[key] for rep, key in zip(reps, keys)]
+                grasps[i] = float(row.sum() / (row.size * self.scored_steps))
+        return grasps
 
     def _save_checkpoint(
         self, path: Path, ga: TruncationGA, state: _RepState, replication: int
@@ -667,7 +669,6 @@ class _Progress:
         self._bars: dict[int, Any] = {}  # by replication
         self._run_bar: Any = None
         self._run_initial = 0  # generations done before the run bar is drawn
-        self._running: set[int] = set()
 
     def _new_bar(self, total: int, initial: int, desc: str) -> Any:
         from tqdm import tqdm
@@ -687,7 +688,6 @@ class _Progress:
             self._run_initial += done
         elif done:  # a late joiner after a resume
             self._run_bar.update(done)
-        self._running.add(rep.index)
 
     def advance(self, reps: Sequence[_Replication]) -> None:
         """Each of ``reps`` has just finished one more generation."""
@@ -716,7 +716,7 @@ class _Progress:
             rate = sum(e for e, _ in steps) / max(s for _, s in steps)
             self._run_bar.set_postfix(
                 {
-                    "running": ",".join(f"{i:02d}" for i in sorted(self._running)),
+                    "running": ",".join(f"{i:02d}" for i in sorted(r.index for r in reps)),
                     "best": f"{max(rep.state.history[-1][1] for rep in reps):.5f}",
                     "evals/s": f"{rate:.1f}",
                 }
@@ -725,7 +725,6 @@ class _Progress:
 
     def finish(self, rep: _Replication) -> None:
         """``rep`` leaves (it is complete)."""
-        self._running.discard(rep.index)
         bar = self._bars.pop(rep.index, None)
         if bar is not None:
             bar.close()

@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._native import __version__, default_config_toml
+from prehension_rs.analysis import trial_object
 from prehension_rs.config import ConfigSource, merge, to_dict
 from prehension_rs.errors import GltfError
 
@@ -489,16 +490,10 @@ _Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 def _object_mesh(kind: Optional[str], scene: Mapping[str, Any]) -> _Mesh:
     """The object in its body's frame: the scene's test object if any, else ``kind``."""
-    test = scene.get("test_object")
-    if test:
-        shape, size = str(test["shape"]), [float(s) for s in test["size_m"]]
-    elif kind in (None, "sphere"):
-        shape, size = "sphere", [float(scene["sphere_radius_m"])]
-    elif kind == "cylinder":
-        shape = "cylinder"
-        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
-    else:
+    if not scene.get("test_object") and kind not in (None, "sphere", "cylinder"):
         raise GltfError(f"unknown object kind {kind!r}; allowed: sphere, cylinder")
+    obj = trial_object(scene, kind)
+    shape, size = obj["shape"], obj["size_m"]
     if shape == "sphere":
         return _capsule(np.zeros(3), size[0])
     if shape == "cylinder":

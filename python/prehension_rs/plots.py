@@ -24,6 +24,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
+from prehension_rs.analysis import trial_object
+
 __all__ = [
     "FINGERS",
     "animate_trial",
@@ -57,6 +59,14 @@ def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Pat
         written.append(path)
     plt.close(fig)
     return written
+
+
+def _save_file(fig: Figure, out_file: PathLike) -> Path:
+    path = Path(out_file)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 # --- Figure 5 -------------------------------------------------------------------------------
@@ -100,7 +110,6 @@ def plot_fitness(
 
 def plot_time_series(
     record: dict[str, Any],
-    hand_xyz: npt.NDArray[np.float64],
     out_file: PathLike,
     *,
     title: str,
@@ -110,12 +119,14 @@ def plot_time_series(
     """Joint angles, hand-object distance, hand speed, finger flexion, touch and grasp of
     one recorded trial, stacked on one time axis. If the object left the table
     (``object_near``), a dotted line marks when, and the distance and height scales stop at
-    what it did near the table (down to 16 cm below the table top)."""
+    what it did near the table (down to 16 cm below the table top). The hand speed is that
+    of the mean position of the hand's links."""
     t = np.asarray(record["time_s"])
     q = np.degrees(np.asarray(record["joint_angles"]))
     names = list(record["link_names"])
     sensors = np.asarray(record["sensors"])
-    speed = np.linalg.norm(np.gradient(hand_xyz, t, axis=0), axis=1)
+    hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
+    speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
     fig, axes = plt.subplots(6, 1, figsize=(9.0, 12.0), dpi=120, sharex=True)
     cmap = plt.get_cmap("tab10")
 
@@ -202,11 +213,7 @@ def plot_time_series(
             ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
     axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
     fig.tight_layout()
-    out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_file)
-    plt.close(fig)
-    return out_file
+    return _save_file(fig, out_file)
 
 
 # --- Figure 6: 3-D skeleton -------------------------------------------------------------------
@@ -578,17 +585,9 @@ _ELEV, _AZIM = 25.0, -110.0
 
 
 def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
-    """How to draw the trial's object: the scene's ``test_object`` if it has one (it replaces
-    the sphere and cylinder in every trial, as in the simulation), else ``kind``."""
-    test = scene.get("test_object")
-    if test:
-        shape, size = str(test["shape"]), [float(v) for v in test["size_m"]]
-    elif kind == "cylinder":
-        shape = "cylinder"
-        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
-    else:
-        shape, size = "sphere", [float(scene["sphere_radius_m"])]
-    return {"shape": shape, "size_m": size, "colour": "tab:orange"}
+    """How to draw the trial's object (``analysis.trial_object``: the scene's ``test_object``
+    if it has one, else ``kind``)."""
+    return {**trial_object(scene, kind), "colour": "tab:orange"}
 
 
 def snapshot_figure(
@@ -641,7 +640,6 @@ def snapshot_figure(
 
 def plot_snapshots(
     record: dict[str, Any],
-    hand_xyz: npt.NDArray[np.float64],
     out_file: PathLike,
     *,
     object_kind: str,
@@ -651,20 +649,13 @@ def plot_snapshots(
 ) -> Path:
     """Five superimposed snapshots of arm, hand and object, early (light) to late (dark):
     the whole arm on the left, a close-up of the hand and object on the right. The object
-    is drawn only while ``object_near`` (a note gives the time it left the table).
-    ``hand_xyz`` is not needed (the views come from the record's link poses)."""
-    del hand_xyz
+    is drawn only while ``object_near`` (a note gives the time it left the table)."""
     fig = snapshot_figure(record, object_kind=object_kind, scene=scene, title=title, n=n)
-    out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_file)
-    plt.close(fig)
-    return out_file
+    return _save_file(fig, out_file)
 
 
 def animate_trial(
     record: dict[str, Any],
-    hand_xyz: npt.NDArray[np.float64],
     out_file: PathLike,
     *,
     object_kind: str,
@@ -674,11 +665,9 @@ def animate_trial(
     progress: bool = False,
 ) -> Path:
     """An animated GIF of the trial, every ``every``-th control step, played in real time,
-    in the "hand" view of ``trial_views``; the object is drawn only while ``object_near``.
-    ``hand_xyz`` is not needed (the view comes from the record's link poses)."""
+    in the "hand" view of ``trial_views``; the object is drawn only while ``object_near``."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    del hand_xyz
     names = list(record["link_names"])
     poses = np.asarray(record["link_poses"])
     obj_poses = np.asarray(record["object_pose"])
@@ -802,11 +791,7 @@ def plot_positions(
     fig.colorbar(image, ax=axes[0].tolist(), label=label, shrink=0.8)
     fig.supylabel("x (cm): near  <->  far", fontsize=10)
     fig.suptitle(title, fontsize=11)
-    out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_file)
-    plt.close(fig)
-    return out_file
+    return _save_file(fig, out_file)
 
 
 # --- Figure 9 -------------------------------------------------------------------------------

@@ -325,30 +325,25 @@ class RayEvaluator:
 
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
         """Fitness (n,) of a population, bit-identical to the local ``Evaluator``'s."""
-        genes = np.ascontiguousarray(genes)
-        bounds = chunk_bounds(len(genes), self._threads)
-        parts = self._run("evaluate", genes, bounds)
-        out = np.empty(len(genes), dtype=np.float64)
-        for (start, stop), part in zip(bounds, parts):
-            if stop > start:
-                out[start:stop] = part
-        return out
+        parts = self._run("evaluate", genes)
+        return np.concatenate(parts) if parts else np.empty(0, dtype=np.float64)
 
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details of ``genes``, chunked like :meth:`evaluate` (the best genomes of
         concurrent replications spread over the actors); the same arrays as the local
         ``Evaluator``'s."""
-        genes = np.ascontiguousarray(genes)
-        bounds = chunk_bounds(len(genes), self._threads)
-        parts = [part for part in self._run("evaluate_trials", genes, bounds) if part is not None]
+        parts = self._run("evaluate_trials", genes)
         if len(parts) == 1:
             first: dict[str, npt.NDArray[Any]] = parts[0]
             return first
         return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
-    def _run(self, method: str, genes: npt.NDArray[Any], bounds: list[tuple[int, int]]) -> Any:
-        """Run ``method`` on every non-empty chunk; returns the results by chunk index."""
+    def _run(self, method: str, genes: npt.NDArray[Any]) -> list[Any]:
+        """Run ``method`` on one contiguous chunk of ``genes`` per actor, sized in proportion
+        to its threads; returns the results of the non-empty chunks, in order."""
         ray = self._ray
+        genes = np.ascontiguousarray(genes)
+        bounds = chunk_bounds(len(genes), self._threads)
         results: dict[int, Any] = {}
         attempts = dict.fromkeys(range(len(bounds)), 0)
         in_flight: dict[Any, int] = {}
@@ -378,10 +373,8 @@ class RayEvaluator:
             except ray.exceptions.RayTaskError as exc:
                 cause = exc.cause if isinstance(exc.cause, BaseException) else exc
                 raise cause from None
-            if i in results:  # cannot happen: each chunk has one task in flight at most
-                raise RayBackendError(f"chunk {i} returned twice")
-            results[i] = result
-        return [results.get(i) for i in range(len(bounds))]
+            results[i] = result  # each chunk has one task in flight at most: stored once
+        return [results[i] for i in sorted(results)]
 
     def _replace(self, i: int) -> None:
         old = self._actors[i]
