@@ -74,7 +74,12 @@ pub struct PhysicsConfig {
     pub articulation: Articulation,
     /// Rapier's continuous collision detection: bodies that move more than half their
     /// thinnest extent in a step are swept against the table and torso
-    /// (`max_ccd_substeps` 1, Rapier's default) or not at all (0).
+    /// (`max_ccd_substeps` 1) or not at all (0, the default). Off because it guards nothing
+    /// here: Rapier moves a swept robot link back along its path, and the next step's
+    /// forward kinematics puts it where its joints say (only the poses read between steps
+    /// change); the object meets only the 4 cm table, which the speculative contacts hold
+    /// at up to 4.9 m/s (a 1.2 m drop, tests/robot.rs). It cost 15% of the step, most of it
+    /// the centroid of every fast convex hull, computed again for each sweep.
     pub ccd: bool,
 }
 
@@ -109,7 +114,7 @@ impl Default for PhysicsConfig {
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
             articulation: Articulation::Split,
-            ccd: true,
+            ccd: false,
         }
     }
 }

@@ -97,6 +97,9 @@ pub struct World {
     hand_targets: [Option<f64>; N_DOFS],
     /// Stiff fingers only: the rate-limited setpoint each hand joint's position servo holds.
     hand_setpoints: [f64; N_DOFS],
+    /// Joint limits are handed to Rapier only near or beyond them (`gate_limit`); off only
+    /// in the test that shows the gating changes nothing.
+    gate_limits: bool,
     time_s: f64,
     /// The state stopped being finite: nothing is stepped until the next reset (Rapier
     /// panics on NaN joint coordinates). Checked once wherever the state changes: after each
@@ -194,6 +197,7 @@ impl World {
             hand_links,
             hand_targets: [None; N_DOFS],
             hand_setpoints: [0.0; N_DOFS],
+            gate_limits: true,
             time_s: 0.0,
             diverged: false,
             body,
@@ -300,6 +304,22 @@ impl World {
     fn multibody_of(&self, i: usize) -> &Multibody {
         let index = self.layout.multibodies[self.layout.mb_of[i]];
         self.sets.multibody_joints.get_multibody(index).expect("robot")
+    }
+
+    /// Whether joint limits are handed to Rapier only near or beyond them (the default) or
+    /// always. The two give bit-identical motion (the test of that turns gating off).
+    pub fn set_limit_gating(&mut self, on: bool) {
+        self.gate_limits = on;
+    }
+
+    /// How many of the 27 joints had their limit handed to Rapier for the last step.
+    pub fn limits_in_solver(&self) -> usize {
+        (0..N_DOFS)
+            .filter(|&i| {
+                let link = self.multibody_of(i).link(self.layout.link_ids[i]).expect("link");
+                link.joint.data.limit_axes.contains(JointAxesMask::ANG_X)
+            })
+            .count()
     }
 
     /// Largest distance between a finger multibody's root and its place on the palm, m: how
@@ -562,9 +582,16 @@ impl World {
             self.sets.bodies[parent].add_torque(-axis * tau, false);
         }
         let cfg = &self.cfg;
+        // A joint's limit is handed to Rapier only near or beyond it (see `gate_limit`).
+        let guard = if self.gate_limits {
+            LIMIT_GUARD_RAD + cfg.hand.max_velocity_rad_s * self.params.dt
+        } else {
+            f64::INFINITY
+        };
         let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibodies[0]).expect("robot");
         for (j, s) in springs.iter().enumerate() {
             let link = mb.link_mut(lay.link_ids[j]).expect("link");
+            gate_limit(&mut link.joint.data, self.body.links[j].range, q[j], guard);
             match *s {
                 Some((target, k, c)) => {
                     link.joint.data.set_motor_position(JointAxis::AngX, target, k, c);
@@ -578,6 +605,7 @@ impl World {
             let index = lay.multibodies[lay.mb_of[i]];
             let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
             let link = mb.link_mut(lay.link_ids[i]).expect("link");
+            gate_limit(&mut link.joint.data, self.body.links[i].range, q[i], guard);
             if cfg.hand.compliant {
                 let vel = hand::servo_velocity(&cfg.hand, target, q[i]);
                 link.joint.data.set_motor_velocity(JointAxis::AngX, vel, 0.0);
@@ -590,6 +618,26 @@ impl World {
                 link.joint.data.set_motor_position(JointAxis::AngX, *sp, k, 0.01 * k);
             }
         }
+    }
+}
+
+/// Distance from a joint limit (rad) inside which Rapier is given the limit, on top of the
+/// most a motor can be asked to move in one step.
+const LIMIT_GUARD_RAD: f64 = 0.02;
+
+/// Hands joint `data` its limit `range` only when the angle `q` is within `guard` of it or
+/// beyond. Exact, not an approximation: Rapier's limit constraint is built from the angle at
+/// the start of the step and has zero impulse bounds while the angle is inside the range, and
+/// a motor uses the limits only to keep its target speed from carrying the joint past them
+/// in one step (at most the servo's top speed times dt). Far from both limits the constraint
+/// changes nothing, yet it costs a solve with the multibody's mass matrix and a row in every
+/// PGS iteration for each of the 27 joints.
+/// An infinite `guard` always hands the limit over.
+fn gate_limit(data: &mut GenericJoint, range: [f64; 2], q: f64, guard: f64) {
+    if q > range[0] + guard && q < range[1] - guard {
+        data.limit_axes.remove(JointAxesMask::ANG_X);
+    } else {
+        data.limit_axes.insert(JointAxesMask::ANG_X);
     }
 }
 

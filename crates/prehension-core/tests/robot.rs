@@ -272,3 +272,82 @@ fn a_non_finite_state_stops_the_stepping_without_a_panic_until_the_next_reset() 
     w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
     assert!(w.time_s() > 0.0 && w.is_finite());
 }
+
+/// Runs `steps` control steps of alternating extreme co-activations (the arm slams into its
+/// limits) with the hand opening and closing, gated or not; returns every step's joint angles
+/// and velocities and the most and fewest limits handed to Rapier in one step.
+fn flail(gated: bool, steps: usize) -> (Vec<[u64; 2 * N_DOFS]>, usize, usize) {
+    let cfg = Config::default();
+    let mut w = World::new(&cfg);
+    w.set_limit_gating(gated);
+    w.reset(ObjectKind::Cylinder, &cfg.trials.postures_deg[8]);
+    let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+    let (mut most, mut fewest) = (0, N_DOFS);
+    let mut out = Vec::new();
+    for i in 0..steps {
+        let mut act = [0.0; 14];
+        for (k, a) in act.iter_mut().enumerate() {
+            // Agonist or antagonist of each pair at full activation, switching every 0.5 s,
+            // a different phase per joint.
+            *a = if (i / 50 + k / 2 + k) % 2 == 0 { 1.0 } else { 0.0 };
+        }
+        let theta = if (i / 80) % 2 == 0 { [1.0, 1.0] } else { [-1.0, 0.0] };
+        w.step_control(&ArmCommand::Muscles(act), theta);
+        let n = w.limits_in_solver();
+        most = most.max(n);
+        fewest = fewest.min(n);
+        w.joint_angles(&mut q);
+        w.joint_velocities(&mut qd);
+        let mut bits = [0u64; 2 * N_DOFS];
+        for j in 0..N_DOFS {
+            bits[j] = q[j].to_bits();
+            bits[N_DOFS + j] = qd[j].to_bits();
+        }
+        out.push(bits);
+    }
+    (out, most, fewest)
+}
+
+#[test]
+fn handing_rapier_only_the_limits_a_joint_is_near_changes_no_bit_of_the_motion() {
+    let (gated, most, fewest) = flail(true, 400);
+    let (plain, all, _) = flail(false, 400);
+    assert_eq!(all, N_DOFS, "without gating every limit is in the solver");
+    // The gating did something: most steps hand over only a few limits, some steps several.
+    assert!(fewest <= 3 && most >= 10, "limits in solver {fewest}..{most}");
+    for (i, (a, b)) in gated.iter().zip(&plain).enumerate() {
+        assert_eq!(a, b, "step {i} differs");
+    }
+}
+
+#[test]
+fn an_object_dropped_from_up_to_1_2_m_lands_on_the_table_without_ccd() {
+    // Rapier's CCD is off by default: it would only ever sweep the object against the table
+    // and torso (its clamp of a robot link is undone by the next step's forward kinematics),
+    // so the speculative contacts alone must stop an object falling at up to 4.9 m/s on the
+    // 4 cm table.
+    for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
+        for h in [0.1, 0.3, 0.6, 1.2] {
+            let cfg = stiff_pd();
+            assert!(!cfg.physics.ccd);
+            let mut w = World::new(&cfg);
+            w.reset(kind, &START);
+            // Away from the arm, which would knock the object off the table.
+            let drop = Vector::new(0.45, -0.25, w.object_position().z);
+            w.set_object_position(drop + Vector::new(0.0, 0.0, h));
+            let top = cfg.scene.table_top_z_m;
+            let mut sink: f64 = 0.0;
+            for _ in 0..150 {
+                let c = hold(&w);
+                w.step_control(&c, [0.0, 0.0]);
+                sink = sink.max(top - w.object_bottom_z());
+            }
+            let c = w.contacts();
+            let p = w.object_position();
+            assert!(c.object_table, "{kind:?} from {h} m: {c:?} at {p:?}");
+            assert!((p - drop).length() < 0.01, "{kind:?} from {h} m ended at {p:?}");
+            assert!(sink < 0.03, "{kind:?} from {h} m sank {sink} m into the table");
+            assert!(c.max_penetration_m < 2e-3, "{kind:?} from {h} m: {c:?}");
+        }
+    }
+}
