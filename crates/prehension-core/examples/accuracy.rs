@@ -13,9 +13,8 @@ use prehension_core::script::{Approach, ScriptedGrasp};
 use prehension_core::world::World;
 use rand::{Rng, SeedableRng};
 
-/// One physics setting: label, articulation, Rapier steps per 10 ms, substeps, PGS iterations,
-/// continuous collision detection, contact natural frequency (Hz).
-type Setting = (&'static str, Articulation, usize, usize, usize, bool, f64);
+/// One physics setting: its label and the `[physics]` keys it sets on top of the defaults.
+type Setting = (&'static str, &'static str);
 
 /// What one scripted trial did, control step by control step.
 struct Run {
@@ -25,18 +24,13 @@ struct Run {
     overshoot_deg: f64,
     penetration_mm: f64,
     mount_error_mm: f64,
+    mount_twist_deg: f64,
     grasp_steps: u32,
     secs_per_step: f64,
 }
 
 fn config(s: &Setting) -> Config {
-    let mut cfg = Config::default();
-    cfg.physics.articulation = s.1;
-    cfg.physics.steps_per_control = s.2;
-    cfg.physics.substeps = s.3;
-    cfg.physics.pgs_iterations = s.4;
-    cfg.physics.ccd = s.5;
-    cfg.physics.contact_natural_frequency = s.6;
+    let mut cfg = Config::from_toml(&format!("[physics]\n{}", s.1)).expect("a valid setting");
     // The scripted grasp drives the arm with stiff PD servos (as tests/robot.rs does).
     cfg.arm.pd_stiffness_nm_rad = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
     cfg.arm.pd_damping_nms = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
@@ -59,6 +53,7 @@ fn run(s: &Setting, kind: ObjectKind, posture: usize) -> Run {
         overshoot_deg: 0.0,
         penetration_mm: 0.0,
         mount_error_mm: 0.0,
+        mount_twist_deg: 0.0,
         grasp_steps: 0,
         secs_per_step: 0.0,
     };
@@ -75,6 +70,7 @@ fn run(s: &Setting, kind: ObjectKind, posture: usize) -> Run {
         }
         r.penetration_mm = r.penetration_mm.max(c.max_penetration_m * 1e3);
         r.mount_error_mm = r.mount_error_mm.max(w.finger_mount_error_m() * 1e3);
+        r.mount_twist_deg = r.mount_twist_deg.max(w.finger_mount_twist_rad().to_degrees());
         let elevated = !c.object_table && w.object_bottom_z() >= cfg.scene.table_top_z_m + 0.01;
         if elevated && c.object_hand {
             r.grasp_steps += 1;
@@ -171,24 +167,40 @@ fn network_section(all: &[Setting], quick: bool) {
     }
 }
 
+/// A setting's TOML text for the whole run.
+fn leak(s: String) -> &'static str {
+    Box::leak(s.into_boxed_str())
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
-    let reference: Setting = ("one 4x2x32 (reference)", Articulation::One, 4, 2, 32, true, 30.0);
-    let split_reference: Setting = ("split 4x2x32", Articulation::Split, 4, 2, 32, true, 30.0);
-    let settings: Vec<Setting> = vec![
-        ("one 1x4x1 (first default)", Articulation::One, 1, 4, 1, true, 30.0),
-        ("one 1x1x16", Articulation::One, 1, 1, 16, true, 30.0),
-        ("split 1x1x16", Articulation::Split, 1, 1, 16, true, 30.0),
-        ("split 1x1x8", Articulation::Split, 1, 1, 8, true, 30.0),
-        ("split 1x1x4", Articulation::Split, 1, 1, 4, true, 30.0),
-        ("split 1x2x4", Articulation::Split, 1, 2, 4, true, 30.0),
-        ("split 2x1x8", Articulation::Split, 2, 1, 8, true, 30.0),
-        ("split 1x1x32", Articulation::Split, 1, 1, 32, true, 30.0),
-        ("split 1x1x16, no CCD", Articulation::Split, 1, 1, 16, false, 30.0),
-        ("one 1x1x16, no CCD", Articulation::One, 1, 1, 16, false, 30.0),
-        ("split 1x1x16, contacts 100 Hz", Articulation::Split, 1, 1, 16, true, 100.0),
-        ("split 1x1x16, contacts 300 Hz", Articulation::Split, 1, 1, 16, true, 300.0),
+    // The reference: one multibody, 4 Rapier steps per control step x 2 substeps x 32 PGS
+    // iterations, with CCD; every row keeps the default contact model (300 Hz) unless it
+    // says otherwise.
+    let fine = "steps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true";
+    let reference_toml = format!("articulation = \"one\"\n{fine}");
+    let split_toml = format!("articulation = \"split\"\n{fine}");
+    let reference: Setting = ("one 4x2x32 (reference)", leak(reference_toml));
+    let split_reference: Setting = ("split 4x2x32", leak(split_toml));
+    let mut settings: Vec<Setting> = vec![
+        ("one 1x1x16 (default)", ""),
+        ("one 1x1x16, CCD", "ccd = true"),
+        ("one 1x1x16, contacts 30 Hz", "contact_natural_frequency = 30.0"),
+        ("one 1x4x1 (first default)", "substeps = 4\npgs_iterations = 1"),
+        ("one 1x1x32", "pgs_iterations = 32"),
+        ("one 1x1x8", "pgs_iterations = 8"),
+        ("one 1x2x8", "substeps = 2\npgs_iterations = 8"),
+        ("split 1x1x16, CCD (last default)", "articulation = \"split\"\nccd = true"),
+        ("split 1x1x16", "articulation = \"split\""),
+        ("split 1x1x8", "articulation = \"split\"\npgs_iterations = 8"),
+        ("split 1x2x4", "articulation = \"split\"\nsubsteps = 2\npgs_iterations = 4"),
     ];
+    // `--only TEXT`: just the settings whose label contains TEXT (and the references).
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--only") {
+        let text = args.get(i + 1).expect("--only TEXT");
+        settings.retain(|s| s.0.contains(text.as_str()));
+    }
     let postures: &[usize] = if quick { &[4] } else { &[0, 4, 8, 13, 17] };
     let cases: Vec<(ObjectKind, usize)> = [ObjectKind::Sphere, ObjectKind::Cylinder]
         .iter()
@@ -207,7 +219,7 @@ fn main() {
         "| setting (steps x substeps x PGS) | us/control step | reach RMS / max (mm) | \
          whole trial RMS (mm) | reach RMS vs own-articulation reference (mm) | \
          reach arm / hand joint RMS (deg) | \
-         max limit overshoot (deg) | max penetration (mm) | finger mount gap (mm) | \
+         max limit overshoot (deg) | max penetration (mm) | finger mount gap (mm) / twist (deg) | \
          grasp steps (ref) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
@@ -218,7 +230,10 @@ fn main() {
         let m = runs.len() as f64;
         let (mut reach_rms, mut reach_max, mut whole_rms, mut own_rms) = (0.0, 0.0f64, 0.0, 0.0);
         let (mut arm_rms, mut hand_rms) = (0.0, 0.0);
-        let own = if s.1 == Articulation::One { &refs } else { &split_refs };
+        let own = match config(s).physics.articulation {
+            Articulation::One => &refs,
+            Articulation::Split => &split_refs,
+        };
         for ((r, f), o) in runs.iter().zip(&refs).zip(own) {
             let (rms, max) = path_error(r, f, 0..f.close_step);
             let (w, _) = path_error(r, f, 0..f.hand.len());
@@ -234,12 +249,13 @@ fn main() {
         let over = runs.iter().map(|r| r.overshoot_deg).fold(0.0, f64::max);
         let pen = runs.iter().map(|r| r.penetration_mm).fold(0.0, f64::max);
         let gap = runs.iter().map(|r| r.mount_error_mm).fold(0.0, f64::max);
+        let twist = runs.iter().map(|r| r.mount_twist_deg).fold(0.0, f64::max);
         let grasp: u32 = runs.iter().map(|r| r.grasp_steps).sum();
         let grasp_ref: u32 = refs.iter().map(|r| r.grasp_steps).sum();
         println!(
             "| {} | {us:.0} | {reach_rms:.2} / {reach_max:.2} | {whole_rms:.2} | {own_rms:.2} | \
              {arm_rms:.2} / {hand_rms:.2} | \
-             {over:.2} | {pen:.2} | {gap:.3} | {grasp} ({grasp_ref}) |",
+             {over:.2} | {pen:.2} | {gap:.3} / {twist:.1} | {grasp} ({grasp_ref}) |",
             s.0
         );
     }

@@ -52,7 +52,9 @@ pub struct PhysicsConfig {
     /// Projected Gauss-Seidel iterations inside each substep
     /// (`IntegrationParameters::num_internal_pgs_iterations`). The arm and hand are one
     /// multibody whose joint constraints are coupled through its mass matrix; too few
-    /// iterations let the stiff arm constraints leak into the light fingers.
+    /// iterations let the stiff arm constraints leak into the light fingers (1 iteration at
+    /// 4 substeps never held an object), more than 8 let the finger servos press harder than
+    /// the fine-step reference's and the scripted grasps slip (docs/accuracy.md).
     pub pgs_iterations: usize,
     /// Gravitational acceleration, m/s^2, pointing to -z.
     pub gravity_m_s2: f64,
@@ -70,7 +72,7 @@ pub struct PhysicsConfig {
     /// A manifold point counts as a real contact when its signed distance is at most this, m
     /// (SPEC.md section 4: never count speculative contacts).
     pub contact_distance_m: f64,
-    /// How the robot's joints are grouped into Rapier multibodies: `split` (default) or `one`.
+    /// How the robot's joints are grouped into Rapier multibodies: `one` (default) or `split`.
     pub articulation: Articulation,
     /// Rapier's continuous collision detection: bodies that move more than half their
     /// thinnest extent in a step are swept against the table and torso
@@ -95,8 +97,10 @@ pub enum Articulation {
     One,
     /// The arm and palm as one 7-DOF multibody; each finger and the thumb a 4-DOF multibody
     /// whose free root sits on the palm, held there by a fixed impulse joint. Five 10 x 10
-    /// mass matrices and one 7 x 7 instead of one 27 x 27 (the accuracy study in
-    /// docs/accuracy.md compares the two).
+    /// mass matrices and one 7 x 7 instead of one 27 x 27: 1.6 times faster, but the fixed
+    /// joints do not hold the fingers' orientation under a sustained grasp, where the
+    /// fingers twist by 5 to 14 degrees and the thumb by up to 20 on the palm (2 degrees
+    /// even at the fine step; docs/accuracy.md). Not the default for that reason.
     Split,
 }
 
@@ -106,14 +110,14 @@ impl Default for PhysicsConfig {
             control_dt_s: 0.01,
             steps_per_control: 1,
             substeps: 1,
-            pgs_iterations: 16,
+            pgs_iterations: 8,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
             contact_natural_frequency: 300.0,
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
-            articulation: Articulation::Split,
+            articulation: Articulation::One,
             ccd: false,
         }
     }

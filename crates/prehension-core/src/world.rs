@@ -338,6 +338,21 @@ impl World {
         worst
     }
 
+    /// Largest rotation of a finger multibody's root relative to the palm, rad: how far the
+    /// fixed impulse joints let a finger twist on the palm (0 when the robot is one
+    /// multibody). Under a sustained grasp this grows to 5-20 degrees (docs/accuracy.md).
+    pub fn finger_mount_twist_rad(&self) -> f64 {
+        let lay = &self.layout;
+        let palm = self.sets.bodies[lay.links[lay.palm]].rotation();
+        let mut worst: f64 = 0.0;
+        for &index in lay.multibodies.iter().skip(1) {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
+            let root = mb.link(0).expect("root").local_to_world().rotation;
+            worst = worst.max((palm.inverse() * root).to_scaled_axis().length());
+        }
+        worst
+    }
+
     /// Mass-weighted centre of the hand's links (palm, thumb, fingers), world frame, m.
     pub fn hand_barycentre(&self) -> Vector {
         let mut m = 0.0;

@@ -1,7 +1,7 @@
 //! The evaluation (issue 3): fitness normalisation, sensor ranges, determinism over threads
 //! and order, bad input.
 
-use prehension_core::config::Config;
+use prehension_core::config::{Articulation, Config};
 use prehension_core::evaluate::{total_fitness, Evaluator};
 use prehension_core::trial::{fitness_norm, reach_term};
 use prehension_core::CoreError;
@@ -146,12 +146,14 @@ fn another_topology_changes_the_parameter_count() {
     assert_eq!(Evaluator::new(Config::default(), Some(1)).unwrap().n_params(), 381);
 }
 
-/// Random genomes under 2 substeps x 4 PGS iterations (a coarse setting the accuracy study
-/// tries): one of these trials drives a finger's state to NaN in one substep, on which
+/// Random genomes under the split articulation with CCD, 2 substeps x 4 PGS iterations (a
+/// coarse setting the accuracy study tries): one of these trials drives a finger's state to NaN in one substep, on which
 /// Rapier's next substep panics. The evaluation must survive it and score the trial 0.
 #[test]
 fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected() {
     let mut cfg = Config::default();
+    cfg.physics.articulation = Articulation::Split;
+    cfg.physics.ccd = true;
     cfg.physics.substeps = 2;
     cfg.physics.pgs_iterations = 4;
     cfg.physics.contact_natural_frequency = 30.0;
@@ -170,6 +172,8 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
     }
     // The same outcomes on one thread, where the worlds are reused in another order.
     let mut one = Config::default();
+    one.physics.articulation = Articulation::Split;
+    one.physics.ccd = true;
     one.physics.substeps = 2;
     one.physics.pgs_iterations = 4;
     one.physics.contact_natural_frequency = 30.0;
