@@ -477,14 +477,16 @@ def test_pd_arm_moves_differently_from_muscles() -> None:
     assert np.abs(muscle["joint_angles"][1:, :7] - pd["joint_angles"][1:, :7]).max() > 1e-3
 
 
-def test_stiff_fingers_follow_the_compliant_path_in_free_air() -> None:
-    """The stiff fingers' position servo holds each joint on the path the compliant servo
-    takes when nothing resists it, so in free air the two hands move within a degree of each
-    other (the Rust test ``a_stiff_finger_does_not_yield_where_a_compliant_one_does`` shows
-    the difference under a load)."""
+def test_stiff_fingers_are_the_stiff_servo() -> None:
+    """``hand.compliant = false`` reaches the evaluation: the same genome moves the hand in
+    both, and not identically: under this genome's flailing arm the two hands end up about
+    7 degrees apart in the single multibody. (With the arm held still the two hands close alike to within a degree: the
+    Rust test ``stiff_and_compliant_fingers_close_alike_in_free_air``; under a load the
+    stiff one does not yield: ``a_stiff_finger_does_not_yield_where_a_compliant_one_does``.)"""
     compliant = _record(_config())
     stiff = _record(_config(hand={"compliant": False}))
     assert "compliant = false" in _config(hand={"compliant": False})
     hand_c, hand_s = compliant["joint_angles"][:, 7:], stiff["joint_angles"][:, 7:]
     assert np.abs(hand_c).max() > np.radians(5.0)  # the hand did move
-    np.testing.assert_allclose(hand_c, hand_s, atol=np.radians(1.0))
+    assert np.abs(hand_s).max() > np.radians(5.0)
+    assert np.abs(hand_c - hand_s).max() > np.radians(0.5)

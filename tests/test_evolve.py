@@ -381,19 +381,21 @@ def test_only_new_best_genomes_get_their_grasp_fraction_evaluated_also_after_a_r
 ) -> None:
     resolved = resolve_config(dumps(CONCURRENT_CONFIG))
     out = tmp_path / "run"
-    first = _CtrlCAfter(resolved, None, calls=3)  # replication 0 stops after 3 generations
+    # Replication 0 runs its 4 generations, replication 1 stops after 2.
+    first = _CtrlCAfter(resolved, None, calls=6)
     evolve(CONCURRENT_CONFIG, out, progress=False, backend=lambda r, t: first)
     second = _CtrlCAfter(resolved, None, calls=0)
     evolve(CONCURRENT_CONFIG, out, resume=True, progress=False, backend=lambda r, t: second)
     assert_identical_runs(sequential_run, out)
 
     bests = [np.load(out / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
-    # Replication 0 resumes with the best genome of its checkpoint: its grasp fraction is
-    # in the history, so only the new best genomes of the resumed run are evaluated again.
-    assert np.array_equal(bests[0][3], bests[0][2])
+    # Replication 1 resumes with the best genome of its checkpoint, which its next
+    # generation keeps: that grasp fraction is in the history, so only the new best genomes
+    # of the resumed run are evaluated again.
+    assert np.array_equal(bests[1][2], bests[1][1])
     new_best = [
         g == 0 or not np.array_equal(b[g], b[g - 1])
-        for b, start in zip(bests, (3, 0, 0))
+        for b, start in zip(bests, (4, 2, 0))
         for g in range(start, len(b))
     ]
     assert second.trial_rows == sum(new_best)

@@ -183,16 +183,20 @@ fn main() {
     let reference: Setting = ("one 4x2x32 (reference)", leak(reference_toml));
     let split_reference: Setting = ("split 4x2x32", leak(split_toml));
     let mut settings: Vec<Setting> = vec![
-        ("one 1x1x16 (default)", ""),
-        ("one 1x1x16, CCD", "ccd = true"),
-        ("one 1x1x16, contacts 30 Hz", "contact_natural_frequency = 30.0"),
-        ("one 1x4x1 (first default)", "substeps = 4\npgs_iterations = 1"),
+        ("one 1x1x8 (default)", ""),
+        ("one 1x1x8, CCD", "ccd = true"),
+        ("one 1x1x8, contacts 30 Hz", "contact_natural_frequency = 30.0"),
+        ("one 1x1x4", "pgs_iterations = 4"),
+        ("one 1x1x16", "pgs_iterations = 16"),
         ("one 1x1x32", "pgs_iterations = 32"),
-        ("one 1x1x8", "pgs_iterations = 8"),
-        ("one 1x2x8", "substeps = 2\npgs_iterations = 8"),
-        ("split 1x1x16, CCD (last default)", "articulation = \"split\"\nccd = true"),
-        ("split 1x1x16", "articulation = \"split\""),
-        ("split 1x1x8", "articulation = \"split\"\npgs_iterations = 8"),
+        ("one 1x2x8", "substeps = 2"),
+        ("one 1x4x1 (first default)", "substeps = 4\npgs_iterations = 1"),
+        (
+            "split 1x1x16, CCD (last default)",
+            "articulation = \"split\"\nccd = true\npgs_iterations = 16",
+        ),
+        ("split 1x1x16", "articulation = \"split\"\npgs_iterations = 16"),
+        ("split 1x1x8", "articulation = \"split\""),
         ("split 1x2x4", "articulation = \"split\"\nsubsteps = 2\npgs_iterations = 4"),
     ];
     // `--only TEXT`: just the settings whose label contains TEXT (and the references).

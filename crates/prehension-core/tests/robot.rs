@@ -155,6 +155,38 @@ fn free_fingers_close_at_the_servo_speed() {
     assert!((q[pip] + 0.30).abs() < 0.02, "1 s of closing gave {} rad", q[pip]);
 }
 
+#[test]
+fn stiff_and_compliant_fingers_close_alike_in_free_air() {
+    // The stiff servo's setpoint moves as the compliant servo moves an unloaded finger: with
+    // the arm held still, both hands take the same path to within a degree.
+    let run = |compliant: bool| {
+        let mut cfg = stiff_pd();
+        cfg.hand.compliant = compliant;
+        let mut w = World::new(&cfg);
+        w.reset(ObjectKind::Sphere, &START);
+        let mut q = [0.0; N_DOFS];
+        let mut path = Vec::new();
+        for step in 0..150 {
+            let c = hold(&w);
+            let theta = if step < 100 { [-1.0, -1.0] } else { [0.0, 0.0] };
+            w.step_control(&c, theta);
+            w.joint_angles(&mut q);
+            path.push(q);
+        }
+        path
+    };
+    let (soft, stiff) = (run(true), run(false));
+    let mut worst: f64 = 0.0;
+    for (a, b) in soft.iter().zip(&stiff) {
+        for j in 7..N_DOFS {
+            worst = worst.max((a[j] - b[j]).abs());
+        }
+    }
+    let moved = soft.iter().flat_map(|q| q[7..].iter()).fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(moved > 0.2, "the hand moved only {moved} rad");
+    assert!(worst.to_degrees() < 1.0, "the two hands differ by {} deg", worst.to_degrees());
+}
+
 /// Holds the arm forward with the palm turned down and the hand commanded open, so that
 /// gravity flexes the fingers, with a finger torque cap below gravity's torque. Returns the
 /// middle finger's MP and PIP angles after 2 s, degrees.
