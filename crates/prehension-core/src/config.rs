@@ -61,9 +61,9 @@ pub struct PhysicsConfig {
     /// Friction coefficient of the robot's segments.
     pub robot_friction: f64,
     /// Contact constraint natural frequency (Rapier's contact softness), Hz. Rapier's default,
-    /// 30, let the 1 g phalanges sink 8 mm into the objects under the servo force (the
-    /// softness scales with the light bodies' effective mass); 300 holds them to 1.3 mm and the
-    /// scripted grasps hold better (docs/accuracy.md).
+    /// 30, let the 1 g phalanges sink 5.5 mm into the objects under the servo force (the
+    /// softness scales with the light bodies' effective mass); 300 holds them to 0.4 mm
+    /// (docs/accuracy.md).
     pub contact_natural_frequency: f64,
     /// Contact constraint damping ratio (Rapier's contact softness).
     pub contact_damping_ratio: f64,
