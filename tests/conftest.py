@@ -6,6 +6,8 @@ import os
 import sys
 from pathlib import Path
 
+import pytest
+
 TESTS_DIR = Path(__file__).resolve().parent
 
 if os.environ.get("PREHENSION_FAKE_NATIVE") == "1":
@@ -13,8 +15,6 @@ if os.environ.get("PREHENSION_FAKE_NATIVE") == "1":
     import fake_native
 
     sys.modules["prehension_rs._native"] = fake_native
-
-import pytest  # noqa: E402
 
 
 def tiny_config(**evolution: int) -> dict[str, dict[str, int]]:

@@ -480,8 +480,9 @@ def test_pd_arm_moves_differently_from_muscles() -> None:
 def test_stiff_fingers_are_the_stiff_servo() -> None:
     """``hand.compliant = false`` reaches the evaluation: the same genome moves the hand in
     both, and not identically: under this genome's flailing arm the two hands end up about
-    7 degrees apart in the single multibody. (With the arm held still the two hands close alike to within a degree: the
-    Rust test ``stiff_and_compliant_fingers_close_alike_in_free_air``; under a load the
+    7 degrees apart in the single multibody. (With the arm held still the two hands close
+    alike to within a degree: the Rust test
+    ``stiff_and_compliant_fingers_close_alike_in_free_air``; under a load the
     stiff one does not yield: ``a_stiff_finger_does_not_yield_where_a_compliant_one_does``.)"""
     compliant = _record(_config())
     stiff = _record(_config(hand={"compliant": False}))

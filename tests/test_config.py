@@ -104,7 +104,7 @@ def test_quick_preset_is_small_and_runnable() -> None:
     quick = EvolutionSettings.from_toml(load_config("quick"))
     assert quick.population == quick.parents * quick.copies_per_parent
     assert quick.population * quick.generations * quick.replications <= 1000
-    assert quick.mutation_rate == 0.015
+    assert quick.mutation_rate == pytest.approx(0.015, rel=0, abs=0)
 
 
 def test_unknown_preset_names_the_allowed_values() -> None:
@@ -121,7 +121,8 @@ def test_layers_apply_in_order(tmp_path: Path) -> None:
     assert resolved["evolution"]["generations"] == 30  # file over preset
     assert resolved["evolution"]["seed"] == 6  # --set over file
     assert resolved["evolution"]["population"] == 20  # preset kept
-    assert resolved["evolution"]["mutation_rate"] == 0.015  # defaults filled by Rust
+    # Defaults filled by Rust, exactly.
+    assert resolved["evolution"]["mutation_rate"] == pytest.approx(0.015, rel=0, abs=0)
 
 
 def test_config_may_be_text_or_dict() -> None:

@@ -295,7 +295,8 @@ def test_model_info_describes_the_body() -> None:
 def test_hill_muscle_force_reads_the_config_and_checks_shapes() -> None:
     still = hill_muscle_force(0.5, 3.0, 0.0, 300.0)
     no_viscosity = "[muscle]\nviscosity = 0.0\n"
-    assert float(hill_muscle_force(0.5, 3.0, 2.0, 300.0, no_viscosity)) == float(still)
+    no_v = float(hill_muscle_force(0.5, 3.0, 2.0, 300.0, no_viscosity))
+    assert no_v == pytest.approx(float(still), rel=0, abs=0)  # exactly
     assert float(hill_muscle_force(0.5, 3.0, 2.0, 300.0)) == pytest.approx(float(still) + 1.8)
     t_max = np.array([200.0, 300.0, 3000.0])
     np.testing.assert_allclose(

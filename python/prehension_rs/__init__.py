@@ -7,13 +7,8 @@ command line. See ``prehension-rs --help``.
 
 from __future__ import annotations
 
-import os
-
-# All heavy work runs in the Rust core; numpy's OpenBLAS worker threads would only spin beside
-# the evaluator's threads (measured: 3.8% of a 1-thread bench's CPU samples). A user's own
-# setting wins, and nothing changes if numpy was imported first.
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
+# First: limits numpy's OpenBLAS threads before anything imports numpy.
+from prehension_rs import _threads as _threads
 from prehension_rs._native import (
     ConfigError,
     Evaluator,
