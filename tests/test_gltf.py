@@ -103,7 +103,7 @@ def test_animation_replays_the_record(exported: Exported) -> None:
     assert len(targets) == len(animation["channels"]) == 2 * 28
     for k, name in enumerate([*record["link_names"], OBJECT_NODE]):
         for path, width in (("translation", 3), ("rotation", 4)):
-            sampler = animation["samplers"][targets[(by_name[name], path)]["sampler"]]
+            sampler = animation["samplers"][targets[by_name[name], path]["sampler"]]
             assert sampler["interpolation"] == "LINEAR"
             times = doc["accessors"][sampler["input"]]
             assert times["count"] == STEPS and times["type"] == "SCALAR"
@@ -128,13 +128,23 @@ def test_animation_replays_the_record(exported: Exported) -> None:
 
 
 def test_scene_stands_upright(exported: Exported) -> None:
-    record, path, doc, _ = exported
+    _, path, doc, bin_chunk = exported
     by_name = nodes_by_name(doc)
     scene = loads(CONFIG)["scene"]
-    # The root's -90 degrees about x maps (x, y, z) to (x, z, -y): up is +y.
-    obj = np.asarray(record["object_pose"])[0, :3]
-    upright = np.array([obj[0], obj[2], -obj[1]])
+    # The object's first position in the file, turned by the root node's rotation: glTF's up
+    # is +y, so its height above the table is its y.
+    (animation,) = doc["animations"]
+    channel = next(
+        c
+        for c in animation["channels"]
+        if c["target"] == {"node": by_name[OBJECT_NODE], "path": "translation"}
+    )
+    start = accessor(doc, bin_chunk, animation["samplers"][channel["sampler"]]["output"])[0]
+    qx, qy, qz, qw = doc["nodes"][by_name[ROOT_NODE]]["rotation"]
+    u = np.array([qx, qy, qz])
+    upright = start + 2.0 * np.cross(u, np.cross(u, start) + qw * start)
     assert upright[1] > scene["table_top_z_m"]
+    assert upright[1] == pytest.approx(np.asarray(exported[0]["object_pose"])[0, 2], abs=1e-6)
     table = doc["nodes"][by_name[TABLE_NODE]]
     table_mesh = doc["meshes"][table["mesh"]]["primitives"][0]["attributes"]["POSITION"]
     top = table["translation"][2] + doc["accessors"][table_mesh]["max"][2]

@@ -37,7 +37,7 @@ __all__ = [
     "open_run",
     "position_grid",
     "position_test",
-    "scene_object",
+    "trial_kind",
     "trial_object",
     "write_objects_csv",
     "write_positions_csv",
@@ -292,7 +292,11 @@ def object_specs(config: str) -> list[dict[str, Any]]:
 
     ConfigError if there is none or two share a name (the name labels the CSV and figure).
     """
-    specs = _toml.loads(config).get("analysis", {}).get("test_objects", [])
+    return _object_specs(_toml.loads(config))
+
+
+def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
+    specs = doc.get("analysis", {}).get("test_objects", [])
     if not specs:
         raise ConfigError("analysis.test_objects is empty: there is no object to test")
     out = [_spec(s) for s in specs]
@@ -319,14 +323,9 @@ def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any
     return {"name": "sphere", "shape": "sphere", "size_m": [float(scene["sphere_radius_m"])]}
 
 
-def scene_object(config: str, trial: int) -> dict[str, Any]:
-    """The object of trial ``trial`` under ``config`` (see :func:`trial_object`): the trial's
-    own object is ``trials.objects[trial % len(trials.objects)]``."""
-    doc = _toml.loads(config)
-    return trial_object(doc["scene"], _trial_kind(doc, trial))
-
-
-def _trial_kind(doc: Mapping[str, Any], trial: int) -> str:
+def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
+    """Trial ``trial``'s own object under the config ``doc`` (a parsed TOML):
+    ``trials.objects[trial % len(trials.objects)]``."""
     objects: Sequence[str] = doc["trials"]["objects"]
     return objects[trial % len(objects)]
 
@@ -345,21 +344,19 @@ def object_test(
     *,
     threads: Optional[int] = None,
     progress: bool = True,
-    training: bool = True,
 ) -> list[list[dict[str, Any]]]:
     """Evaluate ``genomes`` (k, n_params) with each object of ``[analysis] test_objects`` in
     every one of the config's trials (starting postures): one evaluation of all genomes per
-    object. With ``training``, also the evolution's own trials (sphere and cylinder, any
-    ``scene.test_object`` removed) as a reference, one more evaluation.
+    object, and the evolution's own trials (sphere and cylinder, any ``scene.test_object``
+    removed) as a reference, one more evaluation.
 
     Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS): the test objects in
-    config order, trials in order, then the ``training`` group's trials.
+    config order, trials in order, then the training group's trials.
     """
-    specs: list[Optional[dict[str, Any]]] = [*object_specs(config)]
-    if training:
-        specs.append(None)
-    # Per spec, ``config`` with it as the scene's test object (None: without one).
     base = _toml.loads(config)
+    # The test objects, then None: the training trials.
+    specs: list[Optional[dict[str, Any]]] = [*_object_specs(base), None]
+    # Per spec, ``config`` with it as the scene's test object (None: without one).
     conditions = []
     for spec in specs:
         doc = merge(base, {})  # a copy
@@ -375,7 +372,7 @@ def object_test(
         trials = range(n_trials)
         if spec is None:
             resolved = _toml.loads(condition)
-            objects = [trial_object(resolved["scene"], _trial_kind(resolved, t)) for t in trials]
+            objects = [trial_object(resolved["scene"], trial_kind(resolved, t)) for t in trials]
         else:
             objects = [spec] * n_trials
         grasp_steps = np.asarray(res["grasp_steps"])

@@ -569,7 +569,7 @@ def _best_replication(run: RunData) -> int:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from prehension_rs import plots
-    from prehension_rs.analysis import open_run, trial_object
+    from prehension_rs.analysis import open_run, trial_kind, trial_object
     from prehension_rs.gltf import write_glb
 
     run = open_run(args.run_dir, args.overrides)
@@ -588,8 +588,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         )
     doc = _toml.loads(run.config)
     trials, scene = doc["trials"], doc["scene"]
-    objects = trials["objects"]
-    obj = objects[args.trial % len(objects)]
+    obj = trial_kind(doc, args.trial)
     record = evaluator.record(genome, args.trial)
     fitness = float(evaluator.evaluate_trials(genome[None, :])["fitness"][0, args.trial])
     out = _figs_dir(args)

@@ -444,15 +444,16 @@ class _Run:
         """One generation of each of ``reps``, their genomes evaluated in one batch."""
         started = time.perf_counter()
         asked = [rep.ga.ask() for rep in reps]
+        sizes = [len(genes) for genes in asked]
         if self.settings.early_stop:
             # Each replication's intact copies already have their fitness: a new genome
             # below the lowest of them cannot be selected (exact early termination).
-            bounds = [b for r, a in zip(reps, asked) for b in [r.ga.stop_bound()] * len(a)]
+            bounds = np.repeat([r.ga.stop_bound() for r in reps], sizes).tolist()
             bounded = self.evaluator.evaluate_bounded  # type: ignore[attr-defined]
             fitness, _ = bounded(np.concatenate(asked), bounds)
         else:
             fitness = self.evaluator.evaluate(np.concatenate(asked))
-        offsets = np.cumsum([len(genes) for genes in asked])[:-1]
+        offsets = np.cumsum(sizes)[:-1]
         for rep, part in zip(reps, np.split(np.asarray(fitness), offsets)):
             rep.ga.tell(part)
         bests = [rep.ga.best() for rep in reps]

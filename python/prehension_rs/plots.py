@@ -397,17 +397,20 @@ def _object_note(
 
 
 def _skeleton_points(
-    names: Sequence[str], poses: npt.NDArray[np.float64], *, hand_only: bool = False
-) -> npt.NDArray[np.float64]:
-    """(N, 3) every segment end and palm corner that ``skeleton`` draws, over the steps of
-    ``poses`` (T, n_links, 7): the arm and hand, or the hand only."""
-    pts: list[Any] = []
+    names: Sequence[str], poses: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(N, 3) every segment end and palm corner that ``skeleton`` draws over the steps of
+    ``poses`` (T, n_links, 7): of the arm and hand, and of the hand only."""
+    arm: list[Any] = []
+    hand: list[Any] = []
     for step in poses:
         segs, palm = skeleton(names, step)
-        pts.extend(p for a, b, w in segs if not hand_only or w < _ARM_WIDTH for p in (a, b))
+        for a, b, w in segs:
+            (arm if w >= _ARM_WIDTH else hand).extend((a, b))
         if palm is not None:
-            pts.extend(palm)
-    return np.asarray(pts, dtype=float).reshape(-1, 3)
+            hand.extend(palm)
+    hand_pts = np.asarray(hand, dtype=float).reshape(-1, 3)
+    return np.concatenate([np.asarray(arm, dtype=float).reshape(-1, 3), hand_pts]), hand_pts
 
 
 def _object_points(
@@ -458,9 +461,8 @@ def trial_views(
     table = np.array(
         [[cx + sx * hx, cy + sy * hy, table_z] for sx in (-1, 1) for sy in (-1, 1)], dtype=float
     )
-    robot = _skeleton_points(names, poses)
+    robot, hand = _skeleton_points(names, poses)
     arm = _limits(np.concatenate([robot, table, objects]), 0.03, 0.2)
-    hand = _skeleton_points(names, poses, hand_only=True)
     lo, hi = _limits(np.concatenate([hand, objects]), 0.02, 0.12)
     lo[2] = min(lo[2], table_z - 0.01)  # the table top in view, as the reference
     return {"arm": arm, "hand": (lo, hi)}
@@ -826,12 +828,10 @@ def plot_objects(
     (eq. 3) over its trials, as paired bars; the ``training`` group's objects (the sphere and
     cylinder of evolution), if any, come first on a grey ground as the reference.
 
-    ``rows`` are object-test rows (``analysis.OBJECT_COLUMNS``; ``size_m`` a list or its
-    JSON text). An object's F is its trials' mean share times the trials of its condition,
+    ``rows`` are object-test rows (``analysis.OBJECT_COLUMNS``, as ``analysis.object_test``
+    returns them). An object's F is its trials' mean share times the trials of its condition,
     so a test object's F is the genome's F with that object in every trial.
     """
-    import json
-
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in sorted(rows, key=lambda r: r["group"] != "training"):
         groups.setdefault((str(r["group"]), str(r["object"])), []).append(r)
@@ -841,12 +841,11 @@ def plot_objects(
     labels, grasp, fitness = [], [], []
     for (group, name), members in groups.items():
         size = members[0]["size_m"]
-        size = json.loads(size) if isinstance(size, str) else size
         labels.append(
             f"{name}\n{_size_label(str(members[0]['shape']), size)}"
             + ("\n(evolved with)" if group == "training" else "")
         )
-        grasp.append(float(np.mean([_truthy(r["grasped"]) for r in members])))
+        grasp.append(float(np.mean([bool(r["grasped"]) for r in members])))
         fitness.append(trials[group] * float(np.mean([float(r["fitness"]) for r in members])))
     x = np.arange(len(labels))
     width = 0.38
@@ -884,10 +883,3 @@ def plot_objects(
     ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=2, frameon=False)
     fig.suptitle(title, fontsize=10)
     return _save(fig, Path(out), stem, formats)
-
-
-def _truthy(value: Any) -> bool:
-    """A CSV cell or a Python value as a bool (``True``/``False``, ``1``/``0``)."""
-    if isinstance(value, str):
-        return value.strip().lower() in ("true", "1", "yes")
-    return bool(value)

@@ -167,21 +167,19 @@ fn network_section(all: &[Setting], quick: bool) {
     }
 }
 
-/// A setting's TOML text for the whole run.
-fn leak(s: String) -> &'static str {
-    Box::leak(s.into_boxed_str())
-}
-
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     // The reference: one multibody, 4 Rapier steps per control step x 2 substeps x 32 PGS
     // iterations, with CCD; every row keeps the default contact model (300 Hz) unless it
     // says otherwise.
-    let fine = "steps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true";
-    let reference_toml = format!("articulation = \"one\"\n{fine}");
-    let split_toml = format!("articulation = \"split\"\n{fine}");
-    let reference: Setting = ("one 4x2x32 (reference)", leak(reference_toml));
-    let split_reference: Setting = ("split 4x2x32", leak(split_toml));
+    let reference: Setting = (
+        "one 4x2x32 (reference)",
+        "articulation = \"one\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true",
+    );
+    let split_reference: Setting = (
+        "split 4x2x32",
+        "articulation = \"split\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true",
+    );
     let mut settings: Vec<Setting> = vec![
         ("one 1x1x8 (default)", ""),
         ("one 1x1x8, CCD", "ccd = true"),

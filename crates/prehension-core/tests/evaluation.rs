@@ -147,8 +147,8 @@ fn another_topology_changes_the_parameter_count() {
 }
 
 /// Random genomes under the split articulation with CCD, 2 substeps x 4 PGS iterations (a
-/// coarse setting the accuracy study tries): one of these trials drives a finger's state to NaN in one substep, on which
-/// Rapier's next substep panics. The evaluation must survive it and score the trial 0.
+/// coarse setting the accuracy study tries): one of these trials drives a finger's state to
+/// NaN in one substep, on which Rapier's next substep panics. The evaluation must survive it and score the trial 0.
 #[test]
 fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected() {
     let mut cfg = Config::default();
@@ -157,9 +157,8 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
     cfg.physics.substeps = 2;
     cfg.physics.pgs_iterations = 4;
     cfg.physics.contact_natural_frequency = 30.0;
-    let ev = Evaluator::new(cfg, Some(2)).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let genes: Vec<u16> = (0..3 * ev.n_params()).map(|_| rng.random()).collect();
+    let ev = Evaluator::new(cfg.clone(), Some(2)).unwrap();
+    let genes = random_genes(3, ev.n_params(), 7);
     let out = ev.evaluate_genes(&genes, 3).unwrap();
     let broken: Vec<usize> = (0..out.len()).filter(|&i| out[i].diverged).collect();
     assert!(!broken.is_empty(), "no trial broke down: find another reproducer");
@@ -171,30 +170,15 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
         }
     }
     // The same outcomes on one thread, where the worlds are reused in another order.
-    let mut one = Config::default();
-    one.physics.articulation = Articulation::Split;
-    one.physics.ccd = true;
-    one.physics.substeps = 2;
-    one.physics.pgs_iterations = 4;
-    one.physics.contact_natural_frequency = 30.0;
-    let again = Evaluator::new(one, Some(1)).unwrap().evaluate_genes(&genes, 3).unwrap();
+    let again = Evaluator::new(cfg, Some(1)).unwrap().evaluate_genes(&genes, 3).unwrap();
     assert_eq!(out, again);
-}
-
-fn small_config() -> Config {
-    let mut cfg = Config::default();
-    cfg.trials.count = 4;
-    cfg.trials.steps = 60;
-    cfg.trials.score_from_step = 30;
-    cfg
 }
 
 #[test]
 fn early_termination_is_exact() {
-    let ev = Evaluator::new(small_config(), Some(2)).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let ev = Evaluator::new(small(), Some(2)).unwrap();
     let n = 3;
-    let genes: Vec<u16> = (0..n * ev.n_params()).map(|_| rng.random()).collect();
+    let genes = random_genes(n, ev.n_params(), 11);
     let plain = total_fitness(&ev.evaluate_genes(&genes, n).unwrap(), ev.n_trials());
 
     // No bound, or a bound equal to the genome's own fitness: never stopped, bit-identical.
