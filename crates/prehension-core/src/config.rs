@@ -261,7 +261,12 @@ impl Default for ArmConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HandConfig {
-    /// Maximum joint speed of the finger servo, rad/s (paper: 0.30).
+    /// Maximum joint speed of the finger servo, rad/s. Decision (SPEC.md, issue 12): 0.45, where
+    /// the paper says 0.30. At 0.30 a hand closing from t = 0 has 0.6 rad of flexion at step
+    /// 200, and no scripted approach of this body holds either object before about 0.8 rad
+    /// (step ~270): the best scripted controller per trial scores F = 0.41 over the 18
+    /// trials. At 0.45 it scores 0.91, holding from step 183-240 (`prehension-rs script`).
+    /// The paper's value stays available: `hand.max_velocity_rad_s = 0.30`.
     pub max_velocity_rad_s: f64,
     /// Velocity-proportional gain: commanded speed = gain * (target - angle), 1/s.
     pub gain_per_s: f64,
@@ -276,6 +281,16 @@ pub struct HandConfig {
     /// higher cap is not stiffer in Rapier: its constraint is not warm-started and never
     /// reaches even the compliant cap against a contact in 16 PGS iterations.)
     pub compliant: bool,
+    /// Stiffness of the compliant servo's spring, N·m/rad (decision, issue 12): the servo is an
+    /// implicit joint spring whose rest point moves at the servo's speed and stays within
+    /// `max_torque_nm / servo_stiffness_nm_rad` (0.025 rad) of the joint, so that a blocked
+    /// finger presses with exactly its cap. (Rapier's velocity motor, used before, is a
+    /// constraint row that is not warm-started: a stalled finger pressed with whatever the PGS
+    /// iterations converged to, not its cap.)
+    pub servo_stiffness_nm_rad: f64,
+    /// Damping of the compliant servo's joint, N·m·s/rad. Small against `dt * stiffness`
+    /// (0.02 N·m·s/rad at 10 ms), so a free finger keeps up with its rest point.
+    pub servo_damping_nms: f64,
     /// Stiffness of the stiff fingers' position servo, N·m/rad (damping: 1% of it, N·m·s/rad).
     pub stiff_stiffness_nm_rad: f64,
     /// Target of the distal joint (DIP; thumb PIP) as a multiple of theta (paper: 2/3).
@@ -298,11 +313,13 @@ pub struct HandConfig {
 impl Default for HandConfig {
     fn default() -> Self {
         Self {
-            max_velocity_rad_s: 0.30,
+            max_velocity_rad_s: 0.45,
             gain_per_s: 5.0,
             max_torque_nm: 0.05,
             abduction_max_torque_nm: 0.05,
             compliant: true,
+            servo_stiffness_nm_rad: 2.0,
+            servo_damping_nms: 1e-3,
             stiff_stiffness_nm_rad: 20.0,
             distal_ratio: 2.0 / 3.0,
             thumb_abduction_ratio: -1.0,
@@ -837,6 +854,8 @@ impl Config {
         positive("hand.gain_per_s", h.gain_per_s)?;
         positive("hand.max_torque_nm", h.max_torque_nm)?;
         positive("hand.abduction_max_torque_nm", h.abduction_max_torque_nm)?;
+        positive("hand.servo_stiffness_nm_rad", h.servo_stiffness_nm_rad)?;
+        non_negative("hand.servo_damping_nms", h.servo_damping_nms)?;
         positive("hand.stiff_stiffness_nm_rad", h.stiff_stiffness_nm_rad)?;
         within("hand.distal_ratio", h.distal_ratio, -2.0, 2.0)?;
         within("hand.thumb_abduction_ratio", h.thumb_abduction_ratio, -2.0, 2.0)?;

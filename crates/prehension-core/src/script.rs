@@ -110,6 +110,10 @@ pub struct Approach {
     pub reach_s: f64,
     /// Time spent closing at the object before lifting, s.
     pub close_s: f64,
+    /// Time the hand starts closing, s (`None`: 0.2 s before `reach_s`).
+    pub close_from_s: Option<f64>,
+    /// Duration of the lift, s.
+    pub lift_duration_s: f64,
     /// Hand variables (fingers, thumb) when closed, radians.
     pub theta_closed: [f64; 2],
 }
@@ -127,6 +131,8 @@ impl Approach {
             lift_m: 0.06,
             reach_s: 1.6,
             close_s: 3.5,
+            close_from_s: None,
+            lift_duration_s: 1.0,
             theta_closed: [-90f64.to_radians(), -90f64.to_radians()],
         }
     }
@@ -175,15 +181,16 @@ impl ScriptedGrasp {
         world.set_joint_angles(&full);
         let t_pre = ap.reach_s * 0.6;
         let t_hold = ap.reach_s + ap.close_s;
+        let t_lifted = t_hold + ap.lift_duration_s;
         Self {
             keys: vec![
                 (0.0, start),
                 (t_pre, q_pre),
                 (ap.reach_s, q_grasp),
                 (t_hold, q_grasp),
-                (t_hold + 1.0, q_lift),
+                (t_lifted, q_lift),
             ],
-            close_at_s: ap.reach_s - 0.2,
+            close_at_s: ap.close_from_s.unwrap_or(ap.reach_s - 0.2),
             theta_closed: ap.theta_closed,
             ik_error_m: e1.max(e2).max(e3),
         }
@@ -210,4 +217,79 @@ impl ScriptedGrasp {
     pub fn duration_s(&self) -> f64 {
         self.keys.last().expect("keys").0 + 1.5
     }
+}
+
+/// Stiff PD gains of the scripted arm (N·m/rad, N·m·s/rad, joints A..G): the script plays
+/// an idealised arm that follows its planned path, so its score is the body's ceiling.
+pub const SCRIPT_PD_STIFFNESS: [f64; 7] = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
+/// See [`SCRIPT_PD_STIFFNESS`].
+pub const SCRIPT_PD_DAMPING: [f64; 7] = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
+
+/// `cfg` with the scripted arm's PD gains: the config of a world that runs scripts.
+pub fn script_config(cfg: &crate::config::Config) -> crate::config::Config {
+    let mut c = cfg.clone();
+    c.arm.pd_stiffness_nm_rad = SCRIPT_PD_STIFFNESS;
+    c.arm.pd_damping_nms = SCRIPT_PD_DAMPING;
+    c
+}
+
+/// What a scripted trial produced: the evaluation's outcome and when the grasp began.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ScriptedTrial {
+    /// Fitness terms exactly as the network's trials score them (eq. 3).
+    pub outcome: crate::trial::TrialOutcome,
+    /// First control step (0-based, any step of the trial) with a grasp.
+    pub first_grasp_step: Option<usize>,
+    /// Longest run of consecutive grasp steps in the scored steps.
+    pub longest_grasp_run: u32,
+    /// Whether the object is grasped at the last step.
+    pub grasped_at_end: bool,
+}
+
+/// Runs trial `index` of the protocol (its posture and object, `trials.steps` control steps
+/// of `physics.control_dt_s`, eq. 3 from `trials.score_from_step`) with the script planned
+/// for approach `ap`. `world` should be built from [`script_config`].
+pub fn run_scripted_trial(world: &mut World, index: usize, ap: &Approach) -> ScriptedTrial {
+    use crate::trial::{fitness_norm, is_grasp, reach_term, trial_setup};
+    let cfg = world.config().clone();
+    let (posture, kind) = trial_setup(&cfg, index);
+    world.reset(kind, &posture);
+    let plan = ScriptedGrasp::plan(world, posture.map(f64::to_radians), ap);
+    world.reset(kind, &posture);
+    let tc = &cfg.trials;
+    let mut out = ScriptedTrial::default();
+    let (mut score, mut run) = (0.0, 0u32);
+    for step in 0..tc.steps {
+        let (cmd, theta) = plan.command(step as f64 * cfg.physics.control_dt_s);
+        world.step_control(&cmd, theta);
+        if !world.is_finite() {
+            out.outcome = crate::trial::TrialOutcome { diverged: true, ..Default::default() };
+            return out;
+        }
+        let c = world.contacts();
+        let grasp = is_grasp(&c, world.object_bottom_z(), &cfg);
+        if grasp && out.first_grasp_step.is_none() {
+            out.first_grasp_step = Some(step);
+        }
+        if step >= tc.score_from_step {
+            let dist = (world.object_position() - world.hand_barycentre()).length();
+            let r = reach_term(dist, tc.reach_coefficient_per_cm);
+            out.outcome.reach += r;
+            score += r;
+            if grasp {
+                out.outcome.grasp_steps += 1;
+                score += tc.grasp_weight;
+                run += 1;
+                out.longest_grasp_run = out.longest_grasp_run.max(run);
+            } else {
+                run = 0;
+            }
+        }
+        out.grasped_at_end = grasp;
+    }
+    let table = cfg.scene.table_top_z_m;
+    out.outcome.final_height_m = world.object_bottom_z() - table;
+    out.outcome.fell = world.object_position().z < table;
+    out.outcome.fitness = score / fitness_norm(&cfg);
+    out
 }

@@ -24,7 +24,7 @@ const NOT_ROBOT: u8 = u8::MAX;
 pub enum ArmCommand {
     /// Activations of the 14 muscles in [0, 1]: joint j's agonist is `2j`, antagonist `2j+1`.
     Muscles([f64; 14]),
-    /// PD position servo (Rapier's implicit motor) to these joint angles, radians.
+    /// PD position servo (an implicit joint spring and damper) to these joint angles, radians.
     Targets([f64; 7]),
 }
 
@@ -397,6 +397,75 @@ impl World {
         self.layout.links.iter().map(|&h| *self.sets.bodies[h].position())
     }
 
+    /// The torque (N·m) that the last step's contacts between the robot and the world outside
+    /// it exert about each joint's axis, DOF order: for joint `i`, the contacts on its link
+    /// and every link beyond it, from the impulses Rapier's solver applied (normal and
+    /// friction, world frame) divided by the step. A finger pressing against a fixed obstacle
+    /// with its servo's cap reads minus that cap on each stalled joint.
+    pub fn contact_joint_torques(&self) -> [f64; N_DOFS] {
+        let lay = &self.layout;
+        let mut tau = [0.0; N_DOFS];
+        let np = &self.sets.narrow_phase;
+        for (j, &h) in lay.links.iter().enumerate() {
+            for &c in self.sets.bodies[h].colliders() {
+                for pair in np.contact_pairs_with(c) {
+                    let first = pair.collider1 == c;
+                    let other = if first { pair.collider2 } else { pair.collider1 };
+                    let slot = other.0.into_raw_parts().0 as usize;
+                    if lay.touch_of_collider.get(slot).is_some_and(|&t| t != NOT_ROBOT) {
+                        continue;
+                    }
+                    let pose = self.sets.colliders[c].position();
+                    for m in pair.manifolds() {
+                        // The impulse Rapier applies to collider 1: `impulse` against the normal
+                        // (which points from collider 1 to 2) and the friction, world frame.
+                        let sign = if first { 1.0 } else { -1.0 };
+                        for p in &m.points {
+                            let on_first =
+                                p.data.warmstart_tangent_world - m.data.normal * p.data.impulse;
+                            if on_first == Vector::ZERO {
+                                continue;
+                            }
+                            let at = *pose * if first { p.local_p1 } else { p.local_p2 };
+                            let f = on_first * (sign / self.params.dt);
+                            let mut k = Some(j);
+                            while let Some(i) = k {
+                                let joint = self.sets.bodies[lay.links[i]].position();
+                                let axis = joint.rotation * vec3(self.body.links[i].axis);
+                                tau[i] += (at - joint.translation).cross(f).dot(axis);
+                                k = self.body.links[i].parent;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        tau
+    }
+
+    /// The velocity change (rad/s per DOF) that one step of generalised `forces` (N·m per DOF)
+    /// gives from rest through the robot's last implicit mass matrix, `M + dt D + dt^2 K`
+    /// (mass, damping and spring stiffness, as Rapier assembled it for the last step), with no
+    /// constraint: the response the world's own dynamics must match when the forces are the
+    /// model's. Only for `physics.articulation = "one"` (`None` otherwise).
+    pub fn free_response(&self, forces: &[f64; N_DOFS]) -> Option<[f64; N_DOFS]> {
+        let lay = &self.layout;
+        if lay.multibodies.len() != 1 {
+            return None;
+        }
+        let mb = self.multibody_of(0);
+        let mut f = rapier::na::DVector::<f64>::zeros(mb.ndofs());
+        for i in 0..N_DOFS {
+            f[lay.dof_index[i]] = forces[i] * self.params.dt;
+        }
+        let dv = mb.inv_augmented_mass().solve(&f)?;
+        let mut out = [0.0; N_DOFS];
+        for i in 0..N_DOFS {
+            out[i] = dv[lay.dof_index[i]];
+        }
+        Some(out)
+    }
+
     /// Whether every body's position and velocity and every joint coordinate and speed is
     /// finite (and has been since the last reset).
     pub fn is_finite(&self) -> bool {
@@ -529,122 +598,123 @@ impl World {
         (tau0, k, c)
     }
 
-    fn apply_actuators(&mut self, arm: &ArmCommand, q: &[f64; N_DOFS]) {
-        let lay = &self.layout;
-        for &h in &lay.links {
-            self.sets.bodies[h].reset_torques(false);
-        }
-        // Each arm joint gets an explicit torque and/or Rapier's implicit joint motor.
-        let mut torques = [0.0; 7];
-        let mut springs: [Option<(f64, f64, f64)>; 7] = [None; 7];
+    /// The drive of arm joint `j` for one Rapier step: an implicit spring `(rest, stiffness)`,
+    /// an extra implicit damping (N·m·s/rad) and an explicit torque (N·m).
+    fn arm_drive(&self, arm: &ArmCommand, j: usize, q: f64) -> ArmDrive {
+        let pd = |target: f64| ArmDrive {
+            rest: target,
+            stiffness: self.cfg.arm.pd_stiffness_nm_rad[j],
+            damping: self.cfg.arm.pd_damping_nms[j],
+            torque: 0.0,
+        };
         match (arm, self.cfg.arm.actuator) {
             (ArmCommand::Muscles(act), ArmActuator::Muscle) => {
                 // eq. 1 through the antagonist pair, integrated implicitly: the pair's torque
-                // is linearised at the current state, tau ~ tau0 - K (q' - q) - C q', and
-                // handed to the joint's force-based motor (stiffness K, damping C, target
-                // q + tau0 / K), which Rapier integrates implicitly. An explicit torque is
-                // unstable here: the forearm twist (E) moves only ~3e-5 kg m^2 of inertia
-                // against ~0.07 N m/rad, and co-contracted wrists diverged within 0.1 s.
-                // Where the pair's stiffness is not positive the static torque stays explicit.
-                for j in 0..7 {
-                    let (tau0, k, c) = self.muscle_linearisation(j, act, q[j]);
-                    if k > 0.0 {
-                        springs[j] = Some((q[j] + tau0 / k, k, c));
-                    } else {
-                        torques[j] = tau0;
-                        springs[j] = Some((q[j], 0.0, c));
-                    }
+                // is linearised at the current state, tau ~ tau0 - K (q' - q) - C q', which is
+                // exactly a joint spring (stiffness K, rest q + tau0 / K) and a damper C.
+                // Rapier integrates both implicitly in the multibody's generalised forces.
+                // An explicit torque is unstable here: the forearm twist (E) moves only
+                // ~3e-5 kg m^2 of inertia against ~0.07 N m/rad, and co-contracted wrists
+                // diverged within 0.1 s. Where the pair's stiffness is not positive the static
+                // torque stays explicit.
+                let (tau0, k, c) = self.muscle_linearisation(j, act, q);
+                if k > 0.0 {
+                    ArmDrive { rest: q + tau0 / k, stiffness: k, damping: c, torque: 0.0 }
+                } else {
+                    ArmDrive { rest: q, stiffness: 0.0, damping: c, torque: tau0 }
                 }
             }
             (ArmCommand::Muscles(act), ArmActuator::Pd) => {
-                for (j, s) in springs.iter_mut().enumerate() {
-                    let r = self.body.links[j].range;
-                    let tg = self.muscle.equilibrium_angle(
-                        act[2 * j],
-                        act[2 * j + 1],
-                        self.cfg.muscle.t_max[j],
-                        r[0],
-                        r[1],
-                    );
-                    *s = Some((
-                        tg,
-                        self.cfg.arm.pd_stiffness_nm_rad[j],
-                        self.cfg.arm.pd_damping_nms[j],
-                    ));
-                }
+                let r = self.body.links[j].range;
+                pd(self.muscle.equilibrium_angle(
+                    act[2 * j],
+                    act[2 * j + 1],
+                    self.cfg.muscle.t_max[j],
+                    r[0],
+                    r[1],
+                ))
             }
-            (ArmCommand::Targets(tg), _) => {
-                for (j, s) in springs.iter_mut().enumerate() {
-                    *s = Some((
-                        tg[j],
-                        self.cfg.arm.pd_stiffness_nm_rad[j],
-                        self.cfg.arm.pd_damping_nms[j],
-                    ));
-                }
-            }
+            (ArmCommand::Targets(tg), _) => pd(tg[j]),
         }
+    }
+
+    /// Sets every joint's drive for the next Rapier step. Every actuator is an implicit
+    /// per-DoF spring and damper of the multibody (no motor constraint rows): its torque is
+    /// exactly the model's, whatever the PGS iterations.
+    fn apply_actuators(&mut self, arm: &ArmCommand, q: &[f64; N_DOFS]) {
+        for &h in &self.layout.links {
+            self.sets.bodies[h].reset_torques(false);
+        }
+        let dt = self.params.dt;
+        let mut drives = [ArmDrive::default(); N_DOFS];
+        for j in 0..7 {
+            drives[j] = self.arm_drive(arm, j, q[j]);
+            drives[j].damping += self.cfg.arm.joint_damping_nms[j];
+        }
+        let (k_hand, c_hand) = hand::servo_gains(&self.cfg.hand);
+        for i in 7..N_DOFS {
+            let Some(target) = self.hand_targets[i] else { continue };
+            let role = self.body.links[i].role;
+            let rest = &mut self.hand_setpoints[i];
+            *rest = hand::servo_rest(&self.cfg.hand, role, target, *rest, q[i], dt);
+            drives[i] = ArmDrive { rest: *rest, stiffness: k_hand, damping: c_hand, torque: 0.0 };
+        }
+        let lay = &self.layout;
         // Explicit torques as equal and opposite torques about the joint's world axis on the
         // child and parent links; Rapier maps them onto the joint (J^T).
-        for (j, &tau) in torques.iter().enumerate() {
-            if tau == 0.0 {
+        for (j, d) in drives.iter().enumerate() {
+            if d.torque == 0.0 {
                 continue;
             }
             let link = &self.body.links[j];
             let child = lay.links[j];
             let parent = link.parent.map(|p| lay.links[p]).unwrap_or(lay.mount);
             let axis = self.sets.bodies[child].rotation() * vec3(link.axis);
-            self.sets.bodies[child].add_torque(axis * tau, false);
-            self.sets.bodies[parent].add_torque(-axis * tau, false);
+            self.sets.bodies[child].add_torque(axis * d.torque, false);
+            self.sets.bodies[parent].add_torque(-axis * d.torque, false);
         }
-        let cfg = &self.cfg;
         // A joint's limit is handed to Rapier only near or beyond it (see `gate_limit`).
         let guard = if self.gate_limits {
-            LIMIT_GUARD_RAD + cfg.hand.max_velocity_rad_s * self.params.dt
+            LIMIT_GUARD_RAD + self.cfg.hand.max_velocity_rad_s * dt
         } else {
             f64::INFINITY
         };
-        let mb = self.sets.multibody_joints.get_multibody_mut(lay.multibodies[0]).expect("robot");
-        for (j, s) in springs.iter().enumerate() {
-            let link = mb.link_mut(lay.link_ids[j]).expect("link");
-            gate_limit(&mut link.joint.data, self.body.links[j].range, q[j], guard);
-            match *s {
-                Some((target, k, c)) => {
-                    link.joint.data.set_motor_position(JointAxis::AngX, target, k, c);
-                }
-                // No motor at all: a motor with zero gains would be a rigid velocity lock.
-                None => link.joint.data.motor_axes.remove(JointAxesMask::ANG_X),
-            }
-        }
-        for i in 7..N_DOFS {
-            let Some(target) = self.hand_targets[i] else { continue };
+        for (i, d) in drives.iter().enumerate() {
             let index = lay.multibodies[lay.mb_of[i]];
             let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
+            mb.damping_mut()[lay.dof_index[i]] = d.damping;
             let link = mb.link_mut(lay.link_ids[i]).expect("link");
             gate_limit(&mut link.joint.data, self.body.links[i].range, q[i], guard);
-            if cfg.hand.compliant {
-                let vel = hand::servo_velocity(&cfg.hand, target, q[i]);
-                link.joint.data.set_motor_velocity(JointAxis::AngX, vel, 0.0);
-            } else {
-                // The setpoint moves as the compliant servo would move a free finger; the
-                // joint is held on it whatever the load.
-                let sp = &mut self.hand_setpoints[i];
-                *sp += hand::servo_velocity(&cfg.hand, target, *sp) * self.params.dt;
-                let k = cfg.hand.stiff_stiffness_nm_rad;
-                link.joint.data.set_motor_position(JointAxis::AngX, *sp, k, 0.01 * k);
-            }
+            link.joint.set_spring(ANG_X, d.stiffness, d.rest);
         }
     }
 }
 
+/// Index of a revolute joint's free axis (`JointAxis::AngX`) in Rapier's 6-DoF spatial layout.
+const ANG_X: usize = 3;
+
+/// How one joint is driven during one Rapier step (see [`World::apply_actuators`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct ArmDrive {
+    /// Rest angle of the implicit spring, rad.
+    rest: f64,
+    /// Spring stiffness, N·m/rad (0: no spring).
+    stiffness: f64,
+    /// Total implicit damping of the DoF, N·m·s/rad.
+    damping: f64,
+    /// Explicit torque, N·m.
+    torque: f64,
+}
+
 /// Distance from a joint limit (rad) inside which Rapier is given the limit, on top of the
-/// most a motor can be asked to move in one step.
+/// most a finger servo's rest point moves in one step: a margin, since the limit row does
+/// nothing inside the range.
 const LIMIT_GUARD_RAD: f64 = 0.02;
 
 /// Hands joint `data` its limit `range` only when the angle `q` is within `guard` of it or
 /// beyond. Exact, not an approximation: Rapier's limit constraint is built from the angle at
 /// the start of the step and has zero impulse bounds while the angle is inside the range, and
-/// a motor uses the limits only to keep its target speed from carrying the joint past them
-/// in one step (at most the servo's top speed times dt). Far from both limits the constraint
+/// no joint has a motor (which would read the limits). Far from both limits the constraint
 /// changes nothing, yet it costs a solve with the multibody's mass matrix and a row in every
 /// PGS iteration for each of the 27 joints.
 /// An infinite `guard` always hands the limit over.
@@ -767,21 +837,13 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
             parent_anchor = link.anchor;
         }
         let axis = vec3(link.axis).normalize();
-        let mut joint = RevoluteJointBuilder::new(axis)
+        let joint = RevoluteJointBuilder::new(axis)
             .local_anchor1(vec3(link.anchor) - vec3(parent_anchor))
             .local_anchor2(Vector::ZERO)
             .limits(link.range)
             .build();
-        if matches!(link.role, DofRole::Arm(_)) {
-            // PD targets are in N·m/rad and N·m·s/rad, independent of the link's inertia.
-            joint.set_motor_model(MotorModel::ForceBased);
-        } else {
-            if !cfg.hand.compliant {
-                joint.set_motor_model(MotorModel::ForceBased);
-            }
-            joint.set_motor_velocity(0.0, 0.0);
-            joint.set_motor_max_force(hand::servo_max_torque(&cfg.hand, link.role));
-        }
+        // No motor (a builder's default): every actuator is an implicit spring and damper
+        // (`apply_actuators`).
         mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
     }
 
@@ -825,7 +887,7 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
             }
             damping[dof_index[i]] = match link.role {
                 DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
-                _ => 1e-4,
+                _ => hand::servo_gains(&cfg.hand).1,
             };
         }
     }

@@ -4,7 +4,9 @@
 use prehension_core::body::{DofRole, N_DOFS};
 use prehension_core::config::{Config, ObjectKind};
 use prehension_core::muscle::HillMuscle;
-use prehension_core::script::{Approach, ScriptedGrasp};
+use prehension_core::script::{
+    grasp_point_local, script_config, solve_ik, Approach, HandGoal, ScriptedGrasp,
+};
 use prehension_core::trial::is_grasp;
 use prehension_core::world::{ArmCommand, World};
 use rapier::prelude::Vector;
@@ -143,16 +145,17 @@ fn free_fingers_close_at_the_servo_speed() {
     let pip = w.body.dof(DofRole::FingerPip(1));
     let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
     let closed = -std::f64::consts::FRAC_PI_2;
+    let v = cfg.hand.max_velocity_rad_s;
     for step in 0..100 {
         let c = hold(&w);
         w.step_control(&c, [closed, closed]);
         if step >= 20 {
             w.joint_velocities(&mut qd);
-            assert!((qd[pip] + 0.30).abs() < 0.01, "step {step}: {} rad/s", qd[pip]);
+            assert!((qd[pip] + v).abs() < 0.01, "step {step}: {} rad/s", qd[pip]);
         }
     }
     w.joint_angles(&mut q);
-    assert!((q[pip] + 0.30).abs() < 0.02, "1 s of closing gave {} rad", q[pip]);
+    assert!((q[pip] + v).abs() < 0.02, "1 s of closing gave {} rad", q[pip]);
 }
 
 #[test]
@@ -188,13 +191,13 @@ fn stiff_and_compliant_fingers_close_alike_in_free_air() {
 }
 
 /// Holds the arm forward with the palm turned down and the hand commanded open, so that
-/// gravity flexes the fingers, with a finger torque cap below gravity's torque. Returns the
+/// gravity flexes the fingers, with a finger torque cap a hundredth of gravity's torque. Returns the
 /// middle finger's MP and PIP angles after 2 s, degrees.
 fn open_fingers_under_gravity(compliant: bool, e_deg: f64) -> (f64, f64) {
     // Gravity's torque on the middle finger's MP: ~5 g at ~4 cm, about 2 mN·m.
     let mut cfg = stiff_pd();
     cfg.hand.compliant = compliant;
-    cfg.hand.max_torque_nm = 2e-4;
+    cfg.hand.max_torque_nm = 2e-5;
     let mut w = World::new(&cfg);
     w.reset(ObjectKind::Sphere, &[0.0, 90.0, 0.0, 0.0, e_deg, 0.0, 0.0]);
     let arm =
@@ -210,7 +213,8 @@ fn open_fingers_under_gravity(compliant: bool, e_deg: f64) -> (f64, f64) {
 
 #[test]
 fn a_stiff_finger_does_not_yield_where_a_compliant_one_does() {
-    // Palm down (E = 90): gravity's torque on the finger exceeds the 0.2 mN·m cap.
+    // Palm down (E = 90): gravity's torque on the finger exceeds the 0.02 mN·m cap. (The
+    // implicit servo spring gives way at (load - cap) / (stiffness * dt) rad/s.)
     let (mp_soft, _) = open_fingers_under_gravity(true, 90.0);
     let (mp_stiff, pip_stiff) = open_fingers_under_gravity(false, 90.0);
     assert!(mp_soft < -20.0, "the compliant finger held at {mp_soft} deg");
@@ -380,6 +384,143 @@ fn an_object_dropped_from_up_to_1_2_m_lands_on_the_table_without_ccd() {
             assert!((p - drop).length() < 0.01, "{kind:?} from {h} m ended at {p:?}");
             assert!(sink < 0.03, "{kind:?} from {h} m sank {sink} m into the table");
             assert!(c.max_penetration_m < 2e-3, "{kind:?} from {h} m: {c:?}");
+        }
+    }
+}
+
+/// The arm held palm-down just above the table by the scripted arm's stiff PD, gravity off,
+/// the object out of the way; the four fingers close onto the table.
+const STEPS_PRESSING: usize = 400;
+
+fn fingers_pressing_on_the_table(
+    pgs_iterations: usize,
+    friction: f64,
+) -> (World, [f64; 7], [f64; N_DOFS]) {
+    let mut cfg = script_config(&Config::default());
+    cfg.physics.pgs_iterations = pgs_iterations;
+    cfg.physics.gravity_m_s2 = 0.0;
+    cfg.physics.robot_friction = friction;
+    cfg.scene.table_friction = friction;
+    let mut w = World::new(&cfg);
+    w.reset(ObjectKind::Sphere, &START);
+    w.set_object_position(Vector::new(0.0, -0.5, 0.5));
+    let table = cfg.scene.table_top_z_m;
+    // The palm flat 16 mm above the table, fingers straight ahead: flexing, each finger's
+    // pads meet the table head-on.
+    let goal = HandGoal {
+        point: Vector::new(0.30, 0.0, table + 0.016),
+        normal: Vector::new(0.0, 0.0, -1.0),
+        fingers: Vector::new(1.0, 0.0, 0.0),
+    };
+    let seed = [0.3, 0.5, 0.3, -1.0, 1.2, 0.0, 0.0];
+    let (arm, err) = solve_ik(&mut w, &goal, grasp_point_local(0.0), &seed);
+    assert!(err < 0.01, "IK error {err} m");
+    let mut q = [0.0; N_DOFS];
+    q[..7].copy_from_slice(&arm);
+    w.set_joint_angles(&q);
+    let closed = -std::f64::consts::FRAC_PI_2;
+    for _ in 0..STEPS_PRESSING {
+        w.step_control(&ArmCommand::Targets(arm), [closed, 0.0]);
+    }
+    w.joint_angles(&mut q);
+    (w, arm, q)
+}
+
+#[test]
+fn a_blocked_finger_presses_with_its_cap_at_4_8_and_32_pgs_iterations() {
+    // Palm down just over the table, the fingers close until the table stops them. About the
+    // MP axis, the contacts on a finger's phalanges (normal and friction impulses, read from
+    // Rapier's solver) then push back with the servo's torque cap: measured over 1 s, within
+    // 10% (the pads creep along the table at a few degrees per second, so part of the cap
+    // goes into that motion), whatever the solver's iteration count. A velocity motor row
+    // pressed with whatever its PGS iterations converged to.
+    let cap = Config::default().hand.max_torque_nm;
+    let closed = -std::f64::consts::FRAC_PI_2;
+    for iters in [4, 8, 32] {
+        let (mut w, arm, _) = fingers_pressing_on_the_table(iters, 1.0);
+        let mut mean = [0.0; N_DOFS];
+        let n = 100;
+        for _ in 0..n {
+            w.step_control(&ArmCommand::Targets(arm), [closed, 0.0]);
+            let tau = w.contact_joint_torques();
+            for i in 0..N_DOFS {
+                mean[i] += tau[i] / n as f64;
+            }
+        }
+        let mut q = [0.0; N_DOFS];
+        w.joint_angles(&mut q);
+        let mut pressing = 0;
+        for f in 0..4 {
+            let mp = w.body.dof(DofRole::FingerMp(f));
+            assert!(mean[mp] < 1.02 * cap, "{iters} PGS: finger {f} pressed with {}", mean[mp]);
+            if (mean[mp] - cap).abs() < 0.1 * cap {
+                pressing += 1;
+            }
+        }
+        assert!(pressing >= 3, "{iters} PGS iterations: MP contact torques {mean:?}, cap {cap}");
+    }
+}
+
+#[test]
+fn muscles_apply_exactly_the_eq1_torque_at_any_pgs_iteration_count() {
+    // From rest with gravity off, one step's joint velocities are the response of Rapier's
+    // implicit mass matrix to the generalised forces; they must be the response to eq. 1's
+    // torques x the torque scale and nothing else (no constraint row in between).
+    let states: [([f64; 7], [f64; 14]); 5] = [
+        (START, [0.2; 14]),
+        (
+            [-20.0, 30.0, 20.0, -90.0, 30.0, 10.0, -20.0],
+            [0.9, 0.1, 0.0, 0.5, 0.3, 0.3, 0.7, 0.2, 0.1, 0.6, 0.4, 0.0, 1.0, 0.5],
+        ),
+        ([0.0, 60.0, -30.0, -40.0, -45.0, -15.0, 40.0], [0.0; 14]),
+        ([10.0, 10.0, 45.0, -120.0, 60.0, 20.0, 0.0], [1.0; 14]),
+        (
+            [-60.0, 45.0, 0.0, -70.0, 0.0, 0.0, 0.0],
+            [0.05, 0.8, 0.6, 0.1, 0.3, 0.9, 0.2, 0.2, 0.7, 0.0, 0.5, 0.5, 0.3, 0.8],
+        ),
+    ];
+    let m = HillMuscle::new(&Config::default().muscle);
+    let mut first: Option<Vec<[f64; N_DOFS]>> = None;
+    for iters in [4, 8, 32] {
+        let mut cfg = Config::default();
+        cfg.physics.pgs_iterations = iters;
+        cfg.physics.gravity_m_s2 = 0.0;
+        let mut w = World::new(&cfg);
+        let mut speeds = Vec::new();
+        for (posture, act) in &states {
+            w.reset(ObjectKind::Sphere, posture);
+            w.step_control(&ArmCommand::Muscles(*act), [0.0, 0.0]);
+            let mut tau = [0.0; N_DOFS];
+            for j in 0..7 {
+                let r = w.body.links[j].range;
+                let (t_max, scale) = (cfg.muscle.t_max[j], cfg.arm.torque_scale_nm[j]);
+                let q = posture[j].to_radians();
+                // eq. 1 at rest (no T_V): the antagonist's force minus the agonist's.
+                let x_ag = m.agonist_length(q, r[0], r[1]).0;
+                let x_ant = m.antagonist_length(q, r[0], r[1]).0;
+                let eq1 = m.force(act[2 * j + 1], t_max, x_ant, 0.0)
+                    - m.force(act[2 * j], t_max, x_ag, 0.0);
+                tau[j] = eq1 * scale;
+                assert!((w.muscle_torque(j, act, q, 0.0) - tau[j]).abs() < 1e-12);
+            }
+            let expected = w.free_response(&tau).expect("one multibody");
+            let mut qd = [0.0; N_DOFS];
+            w.joint_velocities(&mut qd);
+            let peak = expected[..7].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            assert!(peak > 1e-3, "state {posture:?} barely moves: {peak} rad/s");
+            for i in 0..N_DOFS {
+                assert!(
+                    (qd[i] - expected[i]).abs() <= 1e-9 * peak,
+                    "{iters} PGS iterations, posture {posture:?}, DOF {i}: {} rad/s vs eq. 1's {}",
+                    qd[i],
+                    expected[i]
+                );
+            }
+            speeds.push(qd);
+        }
+        match &first {
+            None => first = Some(speeds),
+            Some(f) => assert_eq!(f, &speeds, "the PGS iteration count changed the motion"),
         }
     }
 }
