@@ -21,6 +21,7 @@ __all__ = [
     "hill_muscle_force",
     "model_info",
     "resolve_config",
+    "run_ceiling",
 ]
 
 __version__: str
@@ -109,3 +110,13 @@ class Evaluator:
     def bench(self, genes: npt.NDArray[Any], repeats: int = 1) -> dict[str, float]:
         """Evaluate ``genes`` ``repeats`` (>= 1) times, timed in Rust; returns ``seconds``
         and ``control_steps`` (genomes x trials x steps x repeats)."""
+
+def run_ceiling(config_toml: str) -> dict[str, npt.NDArray[Any]]:
+    """Run the scripted ceiling controller on every trial of the config (at most 18).
+
+    Returns one array per field, one entry per trial: ``fitness`` (each trial's share of
+    eq. 3's F), ``reach``, ``final_height_m`` (float64); ``grasp_steps``,
+    ``first_grasp_step`` (-1: never), ``longest_grasp_run`` (int64); ``grasped_at_end``,
+    ``held``, ``fell``, ``diverged`` (bool). Raises ConfigError for a bad config or more
+    trials than the ceiling table has.
+    """

@@ -169,6 +169,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_options(bench, preset=False)
     bench.set_defaults(func=_cmd_bench)
 
+    script = commands.add_parser(
+        "script",
+        help="the body's ceiling: a scripted controller on the protocol's trials",
+        description="Run the scripted reach-grasp-lift controller of the ceiling table "
+        "(hand closing from t = 0 at the servo's speed, PD arm, 4-s trials scored from step "
+        "200) on every trial of the config and print, per trial, the first grasp step, the "
+        "grasp steps, the longest grasp run, whether the object was held, and eq. 3's F.",
+    )
+    script.add_argument("--csv", metavar="FILE.csv", help="also write the table as CSV")
+    _add_config_options(script, preset=False)
+    script.set_defaults(func=_cmd_script)
+
     evolve = commands.add_parser(
         "evolve",
         help="run the paper's evolution (resumable)",
@@ -242,7 +254,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
         return _fail(
-            f"a command is required (info, config, figure, bench, evolve, plot, replay, test); "
+            f"a command is required (info, config, figure, bench, script, evolve, plot, replay, test); "
             f"see {PROG} --help"
         )
     try:
@@ -380,6 +392,48 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             f"control steps/s: {result['control_steps_per_s']:.0f}\n"
             f"evaluations/s:   {result['evaluations_per_s']:.3f}"
         )
+    return 0
+
+
+def _cmd_script(args: argparse.Namespace) -> int:
+    from prehension_rs._native import run_ceiling
+
+    if args.csv is not None and Path(args.csv).suffix.lower() != ".csv":
+        return _fail(f"--csv {args.csv!r}: the file name must end in .csv")
+    resolved = load_config("paper", _path(args.config), args.overrides)
+    trials = _toml.loads(resolved).get("trials", {})
+    objects = trials.get("objects", ["sphere", "cylinder"])
+    out = run_ceiling(resolved)
+    n = len(out["fitness"])
+    header = ["trial", "object", "first_grasp_step", "grasp_steps", "longest_grasp_run", "held", "F_trial"]
+    rows = []
+    for i in range(n):
+        first = int(out["first_grasp_step"][i])
+        rows.append(
+            [
+                i,
+                objects[i % len(objects)],
+                first if first >= 0 else "",
+                int(out["grasp_steps"][i]),
+                int(out["longest_grasp_run"][i]),
+                bool(out["held"][i]),
+                float(out["fitness"][i]),
+            ]
+        )
+    print(f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} {'F_trial':>8}")
+    for r in rows:
+        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {'yes' if r[5] else 'no':>5} {r[6]:>8.4f}")
+    total = float(np.sum(out["fitness"]))
+    held = int(np.sum(out["held"]))
+    print(f"F = {total:.4f} over {n} trials; held in {held}/{n}")
+    if args.csv is not None:
+        import csv
+
+        with open(args.csv, "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(header)
+            writer.writerows(rows)
+        print(f"wrote {args.csv}")
     return 0
 
 

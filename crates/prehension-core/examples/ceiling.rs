@@ -64,7 +64,7 @@ fn main() {
     println!("total F {total:.4}");
     for (t, ap) in &found {
         println!(
-            "    ({t}, {}, {:.4}, {:.5}, {:.5}, {:.5}, {:.3}, {:.3}, {:.3}, {:.4}),",
+            "    ({t}, {}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}, {:?}),",
             ap.palm_down,
             ap.tilt_rad,
             ap.across_m,

@@ -71,5 +71,5 @@ fn main() {
             println!("t={:.2} obj=({:.3},{:.3},{:.3}) hand=({:.3},{:.3},{:.3}) touch={:?} oh={} ot={} pen={:.4} fing={:.0} th={:.0},{:.0},{:.0},{:.0}", t, o.x,o.y,o.z, h.x,h.y,h.z, c.counts, c.object_hand, c.object_table, c.max_penetration_m, q[9].to_degrees(), q[23].to_degrees(), q[24].to_degrees(), q[25].to_degrees(), q[26].to_degrees());
         }
     }
-    println!("grasp steps {grasp_steps} finite {}", w.is_finite());
+    println!("grasp steps {grasp_steps} finite {}", w.is_valid());
 }

@@ -764,6 +764,14 @@ fn at_least(key: &str, v: usize, lo: usize) -> Result<()> {
     }
 }
 
+fn int_within(key: &str, v: usize, lo: usize, hi: usize) -> Result<()> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(config_err(key, v, &format!("must be an integer in [{lo}, {hi}]")))
+    }
+}
+
 fn range(key: &str, r: [f64; 2]) -> Result<()> {
     finite(key, r[0])?;
     finite(key, r[1])?;
@@ -796,10 +804,21 @@ impl Config {
     /// Checks every value against its allowed range; the error names the key.
     pub fn validate(&self) -> Result<()> {
         let p = &self.physics;
-        positive("physics.control_dt_s", p.control_dt_s)?;
-        at_least("physics.steps_per_control", p.steps_per_control, 1)?;
-        at_least("physics.substeps", p.substeps, 1)?;
-        at_least("physics.pgs_iterations", p.pgs_iterations, 1)?;
+        // The accuracy study (docs/accuracy.md) covers Rapier steps of 2.5 to 10 ms; at a
+        // 30 ms control period the object fell through the table, at 150 ms the joints left
+        // their ranges by radians.
+        within("physics.control_dt_s", p.control_dt_s, 0.001, 0.02)?;
+        int_within("physics.steps_per_control", p.steps_per_control, 1, 20)?;
+        let step = p.control_dt_s / p.steps_per_control as f64;
+        if !(0.0005..=0.01).contains(&step) {
+            return Err(config_err(
+                "physics.control_dt_s / physics.steps_per_control",
+                step,
+                "the Rapier step must be in [0.0005, 0.01] s",
+            ));
+        }
+        int_within("physics.substeps", p.substeps, 1, 16)?;
+        int_within("physics.pgs_iterations", p.pgs_iterations, 1, 256)?;
         non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
         non_negative("physics.robot_friction", p.robot_friction)?;
         positive("physics.contact_natural_frequency", p.contact_natural_frequency)?;
@@ -999,6 +1018,13 @@ mod tests {
             ("[body]\ntotal_mass_kg = -1.0", "body.total_mass_kg"),
             ("[body]\nmp_flexion_deg = [10.0, -10.0]", "body.mp_flexion_deg"),
             ("[physics]\ncontrol_dt_s = nan", "physics.control_dt_s"),
+            // Issue 13: steps the accuracy study does not cover are refused, not simulated.
+            ("[physics]\ncontrol_dt_s = 0.3", "physics.control_dt_s"),
+            ("[physics]\ncontrol_dt_s = 0.015", "physics.steps_per_control"),
+            ("[physics]\ncontrol_dt_s = 0.0001", "physics.control_dt_s"),
+            ("[physics]\nsteps_per_control = 100", "physics.steps_per_control"),
+            ("[physics]\npgs_iterations = 100000", "physics.pgs_iterations"),
+            ("[hand]\nservo_damping_nms = -1.0", "hand.servo_damping_nms"),
             ("[muscle]\nviscosity = inf", "muscle.viscosity"),
             ("[arm]\nactuator = \"spring\"", "arm.actuator"),
             ("[evolution]\npopulation = 0", "evolution.population"),

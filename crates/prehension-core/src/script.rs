@@ -262,7 +262,7 @@ pub fn run_scripted_trial(world: &mut World, index: usize, ap: &Approach) -> Scr
     for step in 0..tc.steps {
         let (cmd, theta) = plan.command(step as f64 * cfg.physics.control_dt_s);
         world.step_control(&cmd, theta);
-        if !world.is_finite() {
+        if !world.is_valid() {
             out.outcome = crate::trial::TrialOutcome { diverged: true, ..Default::default() };
             return out;
         }
@@ -292,4 +292,76 @@ pub fn run_scripted_trial(world: &mut World, index: usize, ap: &Approach) -> Scr
     out.outcome.fell = world.object_position().z < table;
     out.outcome.fitness = score / fitness_norm(&cfg);
     out
+}
+
+/// One scripted approach of the ceiling table: trial index, palm down, tilt (rad), object
+/// across and along the palm (m), palm gap (m), reach time (s), lift start (s), lift duration
+/// (s), lift height (m).
+type CeilingRow = (usize, bool, f64, f64, f64, f64, f64, f64, f64, f64);
+
+/// The best of 128 random approaches for each of the default config's 18 trials
+/// (`cargo run --release -p prehension-core --example ceiling 128`): the hand closes from
+/// t = 0 at the servo's speed and the lift starts by 2.2 s, so the grasp can count from
+/// about step 200.
+const CEILING: [CeilingRow; 18] = [
+    (0, true, 0.239, 0.0134, 0.0478, -0.0031, 1.46, 1.99, 0.68, 0.050),
+    (1, true, -0.313, 0.0114, 0.0401, -0.0093, 0.94, 1.70, 0.68, 0.046),
+    (2, true, 0.154, 0.0132, 0.0583, -0.0069, 0.77, 1.63, 0.53, 0.031),
+    (3, true, 0.030, 0.0099, 0.0665, -0.0112, 1.38, 1.84, 0.69, 0.072),
+    (4, true, 0.141, 0.0140, 0.0638, -0.0044, 1.53, 1.69, 0.56, 0.080),
+    (5, true, 0.496, 0.0088, 0.0257, -0.0062, 0.93, 1.67, 0.78, 0.068),
+    (6, true, 0.273, 0.0067, 0.0519, -0.0045, 1.16, 1.96, 0.32, 0.055),
+    (7, true, -0.196, 0.0109, 0.0281, 0.0033, 1.30, 1.87, 0.53, 0.043),
+    (8, true, 0.308, -0.0107, 0.0694, -0.0116, 0.73, 1.89, 0.67, 0.071),
+    (9, true, -0.372, -0.0013, 0.0393, 0.0036, 1.02, 1.96, 0.30, 0.071),
+    (10, true, 0.421, -0.0156, 0.0591, -0.0100, 1.22, 2.03, 0.27, 0.056),
+    (11, false, 0.076, 0.0101, 0.0555, -0.0072, 0.97, 2.00, 0.47, 0.078),
+    (12, true, 0.493, 0.0003, 0.0619, -0.0117, 1.11, 1.54, 0.70, 0.058),
+    (13, true, 0.273, 0.0197, 0.0699, -0.0112, 1.18, 1.84, 0.20, 0.064),
+    (14, true, 0.190, -0.0130, 0.0694, -0.0082, 1.04, 1.75, 0.44, 0.075),
+    (15, false, -0.083, 0.0146, 0.0636, -0.0065, 0.80, 2.10, 0.50, 0.042),
+    (16, true, 0.257, 0.0132, 0.0409, -0.0051, 1.00, 2.11, 0.41, 0.031),
+    (17, true, -0.335, 0.0145, 0.0299, 0.0003, 1.36, 2.12, 0.59, 0.077),
+];
+
+/// The ceiling table's approach for trial `index` of the default protocol (18 trials,
+/// objects alternating from the sphere), hand closing from t = 0; `None` past the table.
+pub fn ceiling_approach(index: usize) -> Option<Approach> {
+    let &(_, palm_down, tilt, across, along, gap, reach, lift_at, lift_dur, lift) =
+        CEILING.get(index)?;
+    Some(Approach {
+        palm_down,
+        tilt_rad: tilt,
+        across_m: across,
+        along_m: along,
+        gap_m: gap,
+        lift_m: lift,
+        reach_s: reach,
+        close_s: lift_at - reach,
+        close_from_s: Some(0.0),
+        lift_duration_s: lift_dur,
+        theta_closed: [-90f64.to_radians(), -90f64.to_radians()],
+    })
+}
+
+/// Runs the ceiling table's scripted controller on every trial of `cfg` (at most the table's
+/// 18), in parallel on rayon's global pool, each trial in a fresh copy of the scene: the
+/// body's best known score under the protocol, trial by trial.
+pub fn run_ceiling(cfg: &crate::config::Config) -> crate::Result<Vec<ScriptedTrial>> {
+    use rayon::prelude::*;
+    let n = cfg.trials.count;
+    if n > CEILING.len() {
+        return Err(crate::CoreError::Config(format!(
+            "trials.count = {n}: the scripted ceiling has approaches for at most {} trials",
+            CEILING.len()
+        )));
+    }
+    let sc = script_config(cfg);
+    Ok((0..n)
+        .into_par_iter()
+        .map_init(
+            || World::new(&sc),
+            |w, i| run_scripted_trial(w, i, &ceiling_approach(i).expect("checked above")),
+        )
+        .collect())
 }

@@ -78,6 +78,10 @@ fn push_pose(out: &mut Vec<f64>, p: &rapier::prelude::Pose) {
     out.extend_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
 }
 
+/// A trial "held" the object when it was grasped for at least this many consecutive scored
+/// steps and still at the last step (issue 12: a hold, not a flick).
+pub const HELD_MIN_RUN_STEPS: u32 = 100;
+
 /// The posture (degrees) and object of trial `index`: posture `index`, objects cycled.
 pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectKind) {
     let t = &cfg.trials;
@@ -193,7 +197,7 @@ fn simulate(
         // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
         let theta = [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]];
         world.step_control(&ArmCommand::Muscles(act), theta);
-        if !world.is_finite() {
+        if !world.is_valid() {
             return (TrialOutcome { diverged: true, ..TrialOutcome::default() }, false);
         }
         contacts = world.contacts();

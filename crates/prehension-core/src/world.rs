@@ -101,9 +101,10 @@ pub struct World {
     /// in the test that shows the gating changes nothing.
     gate_limits: bool,
     time_s: f64,
-    /// The state stopped being finite: nothing is stepped until the next reset (Rapier
-    /// panics on NaN joint coordinates). Checked once wherever the state changes: after each
-    /// Rapier step and each overwrite of joints or object.
+    /// The state stopped being finite, or (after a Rapier step) physical: a joint far
+    /// beyond its range or the robot moving impossibly fast. Nothing is stepped until the
+    /// next reset (Rapier panics on NaN joint coordinates). Checked once wherever the state
+    /// changes: after each Rapier step and each overwrite of joints or object.
     diverged: bool,
 }
 
@@ -466,15 +467,39 @@ impl World {
         Some(out)
     }
 
-    /// Whether every body's position and velocity and every joint coordinate and speed is
-    /// finite (and has been since the last reset).
-    pub fn is_finite(&self) -> bool {
+    /// Whether the simulation is still valid since the last reset: every body's position and
+    /// velocity and every joint coordinate and speed finite, and after every Rapier step no
+    /// joint more than [`JOINT_RANGE_TOLERANCE_RAD`] beyond its range, no joint faster than
+    /// [`MAX_JOINT_SPEED_RAD_S`] and no robot link faster than [`MAX_LINK_SPEED_M_S`].
+    pub fn is_valid(&self) -> bool {
         !self.diverged
     }
 
     /// Marks the world diverged if its state is no longer finite.
     fn check_finite(&mut self) {
         self.diverged = self.diverged || !self.state_is_finite();
+    }
+
+    /// Marks the world diverged if its state is not finite or not physical.
+    fn check_physical(&mut self) {
+        self.check_finite();
+        if self.diverged {
+            return;
+        }
+        let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+        self.joint_angles(&mut q);
+        self.joint_velocities(&mut qd);
+        let joints_ok = self.body.links.iter().enumerate().all(|(i, link)| {
+            q[i] >= link.range[0] - JOINT_RANGE_TOLERANCE_RAD
+                && q[i] <= link.range[1] + JOINT_RANGE_TOLERANCE_RAD
+                && qd[i].abs() <= MAX_JOINT_SPEED_RAD_S
+        });
+        let links_ok = self
+            .layout
+            .links
+            .iter()
+            .all(|&h| self.sets.bodies[h].linvel().length() <= MAX_LINK_SPEED_M_S);
+        self.diverged = !(joints_ok && links_ok);
     }
 
     fn state_is_finite(&self) -> bool {
@@ -563,7 +588,7 @@ impl World {
                 &(),
             );
             self.time_s += self.params.dt;
-            self.check_finite();
+            self.check_physical();
         }
     }
 
@@ -689,6 +714,17 @@ impl World {
         }
     }
 }
+
+/// How far a joint may pass its range before the simulation counts as broken down, rad.
+/// Rapier's limits are not speculative, so a joint overshoots by up to one step's motion:
+/// a random genome's flailing arm flicked a 4 g finger 0.41 rad past its open limit at
+/// 33 rad/s (tests/evaluation.rs); a step that blows up leaves the ranges by radians.
+pub const JOINT_RANGE_TOLERANCE_RAD: f64 = 0.5;
+/// The fastest joint speed a valid simulation shows, rad/s (see above: 33 rad/s happens; a
+/// blown-up step reaches thousands).
+pub const MAX_JOINT_SPEED_RAD_S: f64 = 100.0;
+/// The fastest speed of a robot link in a valid simulation, m/s.
+pub const MAX_LINK_SPEED_M_S: f64 = 20.0;
 
 /// Index of a revolute joint's free axis (`JointAxis::AngX`) in Rapier's 6-DoF spatial layout.
 const ANG_X: usize = 3;

@@ -7,6 +7,7 @@
 mod arrays;
 mod errors;
 mod evaluator;
+mod script;
 
 use numpy::ndarray::ArrayD;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
@@ -117,6 +118,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(resolve_config, m)?)?;
     m.add_function(wrap_pyfunction!(model_info, m)?)?;
     m.add_function(wrap_pyfunction!(hill_muscle_force, m)?)?;
+    m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
     m.add_class::<evaluator::PyEvaluator>()?;
     Ok(())
 }
