@@ -16,6 +16,13 @@
 //!    touches no table and its lowest point is at least `grasp_min_height_m` above the table.
 //!
 //! A trial whose state stops being finite ends at once with zero fitness and `diverged`.
+//!
+//! # A hold or a flick
+//!
+//! `grasp_steps` alone cannot tell an object held in the hand from one flicked up for a few
+//! steps, so the outcome also has the longest run of consecutive grasp steps (scored steps,
+//! like `grasp_steps`), whether the object is grasped at the last step, and `held`: a run of
+//! at least [`HELD_MIN_RUN_STEPS`] and grasped at the last step ([`is_held`]).
 
 use std::f64::consts::FRAC_PI_2;
 
@@ -25,8 +32,55 @@ use crate::network::{Network, N_MOTORS, N_SENSORS};
 use crate::sensors;
 use crate::world::{ArmCommand, ContactReadings, World, N_TOUCH};
 
+/// Consecutive grasp steps a trial needs (with a grasp at its last step) to count as `held`:
+/// 100 steps, 1 s, half the paper's 200 scored steps. "Held" = at least 100 consecutive
+/// scored grasp steps and grasped at step 400 (the last). A reporting threshold, not a
+/// config key: it never enters the fitness.
+pub const HELD_MIN_RUN_STEPS: u32 = 100;
+
+/// Whether a trial with this longest grasp run and this grasp state at its last step held
+/// the object: `longest_grasp_run >= HELD_MIN_RUN_STEPS && grasped_at_end`.
+#[inline]
+pub fn is_held(longest_grasp_run: u32, grasped_at_end: bool) -> bool {
+    longest_grasp_run >= HELD_MIN_RUN_STEPS && grasped_at_end
+}
+
+/// Runs of consecutive grasp steps, fed one step at a time: two counters, no allocation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GraspRuns {
+    current: u32,
+    longest: u32,
+}
+
+impl GraspRuns {
+    /// Adds one step: a grasp extends the current run, anything else ends it.
+    #[inline]
+    pub fn push(&mut self, grasp: bool) {
+        if grasp {
+            self.current += 1;
+            self.longest = self.longest.max(self.current);
+        } else {
+            self.current = 0;
+        }
+    }
+
+    /// The longest run so far, steps.
+    pub fn longest(&self) -> u32 {
+        self.longest
+    }
+
+    /// The run that ends at the last step pushed (0 if that step had no grasp), steps.
+    pub fn current(&self) -> u32 {
+        self.current
+    }
+}
+
 /// What one trial produced.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+///
+/// A trial stopped early by [`run_trial_bounded`] has in every field but `fitness` what it
+/// had reached when it stopped (its runs, last grasp and closest approach so far). A diverged
+/// trial has the [`Default`] outcome with `diverged` set (`min_distance_m` infinite).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrialOutcome {
     /// This trial's share of the normalised fitness F (eq. 3): its score divided by
     /// `n_trials * scored_steps * (1 + grasp_weight)`. Summing over the trials gives F.
@@ -35,12 +89,39 @@ pub struct TrialOutcome {
     pub reach: f64,
     /// Scored steps in which the object was grasped.
     pub grasp_steps: u32,
+    /// The longest run of consecutive scored steps in which the object was grasped.
+    pub longest_grasp_run: u32,
+    /// The object was grasped at the last step (step `trials.steps`, 400 in the paper).
+    pub grasped_at_end: bool,
+    /// The object was held: [`is_held`] of `longest_grasp_run` and `grasped_at_end`.
+    pub held: bool,
+    /// The closest the hand's barycentre came to the object over all steps of the trial
+    /// (scored or not), m; infinite if no step was simulated.
+    pub min_distance_m: f64,
     /// Height of the object's lowest point above the table top at the end, m.
     pub final_height_m: f64,
     /// The object ended below the table top (it fell off the table).
     pub fell: bool,
     /// The simulation stopped being finite; the trial's fitness is 0.
     pub diverged: bool,
+}
+
+impl Default for TrialOutcome {
+    /// No step simulated: zero scores, no grasp, an infinite closest approach.
+    fn default() -> Self {
+        Self {
+            fitness: 0.0,
+            reach: 0.0,
+            grasp_steps: 0,
+            longest_grasp_run: 0,
+            grasped_at_end: false,
+            held: false,
+            min_distance_m: f64::INFINITY,
+            final_height_m: 0.0,
+            fell: false,
+            diverged: false,
+        }
+    }
 }
 
 /// Every control step of one trial, for analysis and replay. Arrays are step-major.
@@ -167,6 +248,7 @@ fn simulate(
     let mut act = [0.0; 14];
     let mut contacts = ContactReadings::default();
     let mut out = TrialOutcome::default();
+    let mut runs = GraspRuns::default();
     let mut score = 0.0;
     if let Some(tr) = trace.as_deref_mut() {
         *tr = Trace {
@@ -199,14 +281,19 @@ fn simulate(
         contacts = world.contacts();
         let dist = (world.object_position() - world.hand_barycentre()).length();
         let grasp = is_grasp(&contacts, world.object_bottom_z(), cfg);
+        out.min_distance_m = out.min_distance_m.min(dist);
+        out.grasped_at_end = grasp;
         if step >= tc.score_from_step {
             let r = reach_term(dist, tc.reach_coefficient_per_cm);
             out.reach += r;
             if grasp {
                 out.grasp_steps += 1;
             }
+            runs.push(grasp);
+            out.longest_grasp_run = runs.longest();
             score += r + if grasp { tc.grasp_weight } else { 0.0 };
         }
+        out.held = is_held(out.longest_grasp_run, out.grasped_at_end);
         if let Some(tr) = trace.as_deref_mut() {
             tr.steps += 1;
             tr.time_s.push(world.time_s());
@@ -228,4 +315,49 @@ fn simulate(
     out.fell = world.object_position().z < table;
     out.fitness = score / norm;
     (out, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `GraspRuns` fed `steps` (`#` a grasp, `.` none): (longest, current).
+    fn runs(steps: &str) -> (u32, u32) {
+        let mut r = GraspRuns::default();
+        for c in steps.chars() {
+            r.push(c == '#');
+        }
+        (r.longest(), r.current())
+    }
+
+    #[test]
+    fn grasp_runs_count_the_longest_and_the_last_run() {
+        assert_eq!(runs(""), (0, 0));
+        assert_eq!(runs("...."), (0, 0));
+        assert_eq!(runs("#"), (1, 1));
+        assert_eq!(runs("##.###.#"), (3, 1));
+        assert_eq!(runs("####.##"), (4, 2));
+        assert_eq!(runs("##.##."), (2, 0));
+        assert_eq!(runs(&"#".repeat(200)), (200, 200));
+    }
+
+    #[test]
+    fn held_needs_a_long_run_and_a_grasp_at_the_end() {
+        assert_eq!(HELD_MIN_RUN_STEPS, 100);
+        assert!(is_held(100, true));
+        assert!(is_held(200, true));
+        assert!(!is_held(99, true));
+        assert!(!is_held(200, false));
+        assert!(!is_held(0, false));
+    }
+
+    #[test]
+    fn the_default_outcome_has_no_grasp_and_no_approach() {
+        let o = TrialOutcome::default();
+        assert_eq!(
+            (o.grasp_steps, o.longest_grasp_run, o.grasped_at_end, o.held),
+            (0, 0, false, false)
+        );
+        assert_eq!(o.min_distance_m, f64::INFINITY);
+    }
 }

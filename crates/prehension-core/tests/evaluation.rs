@@ -3,7 +3,11 @@
 
 use prehension_core::config::{Articulation, Config};
 use prehension_core::evaluate::{total_fitness, Evaluator};
-use prehension_core::trial::{fitness_norm, reach_term};
+use prehension_core::network::Network;
+use prehension_core::trial::{
+    fitness_norm, is_held, reach_term, run_trial_bounded, StopRule, Trace, HELD_MIN_RUN_STEPS,
+};
+use prehension_core::world::World;
 use prehension_core::CoreError;
 use rand::{Rng, SeedableRng};
 
@@ -208,4 +212,100 @@ fn early_termination_is_exact() {
     // Bad bounds are errors.
     assert!(ev.evaluate_genes_bounded(&genes, n, &[0.0; 2]).is_err());
     assert!(ev.evaluate_genes_bounded(&genes, n, &[f64::NAN; 3]).is_err());
+}
+
+/// The hold metrics of `grasp` (every step of a trial) and `distance_m` from step
+/// `score_from` on, computed here independently of the core's counters: (longest run of
+/// grasps in the scored steps, grasped at the last step, closest approach over all steps).
+fn hold_metrics(grasp: &[bool], distance_m: &[f64], score_from: usize) -> (u32, bool, f64) {
+    let longest = grasp[score_from.min(grasp.len())..]
+        .split(|g| !g)
+        .map(|run| run.len() as u32)
+        .max()
+        .unwrap_or(0);
+    let closest = distance_m.iter().copied().fold(f64::INFINITY, f64::min);
+    (longest, grasp.last().copied().unwrap_or(false), closest)
+}
+
+#[test]
+fn the_hold_metrics_are_those_of_the_recorded_grasp_and_distance() {
+    let cfg = small();
+    let ev = Evaluator::new(cfg.clone(), Some(2)).unwrap();
+    let p = ev.n_params();
+    let n = 3;
+    let genes = random_genes(n, p, 5);
+    let outcomes = ev.evaluate_genes(&genes, n).unwrap();
+    let nt = ev.n_trials();
+    for g in 0..n {
+        let params = ev.network().decode(&genes[g * p..(g + 1) * p]).unwrap();
+        for t in 0..nt {
+            let o = outcomes[g * nt + t];
+            let tr = ev.record(&params, t).unwrap();
+            assert_eq!(tr.outcome, o);
+            let (longest, at_end, closest) =
+                hold_metrics(&tr.grasp, &tr.distance_m, cfg.trials.score_from_step);
+            assert_eq!(o.longest_grasp_run, longest, "genome {g} trial {t}");
+            assert_eq!(o.grasped_at_end, at_end, "genome {g} trial {t}");
+            assert_eq!(o.held, longest >= HELD_MIN_RUN_STEPS && at_end);
+            assert_eq!(o.held, is_held(o.longest_grasp_run, o.grasped_at_end));
+            assert_eq!(o.min_distance_m.to_bits(), closest.to_bits());
+            assert!(o.min_distance_m.is_finite() && o.min_distance_m > 0.0);
+            assert!(o.longest_grasp_run <= o.grasp_steps);
+            assert_eq!(o.grasp_steps == 0, o.longest_grasp_run == 0);
+        }
+    }
+}
+
+/// A trial stopped early keeps the hold metrics of the steps it ran: with a bound set to
+/// stop it exactly at step `k`, they are those of the recorded trial's first `k` steps.
+#[test]
+fn a_stopped_trial_has_the_hold_metrics_of_the_steps_it_ran() {
+    let cfg = small();
+    let ev = Evaluator::new(cfg.clone(), Some(1)).unwrap();
+    let tc = &cfg.trials;
+    // A random genome whose hand comes closest to the object after the first scored step
+    // (most move away at once), so that stopping before that step changes the minimum.
+    let closest_step = |tr: &Trace| {
+        (0..tr.steps).min_by(|&a, &b| tr.distance_m[a].total_cmp(&tr.distance_m[b])).unwrap()
+    };
+    let (params, trial, tr) = (0..40)
+        .flat_map(|seed| (0..ev.n_trials()).map(move |t| (seed, t)))
+        .find_map(|(seed, t)| {
+            let params = ev.network().decode(&random_genes(1, ev.n_params(), seed)).unwrap();
+            let tr = ev.record(&params, t).unwrap();
+            (closest_step(&tr) > tc.score_from_step + 1).then_some((params, t, tr))
+        })
+        .expect("no random genome approaches the object late: widen the search");
+    let (norm, per_step) = (fitness_norm(&cfg), 1.0 + tc.grasp_weight);
+    // Stopped at the closest approach: before the step that reaches it.
+    let k = closest_step(&tr);
+    // The trial's score before step k, summed as the trial sums it.
+    let mut score = 0.0;
+    for s in tc.score_from_step..k {
+        let g = if tr.grasp[s] { tc.grasp_weight } else { 0.0 };
+        score += reach_term(tr.distance_m[s], tc.reach_coefficient_per_cm) + g;
+    }
+    // Its upper bound at step k plus half a step's drop: above the bound at step k - 1
+    // (a step without a grasp drops it by at least grasp_weight / norm), below at step k.
+    let bound = (score + ((tc.steps - k) as f64 + 0.5) * per_step) / norm;
+    let mut world = World::new(&cfg);
+    let mut net = Network::new(&cfg.network).unwrap();
+    net.set_params(&params).unwrap();
+    let rule = StopRule { before: 0.0, after_max: 0.0, bound };
+    let (o, stopped) = run_trial_bounded(&mut world, &mut net, &cfg, trial, rule);
+    assert!(stopped);
+    let (longest, at_end, closest) =
+        hold_metrics(&tr.grasp[..k], &tr.distance_m[..k], tc.score_from_step);
+    assert_eq!((o.longest_grasp_run, o.grasped_at_end), (longest, at_end));
+    assert_eq!(o.min_distance_m.to_bits(), closest.to_bits());
+    assert!(o.min_distance_m > tr.outcome.min_distance_m);
+    let grasps = tr.grasp[tc.score_from_step..k].iter().filter(|&&g| g).count() as u32;
+    assert_eq!(o.grasp_steps, grasps);
+
+    // Stopped before its first step: nothing measured yet.
+    let rule = StopRule { before: 0.0, after_max: 0.0, bound: 1.5 };
+    let (o, stopped) = run_trial_bounded(&mut world, &mut net, &cfg, trial, rule);
+    assert!(stopped);
+    assert_eq!((o.grasp_steps, o.longest_grasp_run, o.grasped_at_end), (0, 0, false));
+    assert_eq!(o.min_distance_m, f64::INFINITY);
 }
