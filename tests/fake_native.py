@@ -16,6 +16,7 @@ import numpy as np
 import tomllib
 
 __version__ = "0.0.0-fake"
+HELD_MIN_RUN_STEPS = 100
 
 
 class PrehensionError(Exception):
@@ -155,9 +156,14 @@ class Evaluator:
         scored = self._cfg["trials"]["steps"] - self._cfg["trials"]["score_from_step"]
         grasp = np.floor(np.clip(total * 2 - 0.5, 0, 1)[:, None] * scored).astype(np.int64)
         grasp = np.repeat(grasp, n, axis=1)
+        # One run of grasps at the end of each trial; closer the fitter.
         return {
             "fitness": np.repeat(total[:, None] / n, n, axis=1),
             "grasp_steps": grasp,
+            "longest_grasp_run": grasp.copy(),
+            "grasped_at_end": grasp > 0,
+            "held": grasp >= HELD_MIN_RUN_STEPS,
+            "min_distance_m": np.repeat(0.1 * (1.0 - total[:, None]), n, axis=1),
             "total": total,
         }
 

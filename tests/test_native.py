@@ -19,6 +19,7 @@ from prehension_rs import (
     model_info,
     resolve_config,
 )
+from prehension_rs._native import HELD_MIN_RUN_STEPS
 from prehension_rs._toml import dumps, loads
 
 TINY = dumps(tiny_config())
@@ -103,11 +104,61 @@ def test_evaluate_trials_matches_evaluate(population: np.ndarray) -> None:
     evaluator = Evaluator(TINY, threads=1)
     details = evaluator.evaluate_trials(population)
     np.testing.assert_array_equal(details["total"], evaluator.evaluate(population))
-    for key in ("fitness", "reach", "grasp_steps", "final_height_m", "fell", "diverged"):
+    keys = ("fitness", "reach", "grasp_steps", "longest_grasp_run", "grasped_at_end", "held")
+    for key in (*keys, "min_distance_m", "final_height_m", "fell", "diverged"):
         assert details[key].shape == (4, 2), key
     np.testing.assert_allclose(details["fitness"].sum(axis=1), details["total"], rtol=1e-12)
     assert np.all(details["grasp_steps"] >= 0)
     assert np.all(details["grasp_steps"] <= 20)  # steps - score_from_step in the tiny config
+
+
+def longest_run(grasp: np.ndarray) -> int:
+    """The longest run of True in ``grasp``, by hand."""
+    best = run = 0
+    for g in grasp:
+        run = run + 1 if g else 0
+        best = max(best, run)
+    return best
+
+
+def test_longest_run_by_hand() -> None:
+    assert longest_run(np.array([], dtype=bool)) == 0
+    assert longest_run(np.array([1, 1, 0, 1, 1, 1, 0], dtype=bool)) == 3
+
+
+def test_evaluate_trials_has_the_hold_metrics_of_the_recorded_trials(
+    population: np.ndarray,
+) -> None:
+    """``longest_grasp_run``, ``grasped_at_end``, ``held`` and ``min_distance_m`` are those
+    of each recorded trial's ``grasp`` (scored steps) and ``distance_m`` (all steps)."""
+    assert HELD_MIN_RUN_STEPS == 100
+    evaluator = Evaluator(TINY, threads=2)
+    details = evaluator.evaluate_trials(population)
+    dtypes = {
+        "longest_grasp_run": np.int64,
+        "grasped_at_end": np.bool_,
+        "held": np.bool_,
+        "min_distance_m": np.float64,
+    }
+    for key, dtype in dtypes.items():
+        assert details[key].shape == (4, 2) and details[key].dtype == dtype, key
+    np.testing.assert_array_equal(
+        details["held"],
+        (details["longest_grasp_run"] >= HELD_MIN_RUN_STEPS) & details["grasped_at_end"],
+    )
+    for k in range(4):
+        for t in range(2):
+            trace = evaluator.record(population[k], t)
+            scored = trace["grasp"][20:]  # score_from_step in the tiny config
+            assert details["longest_grasp_run"][k, t] == longest_run(scored)
+            assert details["grasped_at_end"][k, t] == trace["grasp"][-1]
+            assert details["min_distance_m"][k, t] == trace["distance_m"].min()
+    # The hand moves: the closest approach is not the distance at the end.
+    assert np.all(details["min_distance_m"] > 0.0)
+    assert np.any(
+        details["min_distance_m"][:, 0]
+        < [evaluator.record(g, 0)["distance_m"][-1] for g in population]
+    )
 
 
 def test_genome_errors(population: np.ndarray) -> None:

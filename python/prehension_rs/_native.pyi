@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "HELD_MIN_RUN_STEPS",
     "ConfigError",
     "Evaluator",
     "GenomeError",
@@ -24,6 +25,10 @@ __all__ = [
 ]
 
 __version__: str
+
+#: Consecutive scored grasp steps a trial needs, with a grasp at its last step, to count as
+#: ``held`` in ``Evaluator.evaluate_trials`` (100: a hold, not a flick).
+HELD_MIN_RUN_STEPS: int
 
 class PrehensionError(Exception):
     """Base class of every error raised by prehension_rs."""
@@ -98,8 +103,13 @@ class Evaluator:
         is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
-        ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``final_height_m``,
-        ``fell`` (bool), ``diverged`` (bool); plus ``total`` (n,)."""
+        ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
+        (int64: the longest run of consecutive grasp steps among the scored steps),
+        ``grasped_at_end`` (bool: grasped at the last step), ``held`` (bool:
+        ``longest_grasp_run >= HELD_MIN_RUN_STEPS`` and ``grasped_at_end``),
+        ``min_distance_m`` (the closest hand-object distance over all steps; inf for a
+        diverged trial), ``final_height_m``, ``fell`` (bool), ``diverged`` (bool); plus
+        ``total`` (n,)."""
     def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, Any]:
         """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),

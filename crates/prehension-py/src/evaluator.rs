@@ -187,6 +187,13 @@ impl PyEvaluator {
             "grasp_steps",
             per_trial(py, &outcomes, shape, |o| i64::from(o.grasp_steps))?,
         )?;
+        out.set_item(
+            "longest_grasp_run",
+            per_trial(py, &outcomes, shape, |o| i64::from(o.longest_grasp_run))?,
+        )?;
+        out.set_item("grasped_at_end", per_trial(py, &outcomes, shape, |o| o.grasped_at_end)?)?;
+        out.set_item("held", per_trial(py, &outcomes, shape, |o| o.held)?)?;
+        out.set_item("min_distance_m", per_trial(py, &outcomes, shape, |o| o.min_distance_m)?)?;
         out.set_item("final_height_m", per_trial(py, &outcomes, shape, |o| o.final_height_m)?)?;
         out.set_item("fell", per_trial(py, &outcomes, shape, |o| o.fell)?)?;
         out.set_item("diverged", per_trial(py, &outcomes, shape, |o| o.diverged)?)?;

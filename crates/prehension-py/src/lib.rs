@@ -110,6 +110,7 @@ fn hill_muscle_force<'py>(
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("HELD_MIN_RUN_STEPS", prehension_core::trial::HELD_MIN_RUN_STEPS)?;
     m.add("PrehensionError", py.get_type::<PrehensionError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("GenomeError", py.get_type::<GenomeError>())?;
