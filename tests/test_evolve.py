@@ -27,7 +27,7 @@ from prehension_rs import (
 )
 from prehension_rs._toml import dumps, loads
 from prehension_rs.cli import main
-from prehension_rs.evolve import HISTORY_COLUMNS, read_history
+from prehension_rs.evolve import BEST_TRIAL_COLUMNS, HISTORY_COLUMNS, describe_result, read_history
 
 
 def history(out: Path, rep: int = 0) -> list[dict[str, float]]:
@@ -462,3 +462,151 @@ def test_early_termination_is_refused_by_a_backend_without_bounds(tmp_path: Path
     with pytest.raises(ConfigError, match="early_stop"):
         evolve(config, tmp_path / "run", progress=False, backend=Plain)
     assert not (tmp_path / "run").exists()
+
+
+# --- hold metrics of the best genome (issue 12) ------------------------------------------
+
+HOLD_KEYS = ("grasp_steps", "longest_grasp_run", "grasped_at_end", "held", "min_distance_m")
+
+
+def synthetic_holds(genes: np.ndarray, n_trials: int) -> dict[str, np.ndarray]:
+    """Per-trial hold metrics made up from the genes (they vary between genomes, unlike a
+    tiny run's, where nothing is ever grasped)."""
+    g = genes[:, :n_trials].astype(np.int64)
+    longest = g % 160
+    return {
+        "grasp_steps": longest + (g >> 8) % 3,
+        "longest_grasp_run": longest,
+        "grasped_at_end": (g >> 4) % 2 == 0,
+        "held": (longest >= 100) & ((g >> 4) % 2 == 0),
+        "min_distance_m": 0.01 + (g % 997) / 997.0,
+    }
+
+
+class _SyntheticHolds:
+    """The local evaluator, with the hold metrics of ``evaluate_trials`` replaced by
+    :func:`synthetic_holds`."""
+
+    def __init__(self, resolved: str, threads: int | None) -> None:
+        self._evaluator = Evaluator(resolved, threads)
+        self.n_params = self._evaluator.n_params
+
+    def evaluate(self, genes: Any) -> Any:
+        return self._evaluator.evaluate(genes)
+
+    def evaluate_trials(self, genes: Any) -> Any:
+        details = dict(self._evaluator.evaluate_trials(genes))
+        details.update(synthetic_holds(np.asarray(genes), self._evaluator.n_trials))
+        return details
+
+
+def test_history_has_the_hold_metrics_of_each_best_genome(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    summary = evolve(tiny_config(generations=6), out, backend=_SyntheticHolds, progress=True)
+    rows = history(out)
+    bests = np.load(out / "rep_00" / "best_genomes.npy")
+    assert len(rows) == len(bests) == 6
+    for row, genome in zip(rows, bests):
+        holds = synthetic_holds(genome[None, :], 2)
+        assert row["best_grasped_trials"] == int(np.sum(holds["grasp_steps"] > 0))
+        assert row["best_held_trials"] == int(holds["held"].sum())
+        assert row["best_longest_grasp_run"] == int(holds["longest_grasp_run"].max())
+        assert row["best_min_distance_m"] == float(holds["min_distance_m"].min())
+        assert row["best_grasp_fraction"] == holds["grasp_steps"].sum() / (2 * 20)
+        for name in ("best_grasped_trials", "best_held_trials", "best_longest_grasp_run"):
+            assert isinstance(row[name], int), name
+    # The summary has the last best genome's, and the progress bar its held trials.
+    result = summary["results"][0]
+    last = rows[-1]
+    assert result["trials"] == 2
+    for name in BEST_TRIAL_COLUMNS:
+        assert result[name] == last[name], name
+    assert f"held={last['best_held_trials']}/2" in capsys.readouterr().err
+    # Some best genome of the run held a trial and some did not: the test sees both.
+    assert {r["best_held_trials"] for r in rows} != {0}
+    assert len({r["best_min_distance_m"] for r in rows}) > 1
+
+
+def test_a_checkpoint_without_the_hold_columns_resumes(tmp_path: Path) -> None:
+    """A run saved before the hold columns (the first history layout) resumes: its old rows
+    read NaN there, the new ones are measured, everything else is the uninterrupted run's."""
+    config = tiny_config(generations=4)
+    reference = tmp_path / "reference"
+    evolve(config, reference, progress=False)
+    out = tmp_path / "run"
+    stopper = _CtrlCAfter(resolve_config(dumps(config)), None, calls=2)
+    evolve(config, out, progress=False, backend=lambda r, t: stopper)
+    assert len(history(out)) == 2
+    # Back to the first layout: no hold columns in the checkpoint or in history.csv.
+    old = [c for c in HISTORY_COLUMNS if c not in BEST_TRIAL_COLUMNS[1:]]
+    keep = [HISTORY_COLUMNS.index(c) for c in old]
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files}
+    arrays["history"] = arrays["history"][:, keep]
+    np.savez(checkpoint, **arrays)
+    csv_path = out / "rep_00" / "history.csv"
+    lines = [line.split(",") for line in csv_path.read_text().splitlines()]
+    csv_path.write_text("".join(",".join(line[i] for i in keep) + "\n" for line in lines))
+    # An old history.csv reads, with the hold columns NaN.
+    assert all(np.isnan(r["best_held_trials"]) for r in history(out))
+
+    evolve(config, out, resume=True, progress=False)
+    rows, ref = history(out), history(reference)
+    assert [int(r["generation"]) for r in rows] == [0, 1, 2, 3]
+    for row, ref_row in zip(rows, ref):
+        assert {k: row[k] for k in old if k != "wall_s"} == {
+            k: ref_row[k] for k in old if k != "wall_s"
+        }
+    for name in BEST_TRIAL_COLUMNS[1:]:
+        assert all(np.isnan(r[name]) for r in rows[:2]), name
+        # Measured again from the resumed generation on, even for an unchanged best genome.
+        assert [r[name] for r in rows[2:]] == [r[name] for r in ref[2:]], name
+    assert "nan" in csv_path.read_text()
+
+
+def test_describe_result_says_how_the_best_genome_did() -> None:
+    result = {
+        "replication": 0,
+        "trials": 6,
+        "best_fitness": 0.0007,
+        "best_min_distance_m": 0.0312,
+        "best_grasped_trials": 2,
+        "best_held_trials": 0,
+        "best_longest_grasp_run": 6,
+    }
+    assert describe_result(result) == (
+        "rep 0: best F 0.0007, closest approach 3.1 cm, grasped in 2/6 trials, "
+        "held in 0/6 (longest grasp 6 steps)"
+    )
+    assert describe_result({"replication": 3}) == "rep 3: no generation yet"
+    # Every trial diverged: no closest approach.
+    diverged = {**result, "best_min_distance_m": None, "best_grasped_trials": 0}
+    assert describe_result(diverged) == (
+        "rep 0: best F 0.0007, grasped in 0/6 trials, held in 0/6 (longest grasp 6 steps)"
+    )
+
+
+def test_evolve_ends_with_a_plain_summary_per_replication(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "tiny.toml").write_text(dumps(tiny_config(generations=2, replications=2)))
+    out = tmp_path / "run"
+    argv = ["evolve", "--config", str(tmp_path / "tiny.toml"), "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    summary = json.loads((out / "summary.json").read_text())
+    for rep, result in enumerate(summary["results"]):
+        last = history(out, rep)[-1]
+        assert result["best_min_distance_m"] == last["best_min_distance_m"] > 0.0
+        assert result["best_held_trials"] == last["best_held_trials"]
+        closest = f"{100 * last['best_min_distance_m']:.1f}"
+        assert printed[rep] == (
+            f"rep {rep}: best F {last['best']:.4g}, closest approach {closest} cm, "
+            f"grasped in {last['best_grasped_trials']}/2 trials, "
+            f"held in {last['best_held_trials']}/2 "
+            f"(longest grasp {last['best_longest_grasp_run']} steps)"
+        )
+    assert printed[2].startswith("done: best fitness")

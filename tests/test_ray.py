@@ -22,7 +22,7 @@ from conftest import TESTS_DIR, tiny_config
 from prehension_rs import Evaluator
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
-from prehension_rs.evolve import evolve, resolve_run_config
+from prehension_rs.evolve import evolve, read_history, resolve_run_config
 from prehension_rs.ray_backend import (
     INSTALL_HINT,
     RayBackendError,
@@ -224,7 +224,7 @@ def test_an_actor_lost_mid_generation_gives_the_identical_run(
     assert marker.exists(), "no actor was killed"
     assert_same_run(local_run, out)
     # 10 + 8 + 8 evaluations: the re-run chunk is counted once.
-    assert history_without_wall(out / "rep_00" / "history.csv")[-1].split(",")[5] == "26"
+    assert read_history(out / "rep_00" / "history.csv")[-1]["evaluations"] == 26
 
 
 @pytest.mark.slow

@@ -384,7 +384,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_evolve(args: argparse.Namespace) -> int:
-    from prehension_rs.evolve import evolve
+    from prehension_rs.evolve import describe_result, evolve
 
     doc = merge_layers(args.preset, _path(args.config), args.overrides)
     summary = evolve(
@@ -402,6 +402,9 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         concurrent=args.concurrent,
     )
     best = summary.get("best") or {}
+    # How each replication's best genome does, in the terms of a hold (not a flick).
+    for result in summary.get("results", []):
+        print(describe_result(result))
     if summary.get("complete"):
         print(
             f"done: best fitness {best.get('fitness', float('nan')):.6f} "

@@ -45,28 +45,58 @@ from prehension_rs.ga import GAState, TruncationGA, make_rng
 
 __all__ = [
     "BACKENDS",
+    "BEST_TRIAL_COLUMNS",
     "CHECKPOINT_FORMAT",
     "HISTORY_COLUMNS",
     "BackendFactory",
     "PopulationEvaluator",
+    "describe_result",
     "evolve",
     "read_history",
     "resolve_run_config",
 ]
 
+#: Columns of ``history.csv`` measured on the generation's best genome by one
+#: ``evaluate_trials`` of it: the grasped share of its scored steps, its trials with a grasp,
+#: its trials that held the object (``held``: at least ``HELD_MIN_RUN_STEPS`` consecutive
+#: grasp steps and grasped at the last step), its longest run of consecutive grasp steps
+#: (the maximum over its trials) and its closest approach (the minimum over its trials of
+#: the hand-object distance, m; ``inf`` if every trial diverged).
+BEST_TRIAL_COLUMNS: tuple[str, ...] = (
+    "best_grasp_fraction",
+    "best_grasped_trials",
+    "best_held_trials",
+    "best_longest_grasp_run",
+    "best_min_distance_m",
+)
+
 #: Columns of ``history.csv``; ``evaluations`` is cumulative and ``wall_s`` is cumulative
 #: wall time of the replication (including time before a resume; with concurrent
-#: replications, each one counts the whole time of the steps it took part in).
+#: replications, each one counts the whole time of the steps it took part in). ``wall_s``
+#: stays the last column.
 HISTORY_COLUMNS: tuple[str, ...] = (
     "generation",
     "best",
     "mean",
     "worst",
-    "best_grasp_fraction",
+    *BEST_TRIAL_COLUMNS,
     "evaluations",
     "wall_s",
 )
-_INT_COLUMNS = frozenset({"generation", "evaluations"})
+_INT_COLUMNS = frozenset(
+    {
+        "generation",
+        "evaluations",
+        "best_grasped_trials",
+        "best_held_trials",
+        "best_longest_grasp_run",
+    }
+)
+_COLUMN = {name: i for i, name in enumerate(HISTORY_COLUMNS)}
+#: Columns added after the first layout: an older ``history.csv`` or checkpoint lacks them
+#: (they read as NaN, and a resumed run measures them again from its next generation on).
+_ADDED_COLUMNS = BEST_TRIAL_COLUMNS[1:]
+_FIRST_LAYOUT = tuple(name for name in HISTORY_COLUMNS if name not in _ADDED_COLUMNS)
 
 #: Version of the checkpoint layout; a checkpoint of another version is refused.
 CHECKPOINT_FORMAT = 1
@@ -192,6 +222,7 @@ def _evolve(
         config_sha256=_config_digest(resolved),
         evaluator=evaluator,
         scored_steps=max(scored_steps, 1),
+        n_trials=int(trials.get("count", 18)),
         progress=progress,
     )
     with _StopOnSigint() as stop:
@@ -249,12 +280,49 @@ def _config_digest(resolved: str) -> str:
 
 
 def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
-    """Rows of a ``history.csv`` as dicts of numbers."""
+    """Rows of a ``history.csv`` as dicts of numbers (count columns as ints, a count not
+    measured as NaN). A file of an older layout, without the newer best-genome columns
+    (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
+    ``best_min_distance_m``), reads with those columns NaN."""
     with open(path, newline="", encoding="utf-8") as handle:
-        return [
-            {k: (int(v) if k in _INT_COLUMNS else float(v)) for k, v in row.items()}
-            for row in csv.DictReader(handle)
-        ]
+        reader = csv.DictReader(handle)
+        missing = [name for name in _ADDED_COLUMNS if name not in (reader.fieldnames or ())]
+        rows = []
+        for row in reader:
+            parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
+            parsed.update((name, float("nan")) for name in missing)
+            rows.append(parsed)
+        return rows
+
+
+def _number(name: str, text: str) -> float:
+    if name in _INT_COLUMNS:
+        try:
+            return int(text)
+        except ValueError:  # "nan": not measured
+            pass
+    return float(text)
+
+
+def describe_result(result: Mapping[str, Any]) -> str:
+    """One plain line on a replication's result (an entry of ``summary["results"]``): its
+    best fitness and how its best genome did, e.g. ``rep 0: best F 0.0007, closest approach
+    3.1 cm, grasped in 2/6 trials, held in 0/6 (longest grasp 6 steps)``."""
+    head = f"rep {result['replication']}:"
+    if "best_fitness" not in result:
+        return f"{head} no generation yet"
+    parts = [f"{head} best F {float(result['best_fitness']):.4g}"]
+    closest = result.get("best_min_distance_m")
+    trials = result.get("trials")
+    grasped, held = result.get("best_grasped_trials"), result.get("best_held_trials")
+    if closest is not None:
+        parts.append(f"closest approach {100.0 * float(closest):.1f} cm")
+    if grasped is not None and held is not None and trials:
+        longest = result.get("best_longest_grasp_run")
+        steps = "" if longest is None else f" (longest grasp {int(longest)} steps)"
+        parts.append(f"grasped in {int(grasped)}/{trials} trials")
+        parts.append(f"held in {int(held)}/{trials}{steps}")
+    return ", ".join(parts)
 
 
 # --- output directory --------------------------------------------------------------------
@@ -328,11 +396,11 @@ class _RepState:
 
     @property
     def evaluations(self) -> int:
-        return int(self.history[-1][5]) if self.history else 0
+        return int(self.history[-1][_COLUMN["evaluations"]]) if self.history else 0
 
     @property
     def wall_s(self) -> float:
-        return float(self.history[-1][6]) if self.history else 0.0
+        return float(self.history[-1][_COLUMN["wall_s"]]) if self.history else 0.0
 
 
 @dataclass
@@ -356,6 +424,7 @@ class _Run:
     config_sha256: str
     evaluator: PopulationEvaluator
     scored_steps: int
+    n_trials: int
     progress: bool
 
     def new_ga(self, replication: int) -> TruncationGA:
@@ -382,7 +451,9 @@ class _Run:
         waiting = list(range(self.settings.replications))
         running: list[_Replication] = []
         results: dict[int, dict[str, Any]] = {}
-        bars = _Progress(self.progress, self.settings, overall=concurrent > 1)
+        bars = _Progress(
+            self.progress, self.settings, overall=concurrent > 1, n_trials=self.n_trials
+        )
         try:
             while True:
                 while waiting and len(running) < concurrent and not stop.requested:
@@ -458,9 +529,11 @@ class _Run:
             rep.ga.tell(part)
         bests = [rep.ga.best() for rep in reps]
         best_genomes = [rep.ga.population[best].copy() for rep, best in zip(reps, bests)]
-        grasps = self._grasp_fractions(reps, best_genomes)
+        measured = self._best_trial_metrics(reps, best_genomes)
         elapsed = time.perf_counter() - started
-        for rep, genes, best, best_genome, grasp in zip(reps, asked, bests, best_genomes, grasps):
+        for rep, genes, best, best_genome, metrics in zip(
+            reps, asked, bests, best_genomes, measured
+        ):
             state, ga = rep.state, rep.ga
             state.history.append(
                 (
@@ -468,33 +541,43 @@ class _Run:
                     float(ga.fitness[best]),
                     float(ga.fitness.mean()),
                     float(ga.fitness.min()),
-                    grasp,
+                    *metrics,
                     float(state.evaluations + len(genes)),
                     state.wall_s + elapsed,
                 )
             )
             state.best_genomes.append(best_genome)
 
-    def _grasp_fractions(
+    def _best_trial_metrics(
         self, reps: Sequence[_Replication], genomes: Sequence[npt.NDArray[np.uint16]]
-    ) -> list[float]:
-        """Grasped share of the scored steps of each replication's best genome. A best genome
-        that is still the previous generation's (it rarely changes) has it in the history,
-        also after a resume; the others are evaluated together in one call."""
-        unchanged = [
-            bool(rep.state.best_genomes) and np.array_equal(rep.state.best_genomes[-1], genome)
-            for rep, genome in zip(reps, genomes)
-        ]
-        grasps = [
-            rep.state.history[-1][4] if same else np.nan for rep, same in zip(reps, unchanged)
-        ]
-        new = [i for i, same in enumerate(unchanged) if not same]
+    ) -> list[tuple[float, ...]]:
+        """The BEST_TRIAL_COLUMNS of each replication's best genome. A best genome that is
+        still the previous generation's (it rarely changes) has them in the history, also
+        after a resume (unless that row predates a column); the others are evaluated
+        together in one call."""
+        first, last = _COLUMN[BEST_TRIAL_COLUMNS[0]], _COLUMN[BEST_TRIAL_COLUMNS[-1]] + 1
+        known: list[Optional[tuple[float, ...]]] = []
+        for rep, genome in zip(reps, genomes):
+            state = rep.state
+            previous = state.history[-1][first:last] if state.history else None
+            same = bool(state.best_genomes) and np.array_equal(state.best_genomes[-1], genome)
+            known.append(previous if same and not np.isnan(previous).any() else None)
+        new = [i for i, metrics in enumerate(known) if metrics is None]
         if new:
             details = self.evaluator.evaluate_trials(np.stack([genomes[i] for i in new]))
             steps = np.asarray(details["grasp_steps"], dtype=np.float64)
-            for i, row in zip(new, steps):
-                grasps[i] = float(row.sum() / (row.size * self.scored_steps))
-        return grasps
+            held = np.asarray(details["held"], dtype=bool)
+            longest = np.asarray(details["longest_grasp_run"], dtype=np.float64)
+            closest = np.asarray(details["min_distance_m"], dtype=np.float64)
+            for row, i in enumerate(new):
+                known[i] = (
+                    float(steps[row].sum() / (steps[row].size * self.scored_steps)),
+                    float(np.count_nonzero(steps[row] > 0)),
+                    float(np.count_nonzero(held[row])),
+                    float(longest[row].max()),
+                    float(closest[row].min()),
+                )
+        return [metrics for metrics in known if metrics is not None]
 
     def _save_checkpoint(
         self, path: Path, ga: TruncationGA, state: _RepState, replication: int
@@ -538,7 +621,7 @@ class _Run:
                 f"checkpoint {where!r} belongs to replication {int(arrays['replication'])}"
             )
         generation = int(arrays["generation"])
-        history = arrays["history"]
+        history = _current_layout(arrays["history"])
         best_genomes = arrays["best_genomes"]
         rows = generation + 1
         if (
@@ -571,7 +654,7 @@ class _Run:
         for row in state.history:
             writer.writerow(
                 [
-                    str(int(v)) if name in _INT_COLUMNS else repr(v)
+                    str(int(v)) if name in _INT_COLUMNS and np.isfinite(v) else repr(v)
                     for name, v in zip(HISTORY_COLUMNS, row)
                 ]
             )
@@ -591,6 +674,7 @@ class _Run:
             "generations_done": len(state.history),
             "evaluations": state.evaluations,
             "wall_s": state.wall_s,
+            "trials": self.n_trials,
         }
         if state.history:
             best = np.array([row[1] for row in state.history])
@@ -601,9 +685,31 @@ class _Run:
                 best_fitness=last[1],
                 best_generation=int(np.argmax(best)),
                 final_mean_fitness=last[2],
-                best_grasp_fraction=last[4],
             )
+            # The last best genome's trials; None where not measured (or, for the closest
+            # approach, where every trial diverged): JSON has no NaN or infinity.
+            for name in BEST_TRIAL_COLUMNS:
+                value = last[_COLUMN[name]]
+                entry[name] = (
+                    None
+                    if not np.isfinite(value)
+                    else int(value)
+                    if name in _INT_COLUMNS
+                    else value
+                )
         return entry
+
+
+def _current_layout(history: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    """A checkpoint's history in HISTORY_COLUMNS: one of the first layout (before the
+    _ADDED_COLUMNS) gets those columns as NaN; any other shape is left for the caller to
+    refuse."""
+    if history.ndim != 2 or history.shape[1] != len(_FIRST_LAYOUT):
+        return history
+    out = np.full((history.shape[0], len(HISTORY_COLUMNS)), np.nan)
+    for j, name in enumerate(_FIRST_LAYOUT):
+        out[:, _COLUMN[name]] = history[:, j]
+    return out
 
 
 def np_save(path: Path, array: npt.NDArray[Any]) -> None:
@@ -662,9 +768,12 @@ class _Progress:
     """Progress bars: one per replication or, with ``overall``, one for the whole run
     (readable while several replications advance together)."""
 
-    def __init__(self, enabled: bool, settings: EvolutionSettings, *, overall: bool) -> None:
+    def __init__(
+        self, enabled: bool, settings: EvolutionSettings, *, overall: bool, n_trials: int
+    ) -> None:
         self._enabled = enabled
         self._overall = overall
+        self._n_trials = n_trials
         self._generations = settings.generations
         self._replications = settings.replications
         self._bars: dict[int, Any] = {}  # by replication
@@ -698,12 +807,14 @@ class _Progress:
         for rep in reps:
             history = rep.state.history
             before = history[-2] if len(history) > 1 else (0.0,) * len(HISTORY_COLUMNS)
-            evaluations, seconds = history[-1][5] - before[5], max(history[-1][6] - before[6], 1e-9)
+            e, w = _COLUMN["evaluations"], _COLUMN["wall_s"]
+            evaluations, seconds = history[-1][e] - before[e], max(history[-1][w] - before[w], 1e-9)
             steps.append((evaluations, seconds))
             if not self._overall:
                 self._bars[rep.index].set_postfix(
                     {
                         "best": f"{history[-1][1]:.5f}",
+                        "held": self.held(history[-1]),
                         "mean": f"{history[-1][2]:.5f}",
                         "evals/s": f"{evaluations / seconds:.1f}",
                     }
@@ -715,14 +826,21 @@ class _Progress:
                 self._run_bar = self._new_bar(total, self._run_initial, "replications")
             # The replications of a step share its time: evaluations add up, seconds do not.
             rate = sum(e for e, _ in steps) / max(s for _, s in steps)
+            leader = max(reps, key=lambda rep: rep.state.history[-1][1]).state.history[-1]
             self._run_bar.set_postfix(
                 {
                     "running": ",".join(f"{i:02d}" for i in sorted(r.index for r in reps)),
-                    "best": f"{max(rep.state.history[-1][1] for rep in reps):.5f}",
+                    "best": f"{leader[1]:.5f}",
+                    "held": self.held(leader),
                     "evals/s": f"{rate:.1f}",
                 }
             )
             self._run_bar.update(len(reps))
+
+    def held(self, row: Sequence[float]) -> str:
+        """The held trials of a history row's best genome, as ``held 3/18`` shows them."""
+        held = row[_COLUMN["best_held_trials"]]
+        return f"{int(held) if np.isfinite(held) else '?'}/{self._n_trials}"
 
     def finish(self, rep: _Replication) -> None:
         """``rep`` leaves (it is complete)."""
