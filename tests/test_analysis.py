@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -250,10 +251,16 @@ def test_positions_writes_120_conditions(run_dir: Path, tmp_path: Path) -> None:
     assert len(xs) == 10 and len(ys) == 6
     assert xs[0] == pytest.approx(0.22) and xs[-1] == pytest.approx(0.38)
     assert ys[0] == pytest.approx(-0.10) and ys[-1] == pytest.approx(0.10)
+    for name in ("held_trials", "held_rate", "longest_grasp_run", "min_distance_m"):
+        assert name in POSITION_COLUMNS
     for r in rows:
         assert int(r["trials"]) == 2
         assert 0.0 <= float(r["grasp_rate"]) <= 1.0
         assert float(r["fitness"]) >= 0.0
+        assert 0 <= int(r["held_trials"]) <= 2
+        assert float(r["held_rate"]) == int(r["held_trials"]) / 2
+        assert 0 <= int(r["longest_grasp_run"]) <= 20
+        assert float(r["min_distance_m"]) > 0.0
     assert (tmp_path / "positions_rep_00.png").read_bytes().startswith(PNG)
     assert not (tmp_path / "positions_rep_01.csv").exists()
 
@@ -267,7 +274,7 @@ def test_position_condition_matches_a_direct_evaluation(run_dir: Path) -> None:
     rows = position_test(run.config, genome[None, :], progress=False)[0]
     assert len(rows) == 4
     xs, ys = position_grid(run.config)
-    direct = Evaluator(
+    details = Evaluator(
         resolve_config(
             dumps(
                 {
@@ -282,9 +289,14 @@ def test_position_condition_matches_a_direct_evaluation(run_dir: Path) -> None:
                 }
             )
         )
-    ).evaluate(genome[None, :])[0]
+    ).evaluate_trials(genome[None, :])
     row = next(r for r in rows if r["ix"] == 1 and r["object"] == "cylinder")
-    assert row["fitness"] == direct
+    assert row["fitness"] == details["total"][0]
+    assert row["held_trials"] == int(details["held"][0].sum())
+    assert row["held_rate"] == float(details["held"][0].mean())
+    assert row["longest_grasp_run"] == int(details["longest_grasp_run"][0].max())
+    assert row["min_distance_m"] == float(details["min_distance_m"][0].min())
+    assert 0.0 < row["min_distance_m"] < 0.5
 
 
 # --- test objects ---------------------------------------------------------------------------
@@ -311,6 +323,10 @@ def test_objects_writes_8_objects_x_trials(run_dir: Path, tmp_path: Path) -> Non
         assert r["shape"] == spec["shape"]
         assert json.loads(r["size_m"]) == pytest.approx(spec["size_m"])
         assert (int(r["grasp_steps"]) > 0) == (r["grasped"] == "True")
+        assert 0 <= int(r["longest_grasp_run"]) <= int(r["grasp_steps"])
+        held = int(r["longest_grasp_run"]) >= 100 and r["grasped_at_end"] == "True"
+        assert r["held"] == str(held)
+        assert float(r["min_distance_m"]) > 0.0
         assert 0.0 <= float(r["fitness"]) <= 0.5  # a trial's share of F, 2 trials
     assert [int(r["trial"]) for r in rows] == [0, 1] * 8
     assert {r["shape"] for r in rows} == {"sphere", "cylinder", "box", "capsule", "ellipsoid"}
@@ -325,6 +341,7 @@ def test_objects_writes_8_objects_x_trials(run_dir: Path, tmp_path: Path) -> Non
         image.verify()
     svg = (tmp_path / "objects_rep_01.svg").read_text()
     assert "<svg" in svg and "grasp rate" in svg and "tall cylinder" in svg
+    assert "held rate" in svg
     assert not (tmp_path / "objects_rep_00.csv").exists()
 
 
@@ -344,6 +361,9 @@ def test_object_rows_match_a_direct_evaluation(run_dir: Path) -> None:
         assert [r["group"] for r in rows[k]] == ["test", "test", "training", "training"]
         assert [r["fitness"] for r in rows[k][:2]] == list(direct["fitness"][k])
         assert [r["grasp_steps"] for r in rows[k][:2]] == list(direct["grasp_steps"][k])
+        for key in ("longest_grasp_run", "grasped_at_end", "held", "min_distance_m"):
+            assert [r[key] for r in rows[k][:2]] == list(direct[key][k]), key
+            assert [r[key] for r in rows[k][2:]] == list(own[key][k]), key
         assert [r["fitness"] for r in rows[k][2:]] == list(own["fitness"][k])
         assert sum(r["fitness"] for r in rows[k][:2]) == pytest.approx(direct["total"][k])
 
@@ -491,3 +511,88 @@ def test_stiff_fingers_are_the_stiff_servo() -> None:
     assert np.abs(hand_c).max() > np.radians(5.0)  # the hand did move
     assert np.abs(hand_s).max() > np.radians(5.0)
     assert np.abs(hand_c - hand_s).max() > np.radians(0.5)
+
+
+# --- hold metrics in the figures ------------------------------------------------------------
+
+
+def test_replay_title_gives_the_trials_grasp_steps_longest_run_and_held(
+    run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from prehension_rs import plots
+
+    titles: list[str] = []
+    draw = plots.plot_time_series
+
+    def spy(record: Any, out_file: Any, **kwargs: Any) -> Path:
+        titles.append(kwargs["title"])
+        return draw(record, out_file, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_time_series", spy)
+    argv = ["replay", str(run_dir), "--replication", "1", "--trial", "1", "--out", str(tmp_path)]
+    assert main([*argv, "--no-gif"]) == 0
+    run = open_run(run_dir)
+    details = Evaluator(run.config, 1).evaluate_trials(run.best_genome(1)[None, :])
+    steps, longest = details["grasp_steps"][0, 1], details["longest_grasp_run"][0, 1]
+    held = "yes" if details["held"][0, 1] else "no"
+    (title,) = titles
+    assert title.endswith(f"; grasp {steps} steps, longest run {longest}, held {held}"), title
+
+
+def object_rows(held: list[bool]) -> list[dict[str, Any]]:
+    """Object-test rows of one object, every trial grasped, ``held`` as given."""
+    return [
+        {
+            "group": "test",
+            "object": "cube",
+            "shape": "box",
+            "size_m": [0.04, 0.04, 0.04],
+            "trial": t,
+            "fitness": 0.1,
+            "grasp_steps": 150,
+            "grasped": True,
+            "longest_grasp_run": 120 if h else 30,
+            "grasped_at_end": h,
+            "held": h,
+            "min_distance_m": 0.01,
+            "final_height_m": 0.05,
+            "fell": False,
+            "diverged": False,
+        }
+        for t, h in enumerate(held)
+    ]
+
+
+def test_the_objects_chart_has_a_held_rate_bar(tmp_path: Path) -> None:
+    from prehension_rs import plots
+
+    (svg_path,) = plots.plot_objects(
+        object_rows([True, False, False, False]), tmp_path, "o", title="t", formats=("svg",)
+    )
+    svg = svg_path.read_text()
+    assert "held rate" in svg
+    # Bar labels (matplotlib keeps each text in a comment): grasp rate 1.00, held rate 0.25,
+    # F = 4 trials x 0.1.
+    labels = re.findall(r"<!-- (\d\.\d\d) -->", svg)
+    assert labels == ["1.00", "0.25", "0.40"]
+
+
+def test_the_positions_map_has_a_held_rate_panel(tmp_path: Path) -> None:
+    from prehension_rs import plots
+
+    xs, ys = np.array([0.25, 0.30]), np.array([0.0])
+    rows = [
+        {
+            "ix": ix,
+            "iy": 0,
+            "x_m": xs[ix],
+            "y_m": 0.0,
+            "object": "sphere",
+            "grasp_rate": g,
+            "held_rate": h,
+        }
+        for ix, (g, h) in enumerate([(1.0, 0.5), (0.5, 0.0)])
+    ]
+    svg = plots.plot_positions(rows, xs, ys, tmp_path / "p.svg", title="t").read_text()
+    assert "sphere: grasp rate" in svg and "sphere: held rate" in svg
+    assert "fraction of trials that held the object" in svg

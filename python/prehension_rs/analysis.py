@@ -46,6 +46,10 @@ __all__ = [
 _REP_DIR = re.compile(r"^rep_(\d+)$")
 
 #: Columns of a ``positions_rep_XX.csv``: one row per (position, object) condition.
+#: ``held_trials`` counts the trials that held the object (at least ``HELD_MIN_RUN_STEPS``
+#: consecutive scored grasp steps and grasped at the last step), ``longest_grasp_run`` is
+#: the longest run of consecutive grasp steps over the condition's trials and
+#: ``min_distance_m`` its closest hand-object approach.
 POSITION_COLUMNS: tuple[str, ...] = (
     "ix",
     "iy",
@@ -58,6 +62,10 @@ POSITION_COLUMNS: tuple[str, ...] = (
     "grasped_trials",
     "grasp_rate",
     "mean_grasp_fraction",
+    "held_trials",
+    "held_rate",
+    "longest_grasp_run",
+    "min_distance_m",
     "mean_final_height_m",
     "fell_trials",
 )
@@ -65,7 +73,9 @@ POSITION_COLUMNS: tuple[str, ...] = (
 #: Columns of an ``objects_rep_XX.csv``: one row per (object, trial). ``group`` is ``test``
 #: for the ``[analysis] test_objects``, ``training`` for the sphere and cylinder of the
 #: evolution's own trials; ``size_m`` is the object's sizes as a JSON list; ``fitness`` is the
-#: trial's share of F (eq. 3), so an object's rows sum to F when it is in every trial.
+#: trial's share of F (eq. 3), so an object's rows sum to F when it is in every trial;
+#: ``longest_grasp_run``, ``grasped_at_end``, ``held`` and ``min_distance_m`` are the
+#: trial's (``Evaluator.evaluate_trials``).
 OBJECT_COLUMNS: tuple[str, ...] = (
     "group",
     "object",
@@ -75,6 +85,10 @@ OBJECT_COLUMNS: tuple[str, ...] = (
     "fitness",
     "grasp_steps",
     "grasped",
+    "longest_grasp_run",
+    "grasped_at_end",
+    "held",
+    "min_distance_m",
     "final_height_m",
     "fell",
     "diverged",
@@ -253,6 +267,7 @@ def position_test(
     rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
     for (ix, iy, obj), (n_trials, res) in zip(conditions, results):
         grasp = np.asarray(res["grasp_steps"]) > 0
+        held = np.asarray(res["held"], dtype=bool)
         for k in range(len(genomes)):
             rows[k].append(
                 {
@@ -267,6 +282,10 @@ def position_test(
                     "grasped_trials": int(grasp[k].sum()),
                     "grasp_rate": float(grasp[k].mean()),
                     "mean_grasp_fraction": float(np.mean(res["grasp_steps"][k]) / scored),
+                    "held_trials": int(held[k].sum()),
+                    "held_rate": float(held[k].mean()),
+                    "longest_grasp_run": int(np.max(res["longest_grasp_run"][k])),
+                    "min_distance_m": float(np.min(res["min_distance_m"][k])),
                     "mean_final_height_m": float(np.mean(res["final_height_m"][k])),
                     "fell_trials": int(np.sum(res["fell"][k])),
                 }
@@ -388,6 +407,10 @@ def object_test(
                         "fitness": float(res["fitness"][k, t]),
                         "grasp_steps": int(grasp_steps[k, t]),
                         "grasped": bool(grasp_steps[k, t] > 0),
+                        "longest_grasp_run": int(res["longest_grasp_run"][k, t]),
+                        "grasped_at_end": bool(res["grasped_at_end"][k, t]),
+                        "held": bool(res["held"][k, t]),
+                        "min_distance_m": float(res["min_distance_m"][k, t]),
                         "final_height_m": float(res["final_height_m"][k, t]),
                         "fell": bool(res["fell"][k, t]),
                         "diverged": bool(res["diverged"][k, t]),

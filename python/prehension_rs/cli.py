@@ -19,6 +19,7 @@ import numpy as np
 
 from prehension_rs import _toml
 from prehension_rs._native import (
+    HELD_MIN_RUN_STEPS,
     Evaluator,
     PrehensionError,
     __version__,
@@ -512,7 +513,9 @@ def _add_analysis_commands(commands: Any) -> None:
         description="Evaluate the best genome of each replication with the object at every "
         "point of the [analysis] grid (position_grid, position_x_m, position_y_m) x every "
         "object x the config's trials; writes positions_rep_KK.csv (one row per condition) "
-        "and positions_rep_KK.png (a heat map per object).",
+        "and positions_rep_KK.png (per object, heat maps of the grasp rate and of the held rate: "
+        f"trials with at least {HELD_MIN_RUN_STEPS} consecutive grasp steps and a grasp at the "
+        "last step).",
     )
     _add_run_options(positions, replications=True)
     positions.set_defaults(func=_cmd_test_positions)
@@ -524,8 +527,8 @@ def _add_analysis_commands(commands: Any) -> None:
         "of the sphere and cylinder) in every one of the config's trials, and with the "
         "evolution's own sphere and cylinder as a reference; writes objects_rep_KK.csv (one "
         "row per test object x trial), objects_rep_KK_training.csv (the reference trials) "
-        "and objects_rep_KK.png and .svg (per object, the grasp rate and fitness F). Other "
-        'objects: --set \'analysis.test_objects=[{ name = "cube", shape = "box", size_m '
+        "and objects_rep_KK.png and .svg (per object, the grasp rate, held rate and fitness "
+        'F). Other objects: --set \'analysis.test_objects=[{ name = "cube", shape = "box", size_m '
         "= [0.04, 0.04, 0.04] }]' (sizes as `prehension-rs config` documents them).",
     )
     _add_run_options(objects, replications=True)
@@ -593,13 +596,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     trials, scene = doc["trials"], doc["scene"]
     obj = trial_kind(doc, args.trial)
     record = evaluator.record(genome, args.trial)
-    fitness = float(evaluator.evaluate_trials(genome[None, :])["fitness"][0, args.trial])
+    details = evaluator.evaluate_trials(genome[None, :])
+    fitness = float(details["fitness"][0, args.trial])
     out = _figs_dir(args)
     stem = out / f"replay_{label}_t{args.trial:02d}"
     shown = trial_object(scene, obj)["name"]
     title = (
         f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
-        f"trial fitness {fitness:.4g}"
+        f"trial fitness {fitness:.4g}; {_hold_text(details, args.trial)}"
     )
     dt = float(doc["physics"]["control_dt_s"])
     written = [
@@ -631,6 +635,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def _hold_text(details: dict[str, Any], trial: int) -> str:
+    """Trial ``trial`` of the first genome of ``evaluate_trials`` ``details``: its grasp
+    steps, longest run of them and whether it held the object."""
+    held = "yes" if bool(details["held"][0, trial]) else "no"
+    return (
+        f"grasp {int(details['grasp_steps'][0, trial])} steps, longest run "
+        f"{int(details['longest_grasp_run'][0, trial])}, held {held}"
+    )
 
 
 def _cmd_test_missing(args: argparse.Namespace) -> int:
@@ -670,7 +684,11 @@ def _cmd_test_positions(args: argparse.Namespace) -> int:
             f"positions, {genome_rows[0]['trials']} trials each",
         )
         rate = np.mean([r["grasp_rate"] for r in genome_rows])
-        print(f"replication {rep}: grasp rate {rate:.3f} over {len(genome_rows)} conditions")
+        held = np.mean([r["held_rate"] for r in genome_rows])
+        print(
+            f"replication {rep}: grasp rate {rate:.3f}, held rate {held:.3f} "
+            f"over {len(genome_rows)} conditions"
+        )
         print(f"wrote {csv_path}\nwrote {png}")
     return 0
 
@@ -700,10 +718,13 @@ def _cmd_test_objects(args: argparse.Namespace) -> int:
             title=f"{Path(args.run_dir).name} replication {rep}: {objects}, {n_trials} trials each",
         )
         rate = np.mean([r["grasped"] for r in test])
+        held = np.mean([r["held"] for r in test])
         reference = np.mean([r["grasped"] for r in training])
+        held_reference = np.mean([r["held"] for r in training])
         print(
-            f"replication {rep}: grasp rate {rate:.3f} over {objects} x {n_trials} trials "
-            f"(the evolution's own trials: {reference:.3f})"
+            f"replication {rep}: grasp rate {rate:.3f}, held rate {held:.3f} over {objects} x "
+            f"{n_trials} trials (the evolution's own trials: {reference:.3f}, held "
+            f"{held_reference:.3f})"
         )
         for path in written:
             print(f"wrote {path}")

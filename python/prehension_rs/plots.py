@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
+from prehension_rs._native import HELD_MIN_RUN_STEPS
 from prehension_rs.analysis import trial_object
 
 __all__ = [
@@ -734,22 +735,43 @@ def plot_positions(
     out_file: PathLike,
     *,
     title: str,
-    value: str = "grasp_rate",
-    label: str = "fraction of trials with a grasp",
+    values: Sequence[tuple[str, str]] = (
+        ("grasp_rate", "fraction of trials with a grasp"),
+        ("held_rate", "fraction of trials that held the object"),
+    ),
 ) -> Path:
-    """One heat map per object: ``value`` over the grid, left/right across and near/far up,
+    """Per object, one heat map of each (column, label) of ``values`` (default: the grasp
+    rate above the held rate): the column over the grid, left/right across and near/far up,
     seen from above as the robot sees the table (its right on the right)."""
     objects = list(dict.fromkeys(r["object"] for r in rows))
     fig, axes = plt.subplots(
-        1,
+        len(values),
         len(objects),
-        figsize=(3.6 * len(objects) + 1.6, 4.4),
+        figsize=(3.6 * len(objects) + 1.6, 4.4 * len(values)),
         dpi=130,
         layout="constrained",
         squeeze=False,
     )
+    for row_axes, (value, label) in zip(axes, values):
+        _position_maps(row_axes, rows, objects, xs, ys, value, label)
+    fig.supylabel("x (cm): near  <->  far", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    return _save_file(fig, out_file)
+
+
+def _position_maps(
+    axes: Any,
+    rows: list[dict[str, Any]],
+    objects: Sequence[str],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    value: str,
+    label: str,
+) -> None:
+    """One row of ``plot_positions``: a heat map of ``value`` per object, one colour bar."""
+    fig = axes[0].figure
     hi = max(1e-12, max(float(r[value]) for r in rows))
-    vmax = 1.0 if value in ("grasp_rate", "mean_grasp_fraction") else hi
+    vmax = 1.0 if value in ("grasp_rate", "held_rate", "mean_grasp_fraction") else hi
     dx = (xs[1] - xs[0]) if len(xs) > 1 else 0.01
     dy = (ys[1] - ys[0]) if len(ys) > 1 else 0.01
     # Columns: y from left (+y) to right (-y); rows: x from near (bottom) to far (top).
@@ -760,7 +782,7 @@ def plot_positions(
         100 * (xs[-1] + dx / 2),
     )
     image = None
-    for ax, obj in zip(axes[0], objects):
+    for ax, obj in zip(axes, objects):
         grid = np.full((len(xs), len(ys)), np.nan)
         for r in rows:
             if r["object"] == obj:
@@ -787,19 +809,17 @@ def plot_positions(
                     fontsize=6,
                     color="white" if v < 0.6 * vmax else "black",
                 )
-        ax.set_title(obj)
+        ax.set_title(f"{obj}: {value.replace('_', ' ')}")
         ax.set_xlabel("y (cm): robot's left  <->  right")
     assert image is not None
-    fig.colorbar(image, ax=axes[0].tolist(), label=label, shrink=0.8)
-    fig.supylabel("x (cm): near  <->  far", fontsize=10)
-    fig.suptitle(title, fontsize=11)
-    return _save_file(fig, out_file)
+    fig.colorbar(image, ax=list(axes), label=label, shrink=0.8)
 
 
 # --- Figure 9 -------------------------------------------------------------------------------
 
-#: Bar colours of the object test (Okabe-Ito blue and orange: distinct for colour-blind eyes).
-_GRASP_COLOUR, _FITNESS_COLOUR = "#0072B2", "#E69F00"
+#: Bar colours of the object test (Okabe-Ito blue, bluish green and orange: distinct for
+#: colour-blind eyes).
+_GRASP_COLOUR, _HELD_COLOUR, _FITNESS_COLOUR = "#0072B2", "#009E73", "#E69F00"
 
 
 def _size_label(shape: str, size: Sequence[float]) -> str:
@@ -824,9 +844,11 @@ def plot_objects(
     title: str,
     formats: Sequence[str] = ("png", "svg"),
 ) -> list[Path]:
-    """Per object, the grasp rate (fraction of its trials with a grasp) and the fitness F
-    (eq. 3) over its trials, as paired bars; the ``training`` group's objects (the sphere and
-    cylinder of evolution), if any, come first on a grey ground as the reference.
+    """Per object, the grasp rate (fraction of its trials with a grasp), the held rate
+    (fraction of its trials that held the object: at least ``HELD_MIN_RUN_STEPS``
+    consecutive grasp steps and grasped at the end) and the fitness F (eq. 3) over its
+    trials, as grouped bars; the ``training`` group's objects (the sphere and cylinder of
+    evolution), if any, come first on a grey ground as the reference.
 
     ``rows`` are object-test rows (``analysis.OBJECT_COLUMNS``, as ``analysis.object_test``
     returns them). An object's F is its trials' mean share times the trials of its condition,
@@ -838,7 +860,7 @@ def plot_objects(
     trials = {
         g: len({int(r["trial"]) for r in rows if r["group"] == g}) for g in {k[0] for k in groups}
     }
-    labels, grasp, fitness = [], [], []
+    labels, grasp, held, fitness = [], [], [], []
     for (group, name), members in groups.items():
         size = members[0]["size_m"]
         labels.append(
@@ -846,9 +868,10 @@ def plot_objects(
             + ("\n(evolved with)" if group == "training" else "")
         )
         grasp.append(float(np.mean([bool(r["grasped"]) for r in members])))
+        held.append(float(np.mean([bool(r["held"]) for r in members])))
         fitness.append(trials[group] * float(np.mean([float(r["fitness"]) for r in members])))
     x = np.arange(len(labels))
-    width = 0.38
+    width = 0.27
     fig, ax = plt.subplots(figsize=(1.2 * len(labels) + 1.6, 5.0), dpi=150, layout="constrained")
     n_training = sum(1 for group, _ in groups if group == "training")
     if n_training:
@@ -856,7 +879,7 @@ def plot_objects(
         ax.axvline(n_training - 0.5, color="0.5", linewidth=0.8, linestyle="--", zorder=1)
     bars = [
         ax.bar(
-            x - width / 2,
+            x - width,
             grasp,
             width,
             color=_GRASP_COLOUR,
@@ -864,7 +887,15 @@ def plot_objects(
             label="grasp rate: fraction of trials with a grasp",
         ),
         ax.bar(
-            x + width / 2,
+            x,
+            held,
+            width,
+            color=_HELD_COLOUR,
+            zorder=2,
+            label=f"held rate: >= {HELD_MIN_RUN_STEPS} grasp steps in a row, grasped at the end",
+        ),
+        ax.bar(
+            x + width,
             fitness,
             width,
             color=_FITNESS_COLOUR,
@@ -877,9 +908,15 @@ def plot_objects(
     ax.set_xticks(x, labels, fontsize=8)
     ax.set_xlim(-0.5, len(labels) - 0.5)
     ax.set_ylim(0.0, 1.12)
-    ax.set_ylabel("grasp rate, fitness F (both 0..1)")
+    ax.set_ylabel("grasp rate, held rate, fitness F (all 0..1)")
     ax.set_xlabel("object (sizes: r radius or radii x y z, h height, l total length)")
     ax.grid(True, axis="y", alpha=0.3, zorder=0)
-    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncols=2, frameon=False)
+    ax.legend(
+        fontsize=8,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncols=3 if len(labels) >= 6 else 1,
+        frameon=False,
+    )
     fig.suptitle(title, fontsize=10)
     return _save(fig, Path(out), stem, formats)

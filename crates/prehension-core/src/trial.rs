@@ -35,7 +35,7 @@ use crate::world::{ArmCommand, ContactReadings, World, N_TOUCH};
 /// Consecutive grasp steps a trial needs (with a grasp at its last step) to count as `held`:
 /// 100 steps, 1 s, half the paper's 200 scored steps. "Held" = at least 100 consecutive
 /// scored grasp steps and grasped at step 400 (the last). A reporting threshold, not a
-/// config key: it never enters the fitness.
+/// config key: it never enters the fitness (SPEC.md section 6, decision).
 pub const HELD_MIN_RUN_STEPS: u32 = 100;
 
 /// Whether a trial with this longest grasp run and this grasp state at its last step held
