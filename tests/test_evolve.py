@@ -470,16 +470,19 @@ HOLD_KEYS = ("grasp_steps", "longest_grasp_run", "grasped_at_end", "held", "min_
 
 
 def synthetic_holds(genes: np.ndarray, n_trials: int) -> dict[str, np.ndarray]:
-    """Per-trial hold metrics made up from the genes (they vary between genomes, unlike a
-    tiny run's, where nothing is ever grasped)."""
-    g = genes[:, :n_trials].astype(np.int64)
-    longest = g % 160
+    """Per-trial hold metrics made up from the genes, unlike a tiny run's (where nothing is
+    ever grasped): trial 0's vary with every gene, the other trials always hold the object
+    for 150 steps at 0.5 m."""
+    key = genes.astype(np.int64).sum(axis=1)[:, None]
+    first = np.arange(n_trials) == 0
+    longest = np.where(first, key % 200, 150)
+    at_end = np.where(first, key % 3 != 0, True)
     return {
-        "grasp_steps": longest + (g >> 8) % 3,
+        "grasp_steps": longest + key % 5,
         "longest_grasp_run": longest,
-        "grasped_at_end": (g >> 4) % 2 == 0,
-        "held": (longest >= 100) & ((g >> 4) % 2 == 0),
-        "min_distance_m": 0.01 + (g % 997) / 997.0,
+        "grasped_at_end": at_end,
+        "held": (longest >= 100) & at_end,
+        "min_distance_m": np.where(first, 0.01 + 0.4 * (key % 997) / 997.0, 0.5),
     }
 
 
@@ -524,9 +527,9 @@ def test_history_has_the_hold_metrics_of_each_best_genome(
     for name in BEST_TRIAL_COLUMNS:
         assert result[name] == last[name], name
     assert f"held={last['best_held_trials']}/2" in capsys.readouterr().err
-    # Some best genome of the run held a trial and some did not: the test sees both.
-    assert {r["best_held_trials"] for r in rows} != {0}
-    assert len({r["best_min_distance_m"] for r in rows}) > 1
+    # Trial 1 holds: a count of held trials that were never counted would show.
+    assert all(r["best_held_trials"] >= 1 for r in rows)
+    assert all(r["best_min_distance_m"] < 0.5 for r in rows)
 
 
 def test_a_checkpoint_without_the_hold_columns_resumes(tmp_path: Path) -> None:
