@@ -43,21 +43,20 @@ fn main() {
                 ap
             })
             .collect();
-        let res: Vec<(usize, ScriptedTrial)> = samples
+        let res: Vec<(usize, prehension_core::trial::TrialOutcome)> = samples
             .par_iter()
             .enumerate()
-            .map_init(|| World::new(&cfg), |w, (i, ap)| (i, run_scripted_trial(w, t, ap)))
+            .map_init(|| World::new(&cfg), |w, (i, ap)| (i, run_scripted_trial(w, t, ap, None)))
             .collect();
-        let best =
-            res.iter().max_by(|a, b| a.1.outcome.fitness.total_cmp(&b.1.outcome.fitness)).unwrap();
+        let best = res.iter().max_by(|a, b| a.1.fitness.total_cmp(&b.1.fitness)).unwrap();
         let ap = samples[best.0];
-        total += best.1.outcome.fitness;
+        total += best.1.fitness;
         found.push((t, ap));
         let held =
             res.iter().filter(|r| r.1.longest_grasp_run >= 100 && r.1.grasped_at_end).count();
         println!(
             "trial {t:2} {kind:?}: best F_trial {:.4} (x18 {:.3}) grasp {} first {:?} run {} end {} | held in {held}/{n} | down {} tilt {:.3} across {:.4} along {:.4} gap {:.4} reach {:.2} lift_at {:.2} dur {:.2} lift {:.3}",
-            best.1.outcome.fitness, best.1.outcome.fitness * 18.0, best.1.outcome.grasp_steps, best.1.first_grasp_step, best.1.longest_grasp_run, best.1.grasped_at_end,
+            best.1.fitness, best.1.fitness * 18.0, best.1.grasp_steps, best.1.first_grasp_step, best.1.longest_grasp_run, best.1.grasped_at_end,
             ap.palm_down, ap.tilt_rad, ap.across_m, ap.along_m, ap.gap_m, ap.reach_s, ap.reach_s + ap.close_s, ap.lift_duration_s, ap.lift_m
         );
     }

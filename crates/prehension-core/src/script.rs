@@ -233,65 +233,21 @@ pub fn script_config(cfg: &crate::config::Config) -> crate::config::Config {
     c
 }
 
-/// What a scripted trial produced: the evaluation's outcome and when the grasp began.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct ScriptedTrial {
-    /// Fitness terms exactly as the network's trials score them (eq. 3).
-    pub outcome: crate::trial::TrialOutcome,
-    /// First control step (0-based, any step of the trial) with a grasp.
-    pub first_grasp_step: Option<usize>,
-    /// Longest run of consecutive grasp steps in the scored steps.
-    pub longest_grasp_run: u32,
-    /// Whether the object is grasped at the last step.
-    pub grasped_at_end: bool,
-}
-
 /// Runs trial `index` of the protocol (its posture and object, `trials.steps` control steps
 /// of `physics.control_dt_s`, eq. 3 from `trials.score_from_step`) with the script planned
-/// for approach `ap`. `world` should be built from [`script_config`].
-pub fn run_scripted_trial(world: &mut World, index: usize, ap: &Approach) -> ScriptedTrial {
-    use crate::trial::{fitness_norm, is_grasp, reach_term, trial_setup};
+/// for approach `ap`, through the same trial loop as the network's
+/// ([`crate::trial::run_script_trial`]). `world` should be built from [`script_config`].
+pub fn run_scripted_trial(
+    world: &mut World,
+    index: usize,
+    ap: &Approach,
+    trace: Option<&mut crate::trial::Trace>,
+) -> crate::trial::TrialOutcome {
     let cfg = world.config().clone();
-    let (posture, kind) = trial_setup(&cfg, index);
+    let (posture, kind) = crate::trial::trial_setup(&cfg, index);
     world.reset(kind, &posture);
     let plan = ScriptedGrasp::plan(world, posture.map(f64::to_radians), ap);
-    world.reset(kind, &posture);
-    let tc = &cfg.trials;
-    let mut out = ScriptedTrial::default();
-    let (mut score, mut run) = (0.0, 0u32);
-    for step in 0..tc.steps {
-        let (cmd, theta) = plan.command(step as f64 * cfg.physics.control_dt_s);
-        world.step_control(&cmd, theta);
-        if !world.is_valid() {
-            out.outcome = crate::trial::TrialOutcome { diverged: true, ..Default::default() };
-            return out;
-        }
-        let c = world.contacts();
-        let grasp = is_grasp(&c, world.object_bottom_z(), &cfg);
-        if grasp && out.first_grasp_step.is_none() {
-            out.first_grasp_step = Some(step);
-        }
-        if step >= tc.score_from_step {
-            let dist = (world.object_position() - world.hand_barycentre()).length();
-            let r = reach_term(dist, tc.reach_coefficient_per_cm);
-            out.outcome.reach += r;
-            score += r;
-            if grasp {
-                out.outcome.grasp_steps += 1;
-                score += tc.grasp_weight;
-                run += 1;
-                out.longest_grasp_run = out.longest_grasp_run.max(run);
-            } else {
-                run = 0;
-            }
-        }
-        out.grasped_at_end = grasp;
-    }
-    let table = cfg.scene.table_top_z_m;
-    out.outcome.final_height_m = world.object_bottom_z() - table;
-    out.outcome.fell = world.object_position().z < table;
-    out.outcome.fitness = score / fitness_norm(&cfg);
-    out
+    crate::trial::run_script_trial(world, &plan, &cfg, index, trace)
 }
 
 /// One scripted approach of the ceiling table: trial index, palm down, tilt (rad), object
@@ -303,25 +259,26 @@ type CeilingRow = (usize, bool, f64, f64, f64, f64, f64, f64, f64, f64);
 /// (`cargo run --release -p prehension-core --example ceiling 128`): the hand closes from
 /// t = 0 at the servo's speed and the lift starts by 2.2 s, so the grasp can count from
 /// about step 200.
+#[rustfmt::skip]
 const CEILING: [CeilingRow; 18] = [
-    (0, true, 0.239, 0.0134, 0.0478, -0.0031, 1.46, 1.99, 0.68, 0.050),
-    (1, true, -0.313, 0.0114, 0.0401, -0.0093, 0.94, 1.70, 0.68, 0.046),
-    (2, true, 0.154, 0.0132, 0.0583, -0.0069, 0.77, 1.63, 0.53, 0.031),
-    (3, true, 0.030, 0.0099, 0.0665, -0.0112, 1.38, 1.84, 0.69, 0.072),
-    (4, true, 0.141, 0.0140, 0.0638, -0.0044, 1.53, 1.69, 0.56, 0.080),
-    (5, true, 0.496, 0.0088, 0.0257, -0.0062, 0.93, 1.67, 0.78, 0.068),
-    (6, true, 0.273, 0.0067, 0.0519, -0.0045, 1.16, 1.96, 0.32, 0.055),
-    (7, true, -0.196, 0.0109, 0.0281, 0.0033, 1.30, 1.87, 0.53, 0.043),
-    (8, true, 0.308, -0.0107, 0.0694, -0.0116, 0.73, 1.89, 0.67, 0.071),
-    (9, true, -0.372, -0.0013, 0.0393, 0.0036, 1.02, 1.96, 0.30, 0.071),
-    (10, true, 0.421, -0.0156, 0.0591, -0.0100, 1.22, 2.03, 0.27, 0.056),
-    (11, false, 0.076, 0.0101, 0.0555, -0.0072, 0.97, 2.00, 0.47, 0.078),
-    (12, true, 0.493, 0.0003, 0.0619, -0.0117, 1.11, 1.54, 0.70, 0.058),
-    (13, true, 0.273, 0.0197, 0.0699, -0.0112, 1.18, 1.84, 0.20, 0.064),
-    (14, true, 0.190, -0.0130, 0.0694, -0.0082, 1.04, 1.75, 0.44, 0.075),
-    (15, false, -0.083, 0.0146, 0.0636, -0.0065, 0.80, 2.10, 0.50, 0.042),
-    (16, true, 0.257, 0.0132, 0.0409, -0.0051, 1.00, 2.11, 0.41, 0.031),
-    (17, true, -0.335, 0.0145, 0.0299, 0.0003, 1.36, 2.12, 0.59, 0.077),
+    (0, true, 0.23872479729365415, 0.013382333868601482, 0.04780709063272369, -0.0030513797699311743, 1.4578701501797653, 1.985174617092213, 0.681164079165225, 0.049597795762531705),
+    (1, true, -0.3128799264568365, 0.011387546853701361, 0.040123189657242826, -0.009289012220219163, 0.943830863271051, 1.6984799182558317, 0.6814758921648898, 0.04621493164383415),
+    (2, true, 0.15377496849862737, 0.013167518428210071, 0.058318982164296054, -0.006942000463756326, 0.7707535390602194, 1.6308691977885252, 0.5321074512102469, 0.031037826626629367),
+    (3, true, 0.03000900806305551, 0.009940090750908057, 0.06648715104823856, -0.01122076347524728, 1.3829609487427401, 1.8407238437994116, 0.6908466121391872, 0.07172991994645814),
+    (4, true, 0.14129674070146558, 0.014038895847416789, 0.06379833844557284, -0.0044382427439770035, 1.5348785621750098, 1.6893769713299838, 0.5562092344984124, 0.07953193986329829),
+    (5, true, 0.4960361100510058, 0.00880159781128012, 0.02565182576215063, -0.006242506230214695, 0.9277451052619953, 1.674680487958762, 0.7800783486236713, 0.0677389311673786),
+    (6, true, 0.27319489660354246, 0.0066963320012390255, 0.051881544031010945, -0.0044628185973954754, 1.1586626978775414, 1.9579128128797723, 0.320767711414438, 0.05453891593921924),
+    (7, true, -0.19569623736184072, 0.010945714440514162, 0.02809499821184394, 0.0032784087952299323, 1.3032309336767112, 1.8749849052188197, 0.5299349609938524, 0.04326139973975424),
+    (8, true, 0.30849147533578436, -0.010678549359865324, 0.06935778667245289, -0.011621321527083929, 0.7326462311225891, 1.891488699001172, 0.6676659714824318, 0.07093810056473353),
+    (9, true, -0.3721849708309255, -0.001309764799114932, 0.03927051203257144, 0.003639356000663202, 1.020158950293483, 1.9632545623621458, 0.29846485402934003, 0.07108181036956422),
+    (10, true, 0.4214467230500536, -0.015564265695773322, 0.0591156452930275, -0.010032648920707161, 1.2247324506907322, 2.0340141357422103, 0.26900336776030626, 0.055936111720092274),
+    (11, false, 0.07627437619619615, 0.010114784271261001, 0.05547326193416033, -0.007166296202010724, 0.9651582261040208, 2.0033730455837544, 0.4657193424127421, 0.07772706633250132),
+    (12, true, 0.49301688591888704, 0.00034191669964300786, 0.061945660793633436, -0.011718934931789413, 1.1082194566922472, 1.5394728172930998, 0.6965142750309719, 0.05776788775060682),
+    (13, true, 0.2731079220126018, 0.019696414966962016, 0.06985243993938851, -0.011152347441122036, 1.181811650309614, 1.8374760339110132, 0.20011010737816723, 0.0637255677227676),
+    (14, true, 0.18984085120153615, -0.013002247461196435, 0.06939011727622954, -0.008180868778719035, 1.0361809205310106, 1.751691141191362, 0.44288500635686956, 0.0754846233054303),
+    (15, false, -0.08304060661671442, 0.014626295232232914, 0.06359411600056578, -0.006496459302789113, 0.796862320702503, 2.0962300523927775, 0.49912039275449466, 0.04218686150605332),
+    (16, true, 0.25740301562146617, 0.013167799365472712, 0.04093376955523654, -0.005094755651898123, 0.9950556400996708, 2.1110527466716307, 0.4070221279072853, 0.030528160830625567),
+    (17, true, -0.33511717910145533, 0.01451447101976221, 0.02987482733901247, 0.0002555617094752872, 1.3582669561269407, 2.1204153457845463, 0.5890529551032764, 0.0768935060239776),
 ];
 
 /// The ceiling table's approach for trial `index` of the default protocol (18 trials,
@@ -347,7 +304,7 @@ pub fn ceiling_approach(index: usize) -> Option<Approach> {
 /// Runs the ceiling table's scripted controller on every trial of `cfg` (at most the table's
 /// 18), in parallel on rayon's global pool, each trial in a fresh copy of the scene: the
 /// body's best known score under the protocol, trial by trial.
-pub fn run_ceiling(cfg: &crate::config::Config) -> crate::Result<Vec<ScriptedTrial>> {
+pub fn run_ceiling(cfg: &crate::config::Config) -> crate::Result<Vec<crate::trial::TrialOutcome>> {
     use rayon::prelude::*;
     let n = cfg.trials.count;
     if n > CEILING.len() {
@@ -361,7 +318,26 @@ pub fn run_ceiling(cfg: &crate::config::Config) -> crate::Result<Vec<ScriptedTri
         .into_par_iter()
         .map_init(
             || World::new(&sc),
-            |w, i| run_scripted_trial(w, i, &ceiling_approach(i).expect("checked above")),
+            |w, i| run_scripted_trial(w, i, &ceiling_approach(i).expect("checked above"), None),
         )
         .collect())
+}
+
+/// Records trial `index` of the ceiling's scripted controller step by step (for replay).
+pub fn record_ceiling(
+    cfg: &crate::config::Config,
+    index: usize,
+) -> crate::Result<crate::trial::Trace> {
+    let approach =
+        ceiling_approach(index).filter(|_| index < cfg.trials.count).ok_or_else(|| {
+            crate::CoreError::Index(format!(
+                "trial {index}: the scripted ceiling has trials 0..{}",
+                cfg.trials.count.min(CEILING.len())
+            ))
+        })?;
+    let mut world = World::new(&script_config(cfg));
+    let mut trace = crate::trial::Trace::default();
+    let outcome = run_scripted_trial(&mut world, index, &approach, Some(&mut trace));
+    trace.outcome = outcome;
+    Ok(trace)
 }

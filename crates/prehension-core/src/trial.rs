@@ -29,6 +29,7 @@ use std::f64::consts::FRAC_PI_2;
 use crate::body::N_DOFS;
 use crate::config::{Config, ObjectKind};
 use crate::network::{Network, N_MOTORS, N_SENSORS};
+use crate::script::ScriptedGrasp;
 use crate::sensors;
 use crate::world::{ArmCommand, ContactReadings, World, N_TOUCH};
 
@@ -91,6 +92,8 @@ pub struct TrialOutcome {
     pub grasp_steps: u32,
     /// The longest run of consecutive scored steps in which the object was grasped.
     pub longest_grasp_run: u32,
+    /// The first control step (0-based, scored or not) in which the object was grasped.
+    pub first_grasp_step: Option<u32>,
     /// The object was grasped at the last step (step `trials.steps`, 400 in the paper).
     pub grasped_at_end: bool,
     /// The object was held: [`is_held`] of `longest_grasp_run` and `grasped_at_end`.
@@ -114,6 +117,7 @@ impl Default for TrialOutcome {
             reach: 0.0,
             grasp_steps: 0,
             longest_grasp_run: 0,
+            first_grasp_step: None,
             grasped_at_end: false,
             held: false,
             min_distance_m: f64::INFINITY,
@@ -159,10 +163,6 @@ fn push_pose(out: &mut Vec<f64>, p: &rapier::prelude::Pose) {
     out.extend_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
 }
 
-/// A trial "held" the object when it was grasped for at least this many consecutive scored
-/// steps and still at the last step (issue 12: a hold, not a flick).
-pub const HELD_MIN_RUN_STEPS: u32 = 100;
-
 /// The posture (degrees) and object of trial `index`: posture `index`, objects cycled.
 pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectKind) {
     let t = &cfg.trials;
@@ -199,7 +199,28 @@ pub fn run_trial(
     index: usize,
     trace: Option<&mut Trace>,
 ) -> TrialOutcome {
-    simulate(world, net, cfg, index, trace, None).0
+    simulate(world, Driver::Network(net), cfg, index, trace, None).0
+}
+
+/// Runs trial `index` with the arm and hand driven by a scripted controller instead of the
+/// network: the same reset, steps, scoring and trace (whose `motors` stay 0). `plan` must
+/// be planned for this trial's posture and object.
+pub fn run_script_trial(
+    world: &mut World,
+    plan: &ScriptedGrasp,
+    cfg: &Config,
+    index: usize,
+    trace: Option<&mut Trace>,
+) -> TrialOutcome {
+    simulate(world, Driver::Script(plan), cfg, index, trace, None).0
+}
+
+/// What drives a trial's arm and hand.
+enum Driver<'a> {
+    /// The evolved network: sensors in, 14 muscle activations and 2 hand variables out.
+    Network(&'a mut Network),
+    /// A scripted reach-grasp-lift: arm targets and hand variables as functions of time.
+    Script(&'a ScriptedGrasp),
 }
 
 /// The most one trial can add to the normalised fitness F: every scored step at distance 0
@@ -229,12 +250,12 @@ pub fn run_trial_bounded(
     index: usize,
     rule: StopRule,
 ) -> (TrialOutcome, bool) {
-    simulate(world, net, cfg, index, None, Some(rule))
+    simulate(world, Driver::Network(net), cfg, index, None, Some(rule))
 }
 
 fn simulate(
     world: &mut World,
-    net: &mut Network,
+    mut driver: Driver<'_>,
     cfg: &Config,
     index: usize,
     mut trace: Option<&mut Trace>,
@@ -244,7 +265,9 @@ fn simulate(
     let tc = &cfg.trials;
     let (posture, object) = trial_setup(cfg, index);
     world.reset(object, &posture);
-    net.reset();
+    if let Driver::Network(net) = &mut driver {
+        net.reset();
+    }
     let hand_dofs = sensors::hand_proprio_dofs(world);
     let mut q = [0.0; N_DOFS];
     let mut s = [0.0; N_SENSORS];
@@ -274,11 +297,16 @@ fn simulate(
         }
         world.joint_angles(&mut q);
         sensors::read(world, &cfg.sensors, &hand_dofs, &q, &contacts, &mut s);
-        net.step(&s, &mut m);
-        act.copy_from_slice(&m[..14]);
-        // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
-        let theta = [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]];
-        world.step_control(&ArmCommand::Muscles(act), theta);
+        let (command, theta) = match &mut driver {
+            Driver::Network(net) => {
+                net.step(&s, &mut m);
+                act.copy_from_slice(&m[..14]);
+                // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
+                (ArmCommand::Muscles(act), [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]])
+            }
+            Driver::Script(plan) => plan.command(step as f64 * cfg.physics.control_dt_s),
+        };
+        world.step_control(&command, theta);
         if !world.is_valid() {
             return (TrialOutcome { diverged: true, ..TrialOutcome::default() }, false);
         }
@@ -287,6 +315,9 @@ fn simulate(
         let grasp = is_grasp(&contacts, world.object_bottom_z(), cfg);
         out.min_distance_m = out.min_distance_m.min(dist);
         out.grasped_at_end = grasp;
+        if grasp && out.first_grasp_step.is_none() {
+            out.first_grasp_step = Some(step as u32);
+        }
         if step >= tc.score_from_step {
             let r = reach_term(dist, tc.reach_coefficient_per_cm);
             out.reach += r;

@@ -5,7 +5,7 @@ use prehension_core::body::{DofRole, N_DOFS};
 use prehension_core::config::{Config, ObjectKind};
 use prehension_core::muscle::HillMuscle;
 use prehension_core::script::{
-    grasp_point_local, script_config, solve_ik, Approach, HandGoal, ScriptedGrasp,
+    grasp_point_local, run_ceiling, script_config, solve_ik, Approach, HandGoal, ScriptedGrasp,
 };
 use prehension_core::trial::is_grasp;
 use prehension_core::world::{ArmCommand, World};
@@ -245,15 +245,27 @@ fn scripted_grasp(kind: ObjectKind, posture: usize) -> (u32, Vec<[f64; N_DOFS]>)
 }
 
 #[test]
-fn scripted_grasp_lifts_the_sphere() {
-    let (grasp, _) = scripted_grasp(ObjectKind::Sphere, 4);
-    assert!(grasp >= 100, "sphere grasped for {grasp} steps");
-}
-
-#[test]
-fn scripted_grasp_lifts_the_cylinder() {
-    let (grasp, _) = scripted_grasp(ObjectKind::Cylinder, 4);
-    assert!(grasp >= 100, "cylinder grasped for {grasp} steps");
+fn the_scripted_ceiling_holds_both_objects_from_about_step_200_and_scores_at_least_0_8() {
+    // The body's optimum under the paper's protocol (issue 12): the ceiling table's scripted
+    // controller closes the hand from t = 0 at the servo's speed and lifts by 2.2 s.
+    let cfg = Config::default();
+    let out = run_ceiling(&cfg).expect("18 trials");
+    assert_eq!(out.len(), 18);
+    let f: f64 = out.iter().map(|o| o.fitness).sum();
+    assert!(f >= 0.8, "ceiling F = {f}");
+    for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
+        let held: Vec<usize> =
+            (0..18).filter(|&i| cfg.trials.objects[i % 2] == kind && out[i].held).collect();
+        assert!(held.len() >= 6, "{kind:?} held in trials {held:?} only");
+    }
+    // Most grasps start within 40 steps of the first scored step.
+    let early = out.iter().filter(|o| o.first_grasp_step.is_some_and(|s| s <= 240)).count();
+    assert!(early >= 16, "{early} of 18 grasps start by step 240");
+    // The same controller with the paper's literal 0.30 rad/s does far worse.
+    let mut literal = cfg.clone();
+    literal.hand.max_velocity_rad_s = 0.30;
+    let f30: f64 = run_ceiling(&literal).expect("18 trials").iter().map(|o| o.fitness).sum();
+    assert!(f30 < 0.5 * f, "at 0.30 rad/s the same approaches score {f30}");
 }
 
 #[test]

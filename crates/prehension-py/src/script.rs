@@ -1,8 +1,8 @@
 //! `run_ceiling`: the scripted controller of the body's ceiling, with numpy out.
 
 use numpy::IntoPyArray;
-use prehension_core::script::{run_ceiling as core_run_ceiling, ScriptedTrial};
-use prehension_core::trial::HELD_MIN_RUN_STEPS;
+use prehension_core::script::run_ceiling as core_run_ceiling;
+use prehension_core::trial::TrialOutcome;
 use prehension_core::Config;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -14,26 +14,23 @@ use crate::errors::to_py;
 #[pyfunction]
 pub fn run_ceiling<'py>(py: Python<'py>, config_toml: &str) -> PyResult<Bound<'py, PyDict>> {
     let cfg = Config::from_toml(config_toml).map_err(to_py)?;
-    let trials: Vec<ScriptedTrial> = py.detach(move || core_run_ceiling(&cfg)).map_err(to_py)?;
+    let trials: Vec<TrialOutcome> = py.detach(move || core_run_ceiling(&cfg)).map_err(to_py)?;
     let out = PyDict::new(py);
-    let col = |f: &dyn Fn(&ScriptedTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
-    out.set_item("fitness", col(&|t| t.outcome.fitness).into_pyarray(py))?;
-    out.set_item("reach", col(&|t| t.outcome.reach).into_pyarray(py))?;
-    out.set_item("final_height_m", col(&|t| t.outcome.final_height_m).into_pyarray(py))?;
-    let ints = |f: &dyn Fn(&ScriptedTrial) -> i64| trials.iter().map(f).collect::<Vec<i64>>();
-    out.set_item("grasp_steps", ints(&|t| i64::from(t.outcome.grasp_steps)).into_pyarray(py))?;
+    let col = |f: &dyn Fn(&TrialOutcome) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
+    out.set_item("fitness", col(&|t| t.fitness).into_pyarray(py))?;
+    out.set_item("reach", col(&|t| t.reach).into_pyarray(py))?;
+    out.set_item("final_height_m", col(&|t| t.final_height_m).into_pyarray(py))?;
+    let ints = |f: &dyn Fn(&TrialOutcome) -> i64| trials.iter().map(f).collect::<Vec<i64>>();
+    out.set_item("grasp_steps", ints(&|t| i64::from(t.grasp_steps)).into_pyarray(py))?;
     out.set_item(
         "first_grasp_step",
-        ints(&|t| t.first_grasp_step.map_or(-1, |s| s as i64)).into_pyarray(py),
+        ints(&|t| t.first_grasp_step.map_or(-1, i64::from)).into_pyarray(py),
     )?;
     out.set_item("longest_grasp_run", ints(&|t| i64::from(t.longest_grasp_run)).into_pyarray(py))?;
-    let flags = |f: &dyn Fn(&ScriptedTrial) -> bool| trials.iter().map(f).collect::<Vec<bool>>();
+    let flags = |f: &dyn Fn(&TrialOutcome) -> bool| trials.iter().map(f).collect::<Vec<bool>>();
     out.set_item("grasped_at_end", flags(&|t| t.grasped_at_end).into_pyarray(py))?;
-    out.set_item(
-        "held",
-        flags(&|t| t.grasped_at_end && t.longest_grasp_run >= HELD_MIN_RUN_STEPS).into_pyarray(py),
-    )?;
-    out.set_item("fell", flags(&|t| t.outcome.fell).into_pyarray(py))?;
-    out.set_item("diverged", flags(&|t| t.outcome.diverged).into_pyarray(py))?;
+    out.set_item("held", flags(&|t| t.held).into_pyarray(py))?;
+    out.set_item("fell", flags(&|t| t.fell).into_pyarray(py))?;
+    out.set_item("diverged", flags(&|t| t.diverged).into_pyarray(py))?;
     Ok(out)
 }
