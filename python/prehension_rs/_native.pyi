@@ -21,6 +21,7 @@ __all__ = [
     "default_config_toml",
     "hill_muscle_force",
     "model_info",
+    "record_ceiling",
     "resolve_config",
     "run_ceiling",
 ]
@@ -130,3 +131,8 @@ def run_ceiling(config_toml: str) -> dict[str, npt.NDArray[Any]]:
     ``held``, ``fell``, ``diverged`` (bool). Raises ConfigError for a bad config or more
     trials than the ceiling table has.
     """
+
+def record_ceiling(config_toml: str, trial: int) -> dict[str, Any]:
+    """Every control step of one trial of the scripted ceiling controller, with the keys of
+    ``Evaluator.record`` (its ``motors`` are 0). Raises PrehensionError for a trial the
+    table does not have."""

@@ -179,6 +179,25 @@ def build_parser() -> argparse.ArgumentParser:
         "grasp steps, the longest grasp run, whether the object was held, and eq. 3's F.",
     )
     script.add_argument("--csv", metavar="FILE.csv", help="also write the table as CSV")
+    script.add_argument(
+        "--replay",
+        type=_int_at_least(0),
+        metavar="I",
+        help="also write trial I's replay files (as `replay` does: series, snapshots, GIF, "
+        "glTF) as script_tII_* in --out",
+    )
+    script.add_argument(
+        "--out", default=".", metavar="DIR", help="directory of the replay files (default: .)"
+    )
+    script.add_argument(
+        "--every",
+        type=_int_at_least(1),
+        default=4,
+        metavar="N",
+        help="animate every N-th control step (default 4)",
+    )
+    script.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
+    script.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_config_options(script, preset=False)
     script.set_defaults(func=_cmd_script)
 
@@ -255,8 +274,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
         return _fail(
-            f"a command is required (info, config, figure, bench, script, evolve, plot, replay, test); "
-            f"see {PROG} --help"
+            "a command is required (info, config, figure, bench, script, evolve, plot, replay, "
+            f"test); see {PROG} --help"
         )
     try:
         code: int = args.func(args)
@@ -401,19 +420,28 @@ def _cmd_script(args: argparse.Namespace) -> int:
 
     if args.csv is not None and Path(args.csv).suffix.lower() != ".csv":
         return _fail(f"--csv {args.csv!r}: the file name must end in .csv")
+    from prehension_rs.analysis import trial_kind
+
     resolved = load_config("paper", _path(args.config), args.overrides)
-    trials = _toml.loads(resolved).get("trials", {})
-    objects = trials.get("objects", ["sphere", "cylinder"])
+    doc = _toml.loads(resolved)
     out = run_ceiling(resolved)
     n = len(out["fitness"])
-    header = ["trial", "object", "first_grasp_step", "grasp_steps", "longest_grasp_run", "held", "F_trial"]
+    header = [
+        "trial",
+        "object",
+        "first_grasp_step",
+        "grasp_steps",
+        "longest_grasp_run",
+        "held",
+        "F_trial",
+    ]
     rows = []
     for i in range(n):
         first = int(out["first_grasp_step"][i])
         rows.append(
             [
                 i,
-                objects[i % len(objects)],
+                trial_kind(doc, i),
                 first if first >= 0 else "",
                 int(out["grasp_steps"][i]),
                 int(out["longest_grasp_run"][i]),
@@ -421,12 +449,31 @@ def _cmd_script(args: argparse.Namespace) -> int:
                 float(out["fitness"][i]),
             ]
         )
-    print(f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} {'F_trial':>8}")
+    print(f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} F_trial")
     for r in rows:
-        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {'yes' if r[5] else 'no':>5} {r[6]:>8.4f}")
+        held_text = "yes" if r[5] else "no"
+        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {held_text:>5} {r[6]:.4f}")
     total = float(np.sum(out["fitness"]))
     held = int(np.sum(out["held"]))
     print(f"F = {total:.4f} over {n} trials; held in {held}/{n}")
+    if args.replay is not None:
+        from prehension_rs._native import record_ceiling
+
+        if args.replay >= n:
+            return _fail(
+                f"--replay {args.replay} is out of range: the config has trials 0..{n - 1}"
+            )
+        record = record_ceiling(resolved, args.replay)
+        r = rows[args.replay]
+        title = (
+            f"scripted ceiling, trial {args.replay} ({r[1]}), trial fitness {r[6]:.4g}; "
+            f"grasp {r[3]} steps, longest run {r[4]}, held {'yes' if r[5] else 'no'}"
+        )
+        out_dir = Path(args.out)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        stem = out_dir / f"script_t{args.replay:02d}"
+        for path in _write_replay(args, record, stem, title, doc, trial_kind(doc, args.replay)):
+            print(f"wrote {path}")
     if args.csv is not None:
         import csv
 
@@ -628,9 +675,7 @@ def _best_replication(run: RunData) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from prehension_rs import plots
     from prehension_rs.analysis import open_run, trial_kind, trial_object
-    from prehension_rs.gltf import write_glb
 
     run = open_run(args.run_dir, args.overrides)
     if args.genome is not None:
@@ -647,7 +692,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             f"the config has trials 0..{evaluator.n_trials - 1}"
         )
     doc = _toml.loads(run.config)
-    trials, scene = doc["trials"], doc["scene"]
+    scene = doc["scene"]
     obj = trial_kind(doc, args.trial)
     record = evaluator.record(genome, args.trial)
     details = evaluator.evaluate_trials(genome[None, :])
@@ -659,6 +704,24 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
         f"trial fitness {fitness:.4g}; {_hold_text(details, args.trial)}"
     )
+    for path in _write_replay(args, record, stem, title, doc, obj):
+        print(f"wrote {path}")
+    return 0
+
+
+def _write_replay(
+    args: argparse.Namespace,
+    record: dict[str, Any],
+    stem: Path,
+    title: str,
+    doc: dict[str, Any],
+    obj: str,
+) -> list[str]:
+    """Writes a recorded trial's replay files (series, snapshots, optional GIF, glTF)."""
+    from prehension_rs import plots
+    from prehension_rs.gltf import write_glb
+
+    trials, scene = doc["trials"], doc["scene"]
     dt = float(doc["physics"]["control_dt_s"])
     written = [
         plots.plot_time_series(
@@ -686,9 +749,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         )
     # Last: a record it cannot export (a diverged trial's non-finite poses) is a GltfError.
     written.append(write_glb(record, f"{stem}.glb", object_kind=obj, config=doc))
-    for path in written:
-        print(f"wrote {path}")
-    return 0
+    return [str(p) for p in written]
 
 
 def _hold_text(details: dict[str, Any], trial: int) -> str:

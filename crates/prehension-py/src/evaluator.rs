@@ -7,7 +7,7 @@ use numpy::{Element, IntoPyArray, PyArray1, PyArrayDyn};
 use prehension_core::body::N_DOFS;
 use prehension_core::evaluate::{total_fitness, Evaluator};
 use prehension_core::network::{N_MOTORS, N_SENSORS};
-use prehension_core::trial::TrialOutcome;
+use prehension_core::trial::{Trace, TrialOutcome};
 use prehension_core::world::N_TOUCH;
 use prehension_core::{Config, Result as CoreResult};
 use pyo3::exceptions::PyValueError;
@@ -55,6 +55,23 @@ fn per_trial<'py, T: Element>(
     field: impl Fn(&TrialOutcome) -> T,
 ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
     table(py, outcomes.iter().map(field).collect(), &[shape.0, shape.1])
+}
+
+/// A recorded trial as a dict of numpy arrays (step-major) and the link names.
+pub(crate) fn trace_dict(py: Python<'_>, trace: Trace) -> PyResult<Bound<'_, PyDict>> {
+    let (t, links) = (trace.steps, trace.link_names.len());
+    let out = PyDict::new(py);
+    out.set_item("time_s", table(py, trace.time_s, &[t])?)?;
+    out.set_item("joint_angles", table(py, trace.joint_angles, &[t, N_DOFS])?)?;
+    out.set_item("link_poses", table(py, trace.link_poses, &[t, links, 7])?)?;
+    out.set_item("object_pose", table(py, trace.object_pose, &[t, 7])?)?;
+    out.set_item("sensors", table(py, trace.sensors, &[t, N_SENSORS])?)?;
+    out.set_item("motors", table(py, trace.motors, &[t, N_MOTORS])?)?;
+    out.set_item("contacts", table(py, trace.contacts, &[t, N_TOUCH])?)?;
+    out.set_item("distance_m", table(py, trace.distance_m, &[t])?)?;
+    out.set_item("grasp", table(py, trace.grasp, &[t])?)?;
+    out.set_item("link_names", trace.link_names)?;
+    Ok(out)
 }
 
 impl PyEvaluator {
@@ -218,19 +235,7 @@ impl PyEvaluator {
             GenomeError::new_err(format!("trial = {trial}: must be in [0, {})", ev.n_trials()))
         })?;
         let trace = py.detach(|| ev.record(&params, trial)).map_err(to_py)?;
-        let (t, links) = (trace.steps, trace.link_names.len());
-        let out = PyDict::new(py);
-        out.set_item("time_s", table(py, trace.time_s, &[t])?)?;
-        out.set_item("joint_angles", table(py, trace.joint_angles, &[t, N_DOFS])?)?;
-        out.set_item("link_poses", table(py, trace.link_poses, &[t, links, 7])?)?;
-        out.set_item("object_pose", table(py, trace.object_pose, &[t, 7])?)?;
-        out.set_item("sensors", table(py, trace.sensors, &[t, N_SENSORS])?)?;
-        out.set_item("motors", table(py, trace.motors, &[t, N_MOTORS])?)?;
-        out.set_item("contacts", table(py, trace.contacts, &[t, N_TOUCH])?)?;
-        out.set_item("distance_m", table(py, trace.distance_m, &[t])?)?;
-        out.set_item("grasp", table(py, trace.grasp, &[t])?)?;
-        out.set_item("link_names", trace.link_names)?;
-        Ok(out)
+        trace_dict(py, trace)
     }
 
     /// Evaluates `genes` `repeats` times; returns `seconds` and `control_steps`.

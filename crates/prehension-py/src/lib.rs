@@ -120,6 +120,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_info, m)?)?;
     m.add_function(wrap_pyfunction!(hill_muscle_force, m)?)?;
     m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
+    m.add_function(wrap_pyfunction!(script::record_ceiling, m)?)?;
     m.add_class::<evaluator::PyEvaluator>()?;
     Ok(())
 }

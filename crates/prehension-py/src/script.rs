@@ -1,13 +1,14 @@
 //! `run_ceiling`: the scripted controller of the body's ceiling, with numpy out.
 
 use numpy::IntoPyArray;
-use prehension_core::script::run_ceiling as core_run_ceiling;
+use prehension_core::script::{record_ceiling as core_record_ceiling, run_ceiling as core_run_ceiling};
 use prehension_core::trial::TrialOutcome;
 use prehension_core::Config;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::to_py;
+use crate::errors::{to_py, GenomeError};
+use crate::evaluator::trace_dict;
 
 /// Runs the ceiling's scripted controller on every trial of the config (GIL released) and
 /// returns one array per outcome field, one entry per trial.
@@ -33,4 +34,19 @@ pub fn run_ceiling<'py>(py: Python<'py>, config_toml: &str) -> PyResult<Bound<'p
     out.set_item("fell", flags(&|t| t.fell).into_pyarray(py))?;
     out.set_item("diverged", flags(&|t| t.diverged).into_pyarray(py))?;
     Ok(out)
+}
+
+/// Every control step of trial `trial` of the ceiling's scripted controller, as
+/// `Evaluator.record` gives a genome's (motor outputs 0).
+#[pyfunction]
+pub fn record_ceiling<'py>(
+    py: Python<'py>,
+    config_toml: &str,
+    trial: i64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = Config::from_toml(config_toml).map_err(to_py)?;
+    let trial = usize::try_from(trial)
+        .map_err(|_| GenomeError::new_err(format!("trial = {trial}: must be >= 0")))?;
+    let trace = py.detach(move || core_record_ceiling(&cfg, trial)).map_err(to_py)?;
+    trace_dict(py, trace)
 }
