@@ -1,7 +1,9 @@
 //! `run_ceiling`: the scripted controller of the body's ceiling, with numpy out.
 
 use numpy::IntoPyArray;
-use prehension_core::script::{record_ceiling as core_record_ceiling, run_ceiling as core_run_ceiling};
+use prehension_core::script::{
+    record_ceiling as core_record_ceiling, run_ceiling as core_run_ceiling,
+};
 use prehension_core::trial::TrialOutcome;
 use prehension_core::Config;
 use pyo3::prelude::*;
