@@ -181,21 +181,28 @@ fn main() {
         "articulation = \"split\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true",
     );
     let mut settings: Vec<Setting> = vec![
-        ("one 1x1x8 (default)", ""),
-        ("one 1x1x8, CCD", "ccd = true"),
-        ("one 1x1x8, contacts 30 Hz", "contact_natural_frequency = 30.0"),
-        ("one 1x1x4", "pgs_iterations = 4"),
-        ("one 1x1x16", "pgs_iterations = 16"),
-        ("one 1x1x32", "pgs_iterations = 32"),
-        ("one 1x2x8", "substeps = 2"),
-        ("one 1x4x1 (first default)", "substeps = 4\npgs_iterations = 1"),
+        ("one 4x1x4 (default)", ""),
+        ("one 1x1x8 (previous default)", "steps_per_control = 1\npgs_iterations = 8"),
+        ("one 1x1x8, CCD", "steps_per_control = 1\npgs_iterations = 8\nccd = true"),
         (
-            "split 1x1x16, CCD (last default)",
-            "articulation = \"split\"\nccd = true\npgs_iterations = 16",
+            "one 1x1x8, contacts 30 Hz",
+            "steps_per_control = 1\npgs_iterations = 8\ncontact_natural_frequency = 30.0",
         ),
-        ("split 1x1x16", "articulation = \"split\"\npgs_iterations = 16"),
-        ("split 1x1x8", "articulation = \"split\""),
-        ("split 1x2x4", "articulation = \"split\"\nsubsteps = 2\npgs_iterations = 4"),
+        ("one 1x1x16", "steps_per_control = 1\npgs_iterations = 16"),
+        ("one 1x2x8", "steps_per_control = 1\nsubsteps = 2\npgs_iterations = 8"),
+        ("one 1x3x8", "steps_per_control = 1\nsubsteps = 3\npgs_iterations = 8"),
+        ("one 1x4x4", "steps_per_control = 1\nsubsteps = 4"),
+        ("one 2x1x8", "steps_per_control = 2\npgs_iterations = 8"),
+        ("one 3x1x8", "steps_per_control = 3\npgs_iterations = 8"),
+        ("one 4x1x8", "pgs_iterations = 8"),
+        ("one 4x1x4, contacts 30 Hz", "contact_natural_frequency = 30.0"),
+        ("one 1x4x1 (first default)", "steps_per_control = 1\nsubsteps = 4\npgs_iterations = 1"),
+        (
+            "split 1x1x16, CCD",
+            "articulation = \"split\"\nsteps_per_control = 1\nccd = true\npgs_iterations = 16",
+        ),
+        ("split 1x1x8", "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8"),
+        ("split 4x1x4", "articulation = \"split\""),
     ];
     // `--only TEXT`: just the settings whose label contains TEXT (and the references).
     let args: Vec<String> = std::env::args().collect();

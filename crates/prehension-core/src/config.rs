@@ -45,16 +45,22 @@ pub struct PhysicsConfig {
     /// Control period in seconds: sensors, network and motors update once per period
     /// (paper: 10 ms).
     pub control_dt_s: f64,
-    /// Rapier steps per control period; muscle torques are recomputed before each one.
+    /// Rapier steps per control period; every actuator (muscle linearisation, finger servo
+    /// rest point, joint-limit gating) is recomputed before each one. Decision (issue 12,
+    /// docs/accuracy.md): 4, a 2.5 ms Rapier step. With the actuators as exact implicit
+    /// springs, one 10 ms step lost every sustained scripted grasp that the fine-step
+    /// reference (4 steps x 2 substeps x 32 iterations) holds (0 of 2149 grasp steps); 3
+    /// steps kept 1854, 4 keep 2147, at 4.8 times the cost of one.
     pub steps_per_control: usize,
-    /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`).
+    /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`): 1. Substeps
+    /// also bring the grasps back (4 substeps keep 2146), but the finger servo's rest point
+    /// and the joint-limit gating are updated once per Rapier step, so within substeps the
+    /// finger reaches its rest point and stands still (a staircase), and a joint could
+    /// cross a limit unseen: whole Rapier steps keep both exact.
     pub substeps: usize,
     /// Projected Gauss-Seidel iterations inside each substep
-    /// (`IntegrationParameters::num_internal_pgs_iterations`). The arm and hand are one
-    /// multibody whose joint constraints are coupled through its mass matrix; too few
-    /// iterations let the stiff arm constraints leak into the light fingers (1 iteration at
-    /// 4 substeps never held an object), more than 8 let the finger servos press harder than
-    /// the fine-step reference's and the scripted grasps slip (docs/accuracy.md).
+    /// (`IntegrationParameters::num_internal_pgs_iterations`): 4 (at 4 steps of 2.5 ms,
+    /// 2147 of the reference's 2149 grasp steps; 8 iterations 2145 at 5% more cost).
     pub pgs_iterations: usize,
     /// Gravitational acceleration, m/s^2, pointing to -z.
     pub gravity_m_s2: f64,
@@ -108,9 +114,9 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             control_dt_s: 0.01,
-            steps_per_control: 1,
+            steps_per_control: 4,
             substeps: 1,
-            pgs_iterations: 8,
+            pgs_iterations: 4,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
             contact_natural_frequency: 300.0,

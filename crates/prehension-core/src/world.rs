@@ -448,10 +448,11 @@ impl World {
     /// gives from rest through the robot's last implicit mass matrix, `M + dt D + dt^2 K`
     /// (mass, damping and spring stiffness, as Rapier assembled it for the last step), with no
     /// constraint: the response the world's own dynamics must match when the forces are the
-    /// model's. Only for `physics.articulation = "one"` (`None` otherwise).
+    /// model's. Only for `physics.articulation = "one"` and `physics.substeps = 1`, where a
+    /// step is one solve with that matrix (`None` otherwise).
     pub fn free_response(&self, forces: &[f64; N_DOFS]) -> Option<[f64; N_DOFS]> {
         let lay = &self.layout;
-        if lay.multibodies.len() != 1 {
+        if lay.multibodies.len() != 1 || self.params.num_solver_iterations != 1 {
             return None;
         }
         let mb = self.multibody_of(0);

@@ -497,6 +497,8 @@ fn muscles_apply_exactly_the_eq1_torque_at_any_pgs_iteration_count() {
         let mut cfg = Config::default();
         cfg.physics.pgs_iterations = iters;
         cfg.physics.gravity_m_s2 = 0.0;
+        // One substep, so that the step is one solve with the matrix `free_response` reads.
+        cfg.physics.substeps = 1;
         let mut w = World::new(&cfg);
         let mut speeds = Vec::new();
         for (posture, act) in &states {
