@@ -902,7 +902,9 @@ impl Config {
         positive("sensors.vision_range_m", self.sensors.vision_range_m)?;
 
         let n = &self.network;
-        at_least("network.internal", n.internal, 0)?;
+        // Sizes are bounded so that no config asks for more memory than a machine has
+        // (1000 internal neurons: a million recurrent weights).
+        int_within("network.internal", n.internal, 0, 1000)?;
         positive("network.internal_slope", n.internal_slope)?;
         positive("network.motor_slope", n.motor_slope)?;
         positive("network.weight_range", n.weight_range)?;
@@ -924,7 +926,8 @@ impl Config {
         }
 
         let t = &self.trials;
-        at_least("trials.steps", t.steps, 1)?;
+        // 100,000 steps = 1000 s of the paper's 4-s trials; a recorded trial keeps every step.
+        int_within("trials.steps", t.steps, 1, 100_000)?;
         if t.score_from_step >= t.steps {
             return Err(config_err(
                 "trials.score_from_step",
@@ -954,14 +957,19 @@ impl Config {
             ));
         }
         non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
-        non_negative("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm)?;
-        non_negative("trials.grasp_weight", t.grasp_weight)?;
+        // Eq. 3's coefficients (0.25, 500) within a factor of over 1000: a weight near the
+        // largest float overflows the sum of a trial's terms, and every fitness became 0.
+        within("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm, 0.0, 1e6)?;
+        within("trials.grasp_weight", t.grasp_weight, 0.0, 1e6)?;
 
         let e = &self.evolution;
-        at_least("evolution.population", e.population, 1)?;
+        // 100,000 genomes of 381 genes are 76 MB per generation (the paper: 100).
+        int_within("evolution.population", e.population, 1, 100_000)?;
         at_least("evolution.parents", e.parents, 1)?;
         at_least("evolution.copies_per_parent", e.copies_per_parent, 1)?;
-        if e.parents * e.copies_per_parent != e.population {
+        // Checked: a product that wraps around (parents = 2**62 + 1, copies = 4 gives 4)
+        // must not pass for the population.
+        if e.parents.checked_mul(e.copies_per_parent) != Some(e.population) {
             return Err(config_err(
                 "evolution.population",
                 e.population,
@@ -973,11 +981,11 @@ impl Config {
         }
         within("evolution.mutation_rate", e.mutation_rate, 0.0, 1.0)?;
         at_least("evolution.generations", e.generations, 1)?;
-        at_least("evolution.replications", e.replications, 1)?;
+        int_within("evolution.replications", e.replications, 1, 10_000)?;
 
         let an = &self.analysis;
-        at_least("analysis.position_grid[0]", an.position_grid[0], 1)?;
-        at_least("analysis.position_grid[1]", an.position_grid[1], 1)?;
+        int_within("analysis.position_grid[0]", an.position_grid[0], 1, 1000)?;
+        int_within("analysis.position_grid[1]", an.position_grid[1], 1, 1000)?;
         range("analysis.position_x_m", an.position_x_m)?;
         range("analysis.position_y_m", an.position_y_m)?;
         for (i, o) in an.test_objects.iter().enumerate() {
@@ -1012,6 +1020,17 @@ mod tests {
     }
 
     #[test]
+    fn issue_13_parents_times_copies_does_not_wrap_around() {
+        let text = "[evolution]\nparents = 4611686018427387905\ncopies_per_parent = 4\n\
+                    population = 4";
+        let m = Config::from_toml(text).unwrap_err().to_string();
+        assert!(m.contains("evolution.population"), "{m}");
+        let text = "[evolution]\nparents = 4\ncopies_per_parent = 4611686018427387905\n\
+                    population = 4";
+        assert!(Config::from_toml(text).is_err());
+    }
+
+    #[test]
     fn bad_values_are_named() {
         for (text, key) in [
             ("[physics]\nsubsteps = 0", "physics.substeps"),
@@ -1031,6 +1050,13 @@ mod tests {
             ("[network]\nrecurrent = 1", "network.recurrent"),
             ("[analysis]\nposition_grid = [0, 6]", "analysis.position_grid[0]"),
             ("[analysis]\nposition_x_m = [0.4, 0.2]", "analysis.position_x_m"),
+            // Issue 13: sizes are bounded, products checked, weights kept finite.
+            ("[trials]\ngrasp_weight = 1e308", "trials.grasp_weight"),
+            ("[trials]\nreach_coefficient_per_cm = 1e300", "trials.reach_coefficient_per_cm"),
+            ("[trials]\nsteps = 1000000000000\nscore_from_step = 1", "trials.steps"),
+            ("[network]\ninternal = 1000000", "network.internal"),
+            ("[evolution]\nreplications = 1000000000", "evolution.replications"),
+            ("[analysis]\nposition_grid = [100000, 100000]", "analysis.position_grid[0]"),
         ] {
             let m = Config::from_toml(text).unwrap_err().to_string();
             assert!(m.contains(key), "{text}: {m}");
