@@ -272,7 +272,7 @@ def test_bench_counts_control_steps(population: np.ndarray) -> None:
     result = Evaluator(TINY, threads=1).bench(population[:2], 3)
     assert result["control_steps"] == 3 * 2 * 2 * 40
     assert result["seconds"] > 0
-    with pytest.raises(ValueError, match="repeats"):
+    with pytest.raises(GenomeError, match="repeats = 0"):
         Evaluator(TINY, threads=1).bench(population, 0)
 
 

@@ -70,17 +70,23 @@ def hill_muscle_force(
     """Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays.
 
     The constants come from the config's ``[muscle]`` section (``None``: the paper's).
-    Shapes that do not broadcast raise ValueError.
+    Shapes that do not broadcast raise ValueError; an input or a broadcast result of more
+    than 2 GiB raises GenomeError before anything is allocated.
     """
 
 @final
 class Evaluator:
     """Evaluates populations of genomes on a rayon pool (GIL released).
 
-    ``threads=None`` uses every core; ``threads <= 0`` raises ConfigError. Results are
-    bit-identical for any thread count. An Evaluator belongs to the process that made it:
-    after a fork, make a new one in the child (its pool's threads do not survive a fork).
-    Any other dtype or shape than documented raises GenomeError saying what was expected.
+    ``threads=None`` uses every core; ``threads`` must be an integer from 1 to 4 per CPU
+    of this machine and at most 1024 (anything else, a float or a huge int included, raises
+    ConfigError). Results are bit-identical for any thread count. An Evaluator belongs to
+    the process that made it: after a fork, make a new one in the child (its pool's threads
+    do not survive a fork). Any other dtype or shape than documented raises GenomeError
+    saying what was expected, and so does a population whose copy would exceed 2 GiB
+    (2**30 uint16 genes or 2**28 float64 parameters per call, checked before any copy: a
+    broadcast view takes no memory in numpy, its copy would). A ``trial`` or ``repeats``
+    that is not an integer in its range raises GenomeError.
     """
 
     def __new__(cls, config_toml: str, threads: Optional[int] = None) -> Evaluator: ...
@@ -117,9 +123,9 @@ class Evaluator:
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
         ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6) uint32,
         ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
-    def bench(self, genes: npt.NDArray[Any], repeats: int = 1) -> dict[str, float]:
-        """Evaluate ``genes`` ``repeats`` (>= 1) times, timed in Rust; returns ``seconds``
-        and ``control_steps`` (genomes x trials x steps x repeats)."""
+    def bench(self, genes: npt.NDArray[Any], repeats: Optional[int] = None) -> dict[str, float]:
+        """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
+        returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
 
 def run_ceiling(config_toml: str) -> dict[str, npt.NDArray[Any]]:
     """Run the scripted ceiling controller on every trial of the config (at most 18).

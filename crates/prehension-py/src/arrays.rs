@@ -7,6 +7,7 @@ use numpy::ndarray::{ArrayD, Zip};
 use numpy::{Element, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
+use crate::args::check_size;
 use crate::errors::GenomeError;
 
 /// The values of one or more genomes, row-major, as the caller gave them.
@@ -65,9 +66,14 @@ pub fn genomes(obj: &Bound<'_, PyAny>, n_params: usize, two_d: bool) -> PyResult
         )));
     }
     let rows = if two_d { shape[0] } else { 1 };
+    // Before the copy: a broadcast view of a billion rows takes no memory in numpy.
+    let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+    let what = format!("a population of shape {}", shape_str(&shape));
     let values = if let Ok(a) = array.cast::<PyArrayDyn<u16>>() {
+        check_size(count, 2, &format!("{what} (uint16)")).map_err(GenomeError::new_err)?;
         Values::Genes(copy_out(a)?)
     } else if let Ok(a) = array.cast::<PyArrayDyn<f64>>() {
+        check_size(count, 8, &format!("{what} (float64)")).map_err(GenomeError::new_err)?;
         Values::Params(copy_out(a)?)
     } else {
         return Err(GenomeError::new_err(format!(

@@ -10,10 +10,10 @@ use prehension_core::network::{N_MOTORS, N_SENSORS};
 use prehension_core::trial::TrialOutcome;
 use prehension_core::world::N_TOUCH;
 use prehension_core::{Config, Result as CoreResult};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::args::{self, int_in, max_threads};
 use crate::arrays::{genomes, Genomes, Values};
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
@@ -73,14 +73,23 @@ impl PyEvaluator {
 impl PyEvaluator {
     #[new]
     #[pyo3(signature = (config_toml, threads=None))]
-    fn new(py: Python<'_>, config_toml: &str, threads: Option<i64>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        config_toml: &str,
+        threads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let threads = match threads {
             None => None,
-            Some(t) => Some(usize::try_from(t).ok().filter(|&t| t >= 1).ok_or_else(|| {
-                ConfigError::new_err(format!(
-                    "threads = {t}: must be an integer >= 1, or None for every core"
-                ))
-            })?),
+            Some(t) => {
+                let (most, cpus) = (max_threads(), args::cpus());
+                let allowed = format!(
+                    "must be an integer in [1, {most}] (at most 4 per CPU, {cpus} here, and \
+                     1024), or None for every core"
+                );
+                let most = i64::try_from(most).unwrap_or(i64::MAX);
+                let t = int_in(t, "threads", (1, most), &allowed, ConfigError::new_err)?;
+                Some(usize::try_from(t).map_err(|_| ConfigError::new_err(allowed))?)
+            }
         };
         let cfg = Config::from_toml(config_toml).map_err(to_py)?;
         let inner = py.detach(move || Evaluator::new(cfg, threads)).map_err(to_py)?;
@@ -157,9 +166,16 @@ impl PyEvaluator {
         &self,
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
-        bounds: Vec<f64>,
+        bounds: &Bound<'py, PyAny>,
     ) -> PyResult<Bounded<'py>> {
         let g = self.population(genes, true)?;
+        let bounds: Vec<f64> = bounds.extract().map_err(|_| {
+            let shown = bounds.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+            GenomeError::new_err(format!(
+                "bounds must be a sequence of {} floats, one per genome, got {shown}",
+                g.rows
+            ))
+        })?;
         let ev = &self.inner;
         let (fitness, stopped) = py
             .detach(|| match &g.values {
@@ -206,7 +222,7 @@ impl PyEvaluator {
         &self,
         py: Python<'py>,
         genome: &Bound<'py, PyAny>,
-        trial: i64,
+        trial: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let g = self.population(genome, false)?;
         let ev = &self.inner;
@@ -214,9 +230,11 @@ impl PyEvaluator {
             Values::Genes(genes) => ev.network().decode(&genes).map_err(to_py)?,
             Values::Params(params) => params,
         };
-        let trial = usize::try_from(trial).map_err(|_| {
-            GenomeError::new_err(format!("trial = {trial}: must be in [0, {})", ev.n_trials()))
-        })?;
+        let n = ev.n_trials();
+        let allowed = format!("must be in [0, {n})");
+        let last = i64::try_from(n).unwrap_or(i64::MAX) - 1;
+        let trial = int_in(trial, "trial", (0, last), &allowed, GenomeError::new_err)?;
+        let trial = usize::try_from(trial).map_err(|_| GenomeError::new_err(allowed))?;
         let trace = py.detach(|| ev.record(&params, trial)).map_err(to_py)?;
         let (t, links) = (trace.steps, trace.link_names.len());
         let out = PyDict::new(py);
@@ -233,17 +251,22 @@ impl PyEvaluator {
         Ok(out)
     }
 
-    /// Evaluates `genes` `repeats` times; returns `seconds` and `control_steps`.
-    #[pyo3(signature = (genes, repeats=1))]
+    /// Evaluates `genes` `repeats` (default 1) times; returns `seconds` and `control_steps`.
+    #[pyo3(signature = (genes, repeats=None))]
     fn bench<'py>(
         &self,
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
-        repeats: usize,
+        repeats: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        if repeats == 0 {
-            return Err(PyValueError::new_err("repeats = 0: must be >= 1"));
-        }
+        let repeats = match repeats {
+            None => 1,
+            Some(r) => {
+                let allowed = "must be an integer in [1, 1000000]";
+                let r = int_in(r, "repeats", (1, 1_000_000), allowed, GenomeError::new_err)?;
+                usize::try_from(r).map_err(|_| GenomeError::new_err(allowed))?
+            }
+        };
         let g = self.population(genes, true)?;
         let ev = &self.inner;
         let seconds = py
@@ -257,7 +280,9 @@ impl PyEvaluator {
             .map_err(to_py)?;
         let out = PyDict::new(py);
         out.set_item("seconds", seconds)?;
-        let steps = repeats * g.rows * ev.n_trials() * ev.config().trials.steps;
+        let steps = [g.rows, ev.n_trials(), ev.config().trials.steps]
+            .iter()
+            .fold(repeats, |n, &k| n.saturating_mul(k));
         out.set_item("control_steps", steps)?;
         Ok(out)
     }

@@ -4,6 +4,7 @@
 //! of Python, releases the GIL around the core call and builds Python values after; configs
 //! cross the boundary as TOML text so that the core owns the schema.
 
+mod args;
 mod arrays;
 mod errors;
 mod evaluator;
@@ -98,8 +99,19 @@ fn hill_muscle_force<'py>(
         None => Config::default(),
     };
     let muscle = HillMuscle::new(&cfg.muscle);
-    let inputs: [ArrayD<f64>; 4] =
-        [&activation, &length, &velocity, &t_max].map(|a| a.as_array().to_owned());
+    // Before any copy: the inputs may be broadcast views, and so may be the output's shape.
+    let views = [&activation, &length, &velocity, &t_max].map(|a| a.as_array());
+    for (name, a) in ["activation", "length", "velocity", "t_max"].iter().zip(&views) {
+        let what = format!("{name} of shape {}", arrays::shape_str(a.shape()));
+        args::check_size(Some(a.len()), 8, &what).map_err(GenomeError::new_err)?;
+    }
+    let shapes: Vec<&[usize]> = views.iter().map(|a| a.shape()).collect();
+    if let Some(shape) = arrays::broadcast_shape(&shapes) {
+        let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+        let what = format!("the broadcast result of shape {}", arrays::shape_str(&shape));
+        args::check_size(count, 8, &what).map_err(GenomeError::new_err)?;
+    }
+    let inputs: [ArrayD<f64>; 4] = views.map(|a| a.to_owned());
     let force = py
         .detach(move || arrays::broadcast_map4(&inputs, |a, x, v, t| muscle.force(a, t, x, v)))
         .map_err(PyValueError::new_err)?;

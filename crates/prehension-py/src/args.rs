@@ -1,0 +1,96 @@
+//! Python arguments checked before any work: integers of any Python size, thread counts and
+//! the size of the arrays copied out of numpy.
+//!
+//! A Python int that does not fit the Rust type, a float where an integer is due, or an
+//! array too large to copy would otherwise be an `OverflowError`, a `TypeError` or an abort
+//! (Rust cannot recover from a failed allocation); each is one of the package's errors here.
+
+use pyo3::prelude::*;
+
+/// At most this many bytes of input values are copied out of numpy per call (2 GiB: 2**30
+/// uint16 genes, 2**28 float64 parameters, i.e. 2.8 million genomes of 381 genes, weeks of
+/// evaluation on one machine), and at most as many bytes of output are built. Larger
+/// requests are refused before anything is allocated.
+pub const MAX_COPY_BYTES: usize = 1 << 31;
+
+/// The largest thread count of an evaluator's pool: 4 per CPU of this machine, and never
+/// more than 1024 (more threads than that only cost time: 10,000 threads took 110 s for a
+/// 0.46 s measurement on 2 CPUs).
+pub fn max_threads() -> usize {
+    let cpus = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    cpus.saturating_mul(4).min(1024)
+}
+
+/// The number of CPUs that [`max_threads`] counts.
+pub fn cpus() -> usize {
+    std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+}
+
+/// `obj` as an integer in `[lo, hi]`; otherwise `make_err` of a one-line message naming
+/// `name`, the value and `allowed`. Accepts Python ints of any size and numpy integers;
+/// refuses floats and other types (by name).
+pub fn int_in(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    (lo, hi): (i64, i64),
+    allowed: &str,
+    make_err: fn(String) -> PyErr,
+) -> PyResult<i64> {
+    let shown = obj.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+    match obj.extract::<i64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        Ok(_) => Err(make_err(format!("{name} = {shown}: {allowed}"))),
+        // An integer that does not fit i64 still has __index__.
+        Err(_) if obj.call_method0("__index__").is_ok() => {
+            Err(make_err(format!("{name} = {shown}: {allowed}")))
+        }
+        Err(_) => {
+            let kind = obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
+            Err(make_err(format!("{name} = {shown} (a {kind}): {allowed}")))
+        }
+    }
+}
+
+/// `Err(message)` if `count` values of `item_bytes` each (`None`: the count overflowed)
+/// exceed [`MAX_COPY_BYTES`]; `what` says what they are, e.g. `a population of shape
+/// (1000000000, 381)`.
+pub fn check_size(count: Option<usize>, item_bytes: usize, what: &str) -> Result<(), String> {
+    let bytes = count.and_then(|n| n.checked_mul(item_bytes));
+    match bytes {
+        Some(b) if b <= MAX_COPY_BYTES => Ok(()),
+        _ => {
+            let size = match (count, bytes) {
+                (Some(n), Some(b)) => {
+                    format!("{n} values, {:.1} GiB", b as f64 / f64::from(1u32 << 30))
+                }
+                (Some(n), None) => format!("{n} values"),
+                _ => "more values than memory can address".to_owned(),
+            };
+            Err(format!(
+                "{what} holds {size}; at most {MAX_COPY_BYTES} bytes (2 GiB) are copied per call: \
+                 split it into smaller calls"
+            ))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_beyond_the_copy_limit_are_refused_with_their_size() {
+        assert!(check_size(Some(381 * 100), 2, "x").is_ok());
+        assert!(check_size(Some(MAX_COPY_BYTES / 2), 2, "x").is_ok());
+        let err = check_size(Some(381_000_000_000), 2, "a population").unwrap_err();
+        assert!(err.contains("a population holds 381000000000 values, 709.7 GiB"), "{err}");
+        assert!(check_size(Some(usize::MAX), 2, "x").unwrap_err().contains("values"));
+        assert!(check_size(None, 8, "x").unwrap_err().contains("cannot address"));
+    }
+
+    #[test]
+    fn threads_are_bounded_by_the_machine_and_1024() {
+        assert!(max_threads() >= 4 && max_threads() <= 1024);
+        assert_eq!(max_threads(), (4 * cpus()).min(1024));
+    }
+}
