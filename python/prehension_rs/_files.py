@@ -1,18 +1,38 @@
-"""Crash-safe file writes: a temp file in the same directory, fsync, then ``os.replace``."""
+"""Crash-safe file writes (a temp file in the same directory, fsync, then ``os.replace``),
+output paths checked before anything is written, and the lock of a run directory."""
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import IO
+from types import TracebackType
+from typing import IO, Optional, Union
 
-__all__ = ["atomic_write", "atomic_write_text"]
+from prehension_rs.errors import RunDirError
+
+__all__ = [
+    "DirectoryLock",
+    "atomic_write",
+    "atomic_write_text",
+    "check_out_path",
+    "make_dir",
+    "naming",
+    "remove_stale_temporaries",
+]
+
+#: The temporary files of :func:`atomic_write`: ``.NAME.tmpPID``.
+_TEMPORARY = re.compile(r"^\..+\.tmp\d+$")
 
 
 def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
-    """Write ``path`` through ``write(handle)`` so that readers see the old or the new file."""
+    """Write ``path`` through ``write(handle)`` so that readers see the old or the new file.
+
+    An OSError without a file name (a full disk fails in ``write``, not in ``open``) is
+    raised again with ``path`` as its file name, so that the message says which file.
+    """
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
         with open(tmp, "wb") as handle:
@@ -20,11 +40,25 @@ def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(exc, OSError) and exc.filename is None:
+            raise OSError(exc.errno, exc.strerror or str(exc), os.fspath(path)) from None
         raise
     _fsync_dir(path.parent)
+
+
+@contextlib.contextmanager
+def naming(path: Union[str, os.PathLike[str]]) -> Iterator[None]:
+    """Within the block, an OSError without a file name (``write`` on a full disk) is raised
+    again with ``path`` as its file name."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), os.fspath(path)) from None
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -35,6 +69,103 @@ def atomic_write_text(path: Path, text: str) -> None:
         handle.write(data)
 
     atomic_write(path, write)
+
+
+def remove_stale_temporaries(directories: Iterable[Path]) -> list[Path]:
+    """Remove the ``.NAME.tmpPID`` files that a killed :func:`atomic_write` left in
+    ``directories`` (call it only while no other process writes there, e.g. under a
+    :class:`DirectoryLock`); returns the files removed."""
+    removed = []
+    for directory in directories:
+        if not directory.is_dir():
+            continue
+        for entry in directory.iterdir():
+            if _TEMPORARY.match(entry.name) and entry.is_file() and not entry.is_symlink():
+                with contextlib.suppress(FileNotFoundError):
+                    entry.unlink()
+                    removed.append(entry)
+    return removed
+
+
+def check_out_path(value: Union[str, os.PathLike[str]], option: str) -> Path:
+    """``value`` as a Path; RunDirError if it is empty (``Path("")`` would be the current
+    directory) or a symlink whose target does not exist (``mkdir`` would say only "File
+    exists")."""
+    text = os.fspath(value)
+    if not text.strip():
+        raise RunDirError(f"{option} must name a file or directory, got an empty string")
+    path = Path(text)
+    if path.is_symlink() and not path.exists():
+        raise RunDirError(
+            f"{option} {text!r} is a symlink to {os.readlink(path)!r}, which does not exist; "
+            "create its target or choose another path"
+        )
+    return path
+
+
+def make_dir(path: Path, option: str = "--out") -> Path:
+    """``mkdir -p path`` after :func:`check_out_path`; RunDirError if ``path`` (or a parent)
+    is a file."""
+    path = check_out_path(path, option)
+    if path.exists() and not path.is_dir():
+        raise RunDirError(f"{option} {os.fspath(path)!r} exists and is not a directory")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+class DirectoryLock:
+    """An exclusive, non-blocking ``fcntl.flock`` on ``path`` for the life of a ``with``
+    block: RunDirError if another process holds it. The kernel drops the lock when its
+    holder dies, so a killed process never leaves it behind (the file itself stays). Not
+    available where ``fcntl`` is not (Windows): there the lock is a no-op."""
+
+    def __init__(self, path: Path, *, what: str) -> None:
+        self.path = path
+        self._what = what
+        self._fd: Optional[int] = None
+
+    def __enter__(self) -> DirectoryLock:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return self
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            holder = _read_holder(self.path)
+            raise RunDirError(
+                f"{os.fspath(self.path.parent)!r} is in use by another {self._what} "
+                f"({holder} holds the lock {os.fspath(self.path)!r}); wait for it to end "
+                "or choose another directory"
+            ) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        # For the message of a refused process only; the lock is the flock, not this text.
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._fd = fd
+        return self
+
+    def __exit__(
+        self,
+        kind: Optional[type[BaseException]],
+        exc: Optional[BaseException],
+        tb: Optional[TracebackType],
+    ) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # releases the flock
+            self._fd = None
+
+
+def _read_holder(path: Path) -> str:
+    try:
+        pid = path.read_text("ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        pid = ""
+    return f"process {pid}" if pid.isdigit() else "a process"
 
 
 def _fsync_dir(directory: Path) -> None:

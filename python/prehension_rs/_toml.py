@@ -63,7 +63,7 @@ def _emit(
     elif path and (plain or not (tables or arrays)):
         lines.append(f"[{header}]")
     for key, value in plain.items():
-        lines.append(f"{_key(key)} = {_value(value)}")
+        lines.append(f"{_key(key)} = {_value(value, (*path, key))}")
     for key, value in tables.items():
         _emit(lines, (*path, key), value, array_item=False)
     for key, items in arrays.items():
@@ -80,7 +80,7 @@ def _string(text: str) -> str:
     return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
-def _value(value: Any) -> str:
+def _value(value: Any, path: tuple[str, ...]) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
@@ -94,8 +94,9 @@ def _value(value: Any) -> str:
     if isinstance(value, str):
         return _string(value)
     if isinstance(value, Mapping):
-        inner = ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items())
+        inner = ", ".join(f"{_key(k)} = {_value(v, (*path, k))}" for k, v in value.items())
         return "{ " + inner + " }" if inner else "{}"
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_value(item) for item in value) + "]"
-    raise TypeError(f"cannot write a {type(value).__name__} as TOML: {value!r}")
+        return "[" + ", ".join(_value(item, path) for item in value) + "]"
+    where = ".".join(str(part) for part in path)
+    raise TypeError(f"{where}: cannot write a {type(value).__name__} as TOML: {value}")

@@ -21,6 +21,7 @@ __all__ = [
     "ConfigSource",
     "EvolutionSettings",
     "apply_overrides",
+    "dump_partial",
     "load_config",
     "merge",
     "merge_layers",
@@ -32,7 +33,9 @@ __all__ = [
 #: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
 PRESETS: tuple[str, ...] = ("paper", "quick")
 
-#: A config given as TOML text, as nested dicts, or as the path of a TOML file.
+#: A config given as TOML text (a ``str``), as nested dicts, or as the path of a TOML file
+#: (a ``pathlib.Path`` or other ``os.PathLike``: a ``str`` is always TOML text, and one that
+#: is not valid TOML but looks like a file name gets a ConfigError saying to pass a Path).
 ConfigSource = Union[str, Mapping[str, Any], "os.PathLike[str]"]
 
 
@@ -55,19 +58,49 @@ def _parse(text: str, origin: str) -> dict[str, Any]:
         raise ConfigError(f"{origin}: invalid TOML: {exc}") from None
 
 
+def _parse_str(text: str) -> dict[str, Any]:
+    try:
+        return _toml.loads(text)
+    except _toml.TOMLDecodeError as exc:
+        if "\n" not in text.strip() and (text.endswith(".toml") or os.path.exists(text)):
+            raise ConfigError(
+                f"config {text!r} is read as TOML text, and is not valid TOML ({exc}); "
+                f"to read the file, pass a path: pathlib.Path({text!r})"
+            ) from None
+        raise ConfigError(f"config: invalid TOML: {exc}") from None
+
+
 def _read_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    shown = os.fspath(path)
     try:
         with open(path, encoding="utf-8") as handle:
             text = handle.read()
     except OSError as exc:
-        raise ConfigError(f"cannot read config file {os.fspath(path)!r}: {exc.strerror}") from None
-    return _parse(text, os.fspath(path))
+        raise ConfigError(f"cannot read config file {shown!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"config file {shown!r} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+            f"offset {exc.start}); TOML files are UTF-8"
+        ) from None
+    return _parse(text, shown)
+
+
+def dump_partial(doc: Mapping[str, Any]) -> str:
+    """A merged partial config as TOML text for ``resolve_config``; ConfigError naming the
+    key of a value that TOML config keys never take (a date or time, any non-TOML object)."""
+    try:
+        return _toml.dumps(doc)
+    except TypeError as exc:
+        raise ConfigError(
+            f"{exc}; config values are numbers, booleans, strings, arrays and tables "
+            "(a date or time is no config key's value)"
+        ) from None
 
 
 def to_dict(source: ConfigSource) -> dict[str, Any]:
     """A config source as nested dicts (a deep copy for mappings)."""
     if isinstance(source, str):
-        return _parse(source, "config")
+        return _parse_str(source)
     if isinstance(source, Mapping):
         return merge({}, source)
     return _read_file(source)
@@ -140,7 +173,7 @@ def load_config(
     overrides: Iterable[str] = (),
 ) -> str:
     """:func:`merge_layers`, validated and completed by Rust: the resolved TOML text."""
-    return resolve_config(_toml.dumps(merge_layers(preset, config, overrides)))
+    return resolve_config(dump_partial(merge_layers(preset, config, overrides)))
 
 
 @dataclass(frozen=True)

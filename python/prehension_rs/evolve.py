@@ -3,6 +3,7 @@
 Layout of an output directory::
 
     config.toml            the resolved config (the run's identity)
+    .lock                  locked (flock) by the process running the run, for its life
     summary.json           written when the run stops (finished or interrupted)
     rep_00/history.csv     one row per generation (HISTORY_COLUMNS)
     rep_00/best_genomes.npy      (generations so far, n_params) uint16
@@ -13,11 +14,21 @@ Layout of an output directory::
 The checkpoint is the source of truth: it is written first (atomically) after each
 generation, and on resume ``history.csv`` and ``best_genomes.npy`` are rewritten from it,
 so a run killed at any moment resumes to the history an uninterrupted run would have had
-(apart from ``wall_s``, which is measured).
+(apart from ``wall_s``, which is measured). A replication without a checkpoint has no
+results yet: ``--resume`` starts it from generation 0 (also replication 0 of a run killed
+before its first checkpoint), and a fresh start may reuse a directory that holds nothing
+else (its ``config.toml`` is replaced).
+
+One process at a time: ``evolve`` holds an exclusive ``fcntl.flock`` on ``.lock`` in the
+run directory from before it reads or writes anything there until it returns; a second
+process on the same directory is refused (RunDirError). The kernel releases the lock when
+its process dies, so a run killed by SIGKILL resumes at once. Temporary files of
+interrupted writes (``.NAME.tmpPID``) are removed when a run starts or resumes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -37,9 +48,15 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import _toml
-from prehension_rs._files import atomic_write, atomic_write_text
+from prehension_rs._files import (
+    DirectoryLock,
+    atomic_write,
+    atomic_write_text,
+    check_out_path,
+    remove_stale_temporaries,
+)
 from prehension_rs._native import ConfigError, Evaluator, __version__, resolve_config
-from prehension_rs.config import ConfigSource, EvolutionSettings, to_dict
+from prehension_rs.config import ConfigSource, EvolutionSettings, dump_partial, to_dict
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import GAState, TruncationGA, make_rng
 
@@ -135,7 +152,7 @@ def resolve_run_config(
             evolution[key] = value
     if evolution:
         doc["evolution"] = evolution
-    return resolve_config(_toml.dumps(doc))
+    return resolve_config(dump_partial(doc))
 
 
 def evolve(
@@ -178,16 +195,28 @@ def evolve(
         config, replications=replications, generations=generations, seed=seed
     )
     settings = EvolutionSettings.from_toml(resolved)
-    out = Path(out_dir)
+    out = check_out_path(out_dir, "--out")
+    if resume and not (out / "config.toml").is_file():
+        raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
+    if out.exists() and not out.is_dir():
+        raise RunDirError(f"--out {os.fspath(out)!r} exists and is not a directory")
     factory = _backend_factory(backend, address=address, actors=actors)
     # The evaluator first: a cluster that does not answer leaves ``out_dir`` untouched.
     evaluator = factory(resolved, threads)
-    try:
+    with contextlib.ExitStack() as stack:
+        close = getattr(evaluator, "close", None)
+        if callable(close):
+            stack.callback(close)
         if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
             raise ConfigError(
                 "evolution.early_stop = true needs the local backend (this backend has no "
                 "evaluate_bounded); set it to false or use backend 'local'"
             )
+        if not resume and _holds_results(out):  # before the lock: nothing is created
+            _refuse_results(out)
+        out.mkdir(parents=True, exist_ok=True)
+        # Held until the run returns: what this process checks below stays true.
+        stack.enter_context(DirectoryLock(out / ".lock", what="run"))
         _prepare_out_dir(out, resolved, resume=resume)
         return _evolve(
             out,
@@ -198,10 +227,7 @@ def evolve(
             progress=progress,
             concurrent=concurrent,
         )
-    finally:
-        close = getattr(evaluator, "close", None)
-        if callable(close):
-            close()
+    raise AssertionError("unreachable")  # pragma: no cover - for type checkers
 
 
 def _evolve(
@@ -328,19 +354,43 @@ def describe_result(result: Mapping[str, Any]) -> str:
 # --- output directory --------------------------------------------------------------------
 
 
+#: Files of a replication directory that are results: a directory without any of them (a
+#: replication killed in its first generation) holds nothing to keep.
+_RESULT_FILES = (
+    "checkpoint.npz",
+    "history.csv",
+    "best_genomes.npy",
+    "final_population.npy",
+    "final_fitness.npy",
+)
+
+
 def _holds_results(out: Path) -> list[str]:
+    """The results in ``out``: ``summary.json`` and the result files of its ``rep_*``
+    directories (``config.toml`` alone is not one: it names a run that has none yet)."""
     if not out.is_dir():
         return []
-    return sorted(
-        entry.name
-        for entry in out.iterdir()
-        if entry.name in ("config.toml", "summary.json") or entry.name.startswith("rep_")
+    found = []
+    for entry in sorted(out.iterdir(), key=lambda e: e.name):
+        if entry.name == "summary.json":
+            found.append(entry.name)
+        elif entry.name.startswith("rep_") and entry.is_dir():
+            found += [f"{entry.name}/{n}" for n in _RESULT_FILES if (entry / n).exists()]
+        elif entry.name.startswith("rep_"):
+            found.append(entry.name)
+    return found
+
+
+def _refuse_results(out: Path) -> None:
+    found = _holds_results(out)
+    raise RunDirError(
+        f"--out {os.fspath(out)!r} already holds results ({', '.join(found[:3])}); "
+        "pass --resume to continue that run, or choose another directory"
     )
 
 
 def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise RunDirError(f"--out {os.fspath(out)!r} exists and is not a directory")
+    """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills."""
     saved_path = out / "config.toml"
     if resume:
         if not saved_path.is_file():
@@ -356,14 +406,11 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> None:
                 f"the config differs from the one saved in {os.fspath(saved_path)!r} "
                 f"({difference}); resume with the settings of the original run"
             )
+        remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
         return
-    found = _holds_results(out)
-    if found:
-        raise RunDirError(
-            f"--out {os.fspath(out)!r} already holds results ({', '.join(found[:3])}); "
-            "pass --resume to continue that run, or choose another directory"
-        )
-    out.mkdir(parents=True, exist_ok=True)
+    if _holds_results(out):  # again under the lock: another process may have started
+        _refuse_results(out)
+    remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
     atomic_write_text(saved_path, resolved)
 
 
@@ -496,8 +543,8 @@ class _Run:
                 f"cannot resume: {os.fspath(rep.checkpoint)!r} is missing "
                 f"but {rep_dir.name} has a history"
             )
-        elif resume and replication == 0:
-            raise CheckpointError(f"cannot resume: no checkpoint in {os.fspath(self.out)!r}")
+        # No checkpoint and no history: the replication had not finished its first
+        # generation (or had not started), so it starts from generation 0.
         rep_dir.mkdir(parents=True, exist_ok=True)
         return rep
 
@@ -612,35 +659,42 @@ class _Run:
             raise CheckpointError(
                 f"checkpoint {where!r} is corrupted or truncated: {exc}"
             ) from None
-        if int(arrays["format"]) != CHECKPOINT_FORMAT:
-            raise CheckpointError(f"checkpoint {where!r} has format {int(arrays['format'])}")
-        if str(arrays["config_sha256"]) != self.config_sha256:
+        fmt = _checkpoint_int(arrays, "format", where)
+        if fmt != CHECKPOINT_FORMAT:
+            raise CheckpointError(f"checkpoint {where!r} has format {fmt}")
+        if _checkpoint_text(arrays, "config_sha256", where) != self.config_sha256:
             raise CheckpointError(f"checkpoint {where!r} was written with another config")
-        if int(arrays["replication"]) != replication:
+        saved_replication = _checkpoint_int(arrays, "replication", where)
+        if saved_replication != replication:
             raise CheckpointError(
-                f"checkpoint {where!r} belongs to replication {int(arrays['replication'])}"
+                f"checkpoint {where!r} belongs to replication {saved_replication}"
             )
-        generation = int(arrays["generation"])
-        history = _current_layout(arrays["history"])
+        generation = _checkpoint_int(arrays, "generation", where)
+        history = arrays["history"]
+        if history.dtype == np.float64:
+            history = _current_layout(history)
         best_genomes = arrays["best_genomes"]
+        fitness = arrays["fitness"]
         rows = generation + 1
         if (
             history.shape != (rows, len(HISTORY_COLUMNS))
+            or history.dtype != np.float64
             or best_genomes.shape != (rows, ga.n_params)
             or best_genomes.dtype != np.uint16
-            or not np.isfinite(arrays["fitness"]).all()
+            or fitness.dtype != np.float64
+            or not np.isfinite(fitness).all()
         ):
             raise CheckpointError(f"checkpoint {where!r} is inconsistent (generation {generation})")
         try:
             ga.set_state(
                 GAState(
                     population=arrays["population"],
-                    fitness=arrays["fitness"],
+                    fitness=fitness,
                     generation=generation,
-                    rng_state_json=str(arrays["rng_state"]),
+                    rng_state_json=_checkpoint_text(arrays, "rng_state", where),
                 )
             )
-        except (ValueError, TypeError, KeyError) as exc:
+        except (ValueError, TypeError, KeyError, AttributeError) as exc:
             raise CheckpointError(f"checkpoint {where!r} does not fit this run: {exc}") from None
         return _RepState(
             history=[tuple(float(x) for x in row) for row in history],
@@ -698,6 +752,28 @@ class _Run:
                     else value
                 )
         return entry
+
+
+def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:
+    """A checkpoint's scalar integer ``key``; CheckpointError if it is not one."""
+    value = arrays[key]
+    if value.shape != () or value.dtype.kind not in "iu":
+        raise CheckpointError(
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
+            f"{value.dtype} array of shape {value.shape}, not an integer"
+        )
+    return int(value)
+
+
+def _checkpoint_text(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> str:
+    """A checkpoint's scalar string ``key``; CheckpointError if it is not one."""
+    value = arrays[key]
+    if value.shape != () or value.dtype.kind != "U":
+        raise CheckpointError(
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
+            f"{value.dtype} array of shape {value.shape}, not a string"
+        )
+    return str(value)
 
 
 def _current_layout(history: npt.NDArray[Any]) -> npt.NDArray[Any]:
