@@ -22,8 +22,9 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import _toml
+from prehension_rs._files import naming
 from prehension_rs._native import ConfigError, Evaluator, resolve_config
-from prehension_rs.config import apply_overrides, merge
+from prehension_rs.config import apply_overrides, dump_partial, merge
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
 
@@ -44,6 +45,9 @@ __all__ = [
 ]
 
 _REP_DIR = re.compile(r"^rep_(\d+)$")
+
+#: The columns of a history.csv that the analysis reads.
+_HISTORY_NEEDS = ("generation", "best", "mean", "worst")
 
 #: Columns of a ``positions_rep_XX.csv``: one row per (position, object) condition.
 #: ``held_trials`` counts the trials that held the object (at least ``HELD_MIN_RUN_STEPS``
@@ -117,10 +121,18 @@ class RunData:
         if not path.is_file():
             raise RunDirError(f"{os.fspath(path)!r} does not exist: no history to plot")
         try:
+            with open(path, newline="", encoding="utf-8") as handle:
+                header = next(csv.reader(handle), [])
             rows = read_history(path)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, UnicodeDecodeError, csv.Error):
             raise RunDirError(f"{os.fspath(path)!r} is not a history.csv") from None
-        names = rows[0].keys() if rows else ("generation", "best", "mean", "worst")
+        missing = [name for name in _HISTORY_NEEDS if name not in header]
+        if missing:
+            raise RunDirError(
+                f"{os.fspath(path)!r} is not a history.csv of evolve: it lacks the columns "
+                f"{', '.join(missing)} (has: {', '.join(header) or 'no header'})"
+            )
+        names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
     def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
@@ -159,10 +171,19 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
     saved = path / "config.toml"
     if not saved.is_file():
         raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
-    text = saved.read_text("utf-8")
+    try:
+        text = saved.read_text("utf-8")
+        doc = _toml.loads(text)
+    except UnicodeDecodeError as exc:
+        raise RunDirError(
+            f"{os.fspath(saved)!r} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+            f"offset {exc.start}): not a config.toml written by evolve"
+        ) from None
+    except _toml.TOMLDecodeError as exc:
+        raise RunDirError(f"{os.fspath(saved)!r} is not valid TOML: {exc}") from None
     overrides = list(overrides)
     if overrides:
-        text = _toml.dumps(apply_overrides(_toml.loads(text), overrides))
+        text = dump_partial(apply_overrides(doc, overrides))
     config = resolve_config(text)
     reps = sorted(
         int(m.group(1))
@@ -181,9 +202,15 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
         array = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise RunDirError(f"genome file {shown!r} does not exist") from None
-    except (OSError, ValueError) as exc:
-        raise RunDirError(f"genome file {shown!r} is not a .npy array: {exc}") from None
-    if array.ndim == 2 and array.shape[0] >= 1:
+    except (OSError, ValueError, EOFError) as exc:
+        reason = str(exc) or type(exc).__name__
+        raise RunDirError(f"genome file {shown!r} is not a .npy array: {reason}") from None
+    if not isinstance(array, np.ndarray):  # an .npz archive
+        array.close()
+        raise RunDirError(f"genome file {shown!r} is an .npz archive, not a .npy array")
+    if array.ndim == 2 and array.shape[0] == 0:
+        raise RunDirError(f"genome file {shown!r} holds no genome (shape {array.shape})")
+    if array.ndim == 2:
         array = array[-1]
     if array.ndim != 1 or array.dtype != np.uint16:
         raise RunDirError(
@@ -294,12 +321,12 @@ def position_test(
 
 
 def _resolved(doc: Mapping[str, Any]) -> str:
-    return resolve_config(_toml.dumps(doc))
+    return resolve_config(dump_partial(doc))
 
 
 def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
     """Write one genome's position-test rows as CSV (header POSITION_COLUMNS)."""
-    with open(path, "w", newline="", encoding="utf-8") as handle:
+    with naming(path), open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=POSITION_COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
@@ -421,7 +448,7 @@ def object_test(
 
 def write_objects_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
     """Write object-test rows as CSV (header OBJECT_COLUMNS; ``size_m`` as a JSON list)."""
-    with open(path, "w", newline="", encoding="utf-8") as handle:
+    with naming(path), open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=OBJECT_COLUMNS)
         writer.writeheader()
         for row in rows:

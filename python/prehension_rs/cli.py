@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, Optional
 import numpy as np
 
 from prehension_rs import _toml
+from prehension_rs._files import naming
 from prehension_rs._native import (
     HELD_MIN_RUN_STEPS,
     Evaluator,
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["build_parser", "main"]
 
 PROG = "prehension-rs"
+
+_THREADS_HELP = "worker threads, at most 4 per CPU and 1024 (default: all cores)"
 
 
 class _UsageError(Exception):
@@ -60,6 +63,32 @@ def _int_at_least(lowest: int) -> Any:
     return parse
 
 
+def _nonempty(text: str) -> str:
+    # Path("") is the current directory: an empty --out would write there.
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    return text
+
+
+_nonempty.__name__ = "path"
+
+
+def _int_within(lowest: int, highest: int) -> Any:
+    def parse(text: str) -> int:
+        value = _int_at_least(lowest)(text)
+        if value > highest:
+            raise argparse.ArgumentTypeError(f"must be <= {highest}, got {value}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+#: Largest ``bench --genomes``: 1e6 random genomes of 381 genes are 0.76 GB (and ~23 days
+#: of evaluation on 2 cores).
+MAX_BENCH_GENOMES = 1_000_000
+
+
 def _one_of(*names: str) -> Any:
     def parse(text: str) -> str:
         if text not in names:
@@ -80,6 +109,7 @@ def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> Non
         )
     parser.add_argument(
         "--config",
+        type=_nonempty,
         metavar="FILE",
         help="TOML config merged over the preset (keys as printed by `prehension-rs config`)",
     )
@@ -139,7 +169,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Figure 2 of the paper: Hill muscle force (eq. 1) against length "
         "1.3..3.7 for several activations, T_max = 300, at zero velocity.",
     )
-    muscle.add_argument("--out", required=True, metavar="FILE.png", help="image file to write")
+    muscle.add_argument(
+        "--out",
+        required=True,
+        type=_nonempty,
+        metavar="FILE.png",
+        help="image file to write; its suffix is the format (png, svg, pdf, ...; none: .png)",
+    )
     muscle.add_argument(
         "--t-max", type=float, default=300.0, metavar="T", help="T_max of the muscle (default 300)"
     )
@@ -153,14 +189,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate random genomes and report throughput (it is measured, "
         "never asserted).",
     )
-    bench.add_argument(
-        "--threads", type=_int_at_least(1), metavar="N", help="worker threads (default: all cores)"
-    )
+    bench.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
     bench.add_argument(
         "--genomes",
-        type=_int_at_least(1),
+        type=_int_within(1, MAX_BENCH_GENOMES),
         metavar="K",
-        help="random genomes per repeat (default: 2 per thread)",
+        help=f"random genomes per repeat, at most {MAX_BENCH_GENOMES} (default: 2 per thread)",
     )
     bench.add_argument(
         "--repeats", type=_int_at_least(1), default=1, metavar="R", help="timed repeats (default 1)"
@@ -178,7 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
         "200) on every trial of the config and print, per trial, the first grasp step, the "
         "grasp steps, the longest grasp run, whether the object was held, and eq. 3's F.",
     )
-    script.add_argument("--csv", metavar="FILE.csv", help="also write the table as CSV")
+    script.add_argument(
+        "--csv", type=_nonempty, metavar="FILE.csv", help="also write the table as CSV"
+    )
     _add_config_options(script, preset=False)
     script.set_defaults(func=_cmd_script)
 
@@ -190,7 +226,13 @@ def build_parser() -> argparse.ArgumentParser:
         "Ctrl-C stops at the next generation boundary; --resume continues.",
     )
     _add_config_options(evolve, preset=True)
-    evolve.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    evolve.add_argument(
+        "--out",
+        required=True,
+        type=_nonempty,
+        metavar="DIR",
+        help="output directory (one run at a time: a second process on it is refused)",
+    )
     evolve.add_argument("--seed", type=_int_at_least(0), help="base seed (evolution.seed)")
     evolve.add_argument(
         "--replications", type=_int_at_least(1), metavar="N", help="evolution.replications"
@@ -202,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--threads",
         type=_int_at_least(1),
         metavar="N",
-        help="worker threads (default: all cores); with --backend ray, the threads of each actor",
+        help=f"{_THREADS_HELP}; with --backend ray, the threads of each actor",
     )
     evolve.add_argument(
         "--resume", action="store_true", help="continue the run saved in --out from its checkpoints"
@@ -255,8 +297,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
         return _fail(
-            f"a command is required (info, config, figure, bench, script, evolve, plot, replay, test); "
-            f"see {PROG} --help"
+            "a command is required (info, config, figure, bench, script, evolve, plot, replay, "
+            f"test); see {PROG} --help"
         )
     try:
         code: int = args.func(args)
@@ -334,6 +376,16 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
     config = None
     if args.config is not None or args.overrides:
         config = load_config("paper", _path(args.config), args.overrides)
+    out = Path(args.out)
+    if not out.suffix:  # what matplotlib would write, said rather than done silently
+        out = out.with_name(out.name + ".png")
+    formats = plt.figure().canvas.get_supported_filetypes()
+    plt.close("all")
+    if out.suffix[1:].lower() not in formats:
+        return _fail(
+            f"--out {args.out!r}: matplotlib cannot write {out.suffix!r} images; "
+            f"allowed: {', '.join('.' + f for f in sorted(formats))}"
+        )
     lengths = np.linspace(1.3, 3.7, 241)
     activations = (0.0, 0.25, 0.5, 0.75, 1.0)
     fig, ax = plt.subplots(figsize=(7.6, 4.4), dpi=150)
@@ -356,9 +408,10 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
     ax.grid(True, alpha=0.3)
     ax.legend(title="activation a", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
-    fig.savefig(args.out)
+    with naming(out):
+        fig.savefig(out)
     plt.close(fig)
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
     return 0
 
 
@@ -406,7 +459,15 @@ def _cmd_script(args: argparse.Namespace) -> int:
     objects = trials.get("objects", ["sphere", "cylinder"])
     out = run_ceiling(resolved)
     n = len(out["fitness"])
-    header = ["trial", "object", "first_grasp_step", "grasp_steps", "longest_grasp_run", "held", "F_trial"]
+    header = [
+        "trial",
+        "object",
+        "first_grasp_step",
+        "grasp_steps",
+        "longest_grasp_run",
+        "held",
+        "F_trial",
+    ]
     rows = []
     for i in range(n):
         first = int(out["first_grasp_step"][i])
@@ -421,16 +482,20 @@ def _cmd_script(args: argparse.Namespace) -> int:
                 float(out["fitness"][i]),
             ]
         )
-    print(f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} {'F_trial':>8}")
+    print(
+        f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} "
+        f"{'F_trial':>8}"
+    )
     for r in rows:
-        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {'yes' if r[5] else 'no':>5} {r[6]:>8.4f}")
+        held_text = "yes" if r[5] else "no"
+        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {held_text:>5} {r[6]:>8.4f}")
     total = float(np.sum(out["fitness"]))
     held = int(np.sum(out["held"]))
     print(f"F = {total:.4f} over {n} trials; held in {held}/{n}")
     if args.csv is not None:
         import csv
 
-        with open(args.csv, "w", newline="", encoding="utf-8") as f:
+        with naming(args.csv), open(args.csv, "w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
             writer.writerow(header)
             writer.writerows(rows)
@@ -479,9 +544,14 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
 def _add_run_options(
     parser: argparse.ArgumentParser, *, threads: bool = True, replications: bool = False
 ) -> None:
-    parser.add_argument("run_dir", metavar="RUN_DIR", help="a run directory made by evolve")
     parser.add_argument(
-        "--out", metavar="DIR", help="where to write the files (default: RUN_DIR/figs)"
+        "run_dir", type=_nonempty, metavar="RUN_DIR", help="a run directory made by evolve"
+    )
+    parser.add_argument(
+        "--out",
+        type=_nonempty,
+        metavar="DIR",
+        help="where to write the files (default: RUN_DIR/figs)",
     )
     _add_set_option(
         parser,
@@ -500,7 +570,7 @@ def _add_run_options(
             "--threads",
             type=_int_at_least(1),
             metavar="N",
-            help="worker threads (default: all cores)",
+            help=_THREADS_HELP,
         )
         parser.add_argument(
             "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
@@ -540,6 +610,7 @@ def _add_analysis_commands(commands: Any) -> None:
     )
     replay.add_argument(
         "--genome",
+        type=_nonempty,
         metavar="FILE.npy",
         help="replay this genome instead ((n_params,) uint16, or the last row of a 2-D array)",
     )
@@ -599,16 +670,27 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import open_run
 
     run = open_run(args.run_dir, args.overrides)
-    histories = {}
+    histories, missing = {}, []
     for rep in run.replications:
+        # A live run writes a replication's history.csv after its first generation.
+        if not (run.rep_dir(rep) / "history.csv").is_file():
+            missing.append(rep)
+            continue
         history = run.history(rep)
         if len(history["best"]):
             histories[rep] = history
+        else:
+            missing.append(rep)
     if not histories:
         return _fail(f"{args.run_dir!r} has no generation in any rep_XX/history.csv")
     written = plots.plot_fitness(
         histories, _figs_dir(args), title=f"Fitness per generation: {Path(args.run_dir).name}"
     )
+    if missing:
+        print(
+            f"plotted replications {', '.join(str(r) for r in histories)}; not plotted "
+            f"(no generation in history.csv yet): {', '.join(str(r) for r in missing)}"
+        )
     for path in written:
         print(f"wrote {path}")
     return 0

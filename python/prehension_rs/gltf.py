@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import _toml
+from prehension_rs._files import make_dir, naming
 from prehension_rs._native import __version__, default_config_toml
 from prehension_rs.analysis import trial_object
 from prehension_rs.config import ConfigSource, merge, to_dict
@@ -277,8 +278,8 @@ class _Builder:
         text = json.dumps(self.doc, separators=(",", ":")).encode("utf-8")
         text += b" " * (-len(text) % 4)
         length = 12 + 8 + len(text) + 8 + len(self.bin)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as out:
+        make_dir(path.parent)
+        with naming(path), open(path, "wb") as out:
             out.write(_MAGIC + struct.pack("<II", 2, length))
             out.write(struct.pack("<II", len(text), _JSON_CHUNK) + text)
             out.write(struct.pack("<II", len(self.bin), _BIN_CHUNK) + bytes(self.bin))

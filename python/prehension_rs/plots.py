@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
+from prehension_rs._files import make_dir, naming
 from prehension_rs._native import HELD_MIN_RUN_STEPS
 from prehension_rs.analysis import trial_object
 
@@ -52,11 +53,12 @@ _TOUCH = slice(15, 21)
 
 
 def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
+    make_dir(out)
     written = []
     for ext in formats:
         path = out / f"{stem}.{ext}"
-        fig.savefig(path)
+        with naming(path):
+            fig.savefig(path)
         written.append(path)
     plt.close(fig)
     return written
@@ -64,8 +66,9 @@ def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Pat
 
 def _save_file(fig: Figure, out_file: PathLike) -> Path:
     path = Path(out_file)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    make_dir(path.parent)
+    with naming(path):
+        fig.savefig(path)
     plt.close(fig)
     return path
 
@@ -717,8 +720,9 @@ def animate_trial(
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.01
     anim = FuncAnimation(fig, update, frames=frames, init_func=lambda: [], blit=False)
     out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(out_file, writer=PillowWriter(fps=max(1, round(1.0 / (dt * max(every, 1))))))
+    make_dir(out_file.parent)
+    with naming(out_file):
+        anim.save(out_file, writer=PillowWriter(fps=max(1, round(1.0 / (dt * max(every, 1))))))
     if bar is not None:
         bar.close()
     plt.close(fig)

@@ -1,0 +1,300 @@
+"""Issue 13, bad input: one line and exit 2 from the CLI, one of the package's exceptions
+from Python, for every input the issue found (and their siblings), and sizes checked
+before anything is allocated. Each test is built from the issue's reproducer and named
+after what it guards."""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from conftest import tiny_config
+from prehension_rs import (
+    CheckpointError,
+    ConfigError,
+    Evaluator,
+    GenomeError,
+    evolve,
+    hill_muscle_force,
+    load_config,
+)
+from prehension_rs._files import atomic_write
+from prehension_rs._toml import dumps
+from prehension_rs.cli import main
+
+TINY = dumps(tiny_config())
+
+
+def one_error_line(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("prehension-rs: error: "), err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+def without_wall(rows: list[dict[str, float]]) -> list[dict[str, float]]:
+    return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An uninterrupted run of tiny_config(generations=2)."""
+    out = tmp_path_factory.mktemp("reference") / "run"
+    evolve(tiny_config(generations=2), out, progress=False, threads=1)
+    return out
+
+
+# --- 4. sizes are checked before copying ---------------------------------------------------
+
+
+def test_a_population_too_large_to_copy_is_a_genome_error_naming_its_size() -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    huge = np.broadcast_to(np.zeros(evaluator.n_params, np.uint16), (10**9, evaluator.n_params))
+    for call in (evaluator.evaluate, evaluator.evaluate_trials, evaluator.decode):
+        with pytest.raises(GenomeError, match=r"\(1000000000, 381\) \(uint16\) holds 381000000000"):
+            call(huge)
+    params = np.broadcast_to(np.zeros(evaluator.n_params), (10**8, evaluator.n_params))
+    with pytest.raises(GenomeError, match="2 GiB"):
+        evaluator.evaluate(params)
+    with pytest.raises(GenomeError, match="2 GiB"):
+        evaluator.evaluate_bounded(huge, [0.0])
+
+
+def test_a_muscle_force_too_large_to_build_is_a_genome_error() -> None:
+    column = np.broadcast_to(np.zeros((1, 1)), (10**5, 1))
+    row = np.broadcast_to(np.zeros((1, 1)), (1, 10**5))
+    with pytest.raises(GenomeError, match=r"broadcast result of shape \(100000, 100000\)"):
+        hill_muscle_force(column, row, 0.0, 300.0)
+    with pytest.raises(GenomeError, match="activation"):
+        hill_muscle_force(np.broadcast_to(0.0, (10**9,)), 2.5, 0.0, 300.0)
+
+
+# --- 5. the package's own errors, one line from the CLI ------------------------------------
+
+
+def test_evaluator_arguments_raise_the_packages_errors() -> None:
+    evaluator = Evaluator(TINY, threads=1)
+    genome = np.zeros(evaluator.n_params, np.uint16)
+    with pytest.raises(GenomeError, match=r"trial = 1180591620717411303424: must be in \[0, 2\)"):
+        evaluator.record(genome, 2**70)
+    with pytest.raises(GenomeError, match=r"trial = 0\.5 \(a float\)"):
+        evaluator.record(genome, 0.5)  # type: ignore[arg-type]
+    assert evaluator.record(genome, np.int64(1))["time_s"].shape == (40,)
+    for repeats in (0, -1, 2**70, 1.5):
+        with pytest.raises(GenomeError, match="repeats"):
+            evaluator.bench(genome[None, :], repeats)  # type: ignore[arg-type]
+    for threads in (1.5, "2", 2**70, 10**11, -(2**70)):
+        with pytest.raises(ConfigError, match="threads"):
+            Evaluator(TINY, threads=threads)  # type: ignore[arg-type]
+    assert Evaluator(TINY, threads=np.int64(1)).threads == 1
+    with pytest.raises(GenomeError, match="bounds must be a sequence of 1 floats"):
+        evaluator.evaluate_bounded(genome[None, :], "high")  # type: ignore[arg-type]
+
+
+def test_threads_are_bounded_by_4_per_cpu_and_1024(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(ConfigError) as caught:
+        Evaluator(TINY, threads=10**6)
+    bound = r"\[1, (\d+)\] \(at most 4 per CPU, (\d+) here, and 1024\)"
+    found = re.search(bound, str(caught.value))
+    assert found, caught.value
+    most, cpus = int(found.group(1)), int(found.group(2))
+    assert most == min(4 * cpus, 1024) and 1 <= cpus <= (os.cpu_count() or 1)
+    assert Evaluator(TINY, threads=most).threads == most
+    refused = rf"threads = {most + 1}: must be an integer in \[1, {most}\]"
+    with pytest.raises(ConfigError, match=refused):
+        Evaluator(TINY, threads=most + 1)
+    for threads in ("100000000000", "10000"):
+        started = time.monotonic()
+        assert main(["bench", "--threads", threads, "--genomes", "1"]) == 2
+        one_error_line(capsys, f"threads = {threads}", "at most 4 per CPU")
+        assert time.monotonic() - started < 10
+
+
+@pytest.mark.parametrize(
+    ("files", "argv", "needles"),
+    [
+        ({"bad.toml": b"[trials]\ncount = 2 # \xff\xfe\n"},
+         ["config", "--config", "{tmp}/bad.toml"],
+         ("bad.toml", "not UTF-8", "0xff at offset 21")),
+        ({}, ["config", "--set", "trials.steps=1979-05-27"],
+         ("trials.steps", "date", "1979-05-27")),
+        ({}, ["evolve", "--out", "{tmp}/x", "--set", "trials.steps=07:32:00"], ("trials.steps",)),
+        ({}, ["figure", "muscle", "--out", "{tmp}/m.xyz"], ("'.xyz'", ".png", ".svg")),
+        ({}, ["evolve", "--out", ""], ("--out", "empty")),
+        ({}, ["plot", "", "--out", "{tmp}/x"], ("RUN_DIR", "empty")),
+        ({}, ["figure", "muscle", "--out", ""], ("--out", "empty")),
+        ({}, ["bench", "--genomes", "1000000000000"], ("--genomes", "<= 1000000")),
+        ({}, ["config", "--set", "trials.grasp_weight=1e308"], ("trials.grasp_weight", "1000000")),
+        ({}, ["config", "--set", "evolution.parents=4611686018427387905",
+              "--set", "evolution.copies_per_parent=4", "--set", "evolution.population=4"],
+         ("evolution.population", "parents * copies_per_parent")),
+    ],
+)  # fmt: skip
+def test_bad_input_is_one_line_and_exit_2(
+    files: dict[str, bytes],
+    argv: list[str],
+    needles: tuple[str, ...],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(argv) == 2
+    one_error_line(capsys, *needles)
+    assert not (tmp_path / "x").exists() and not (tmp_path / "m.xyz").exists()
+
+
+def test_figure_muscle_says_the_file_it_wrote(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["figure", "muscle", "--out", "noext"]) == 0
+    assert capsys.readouterr().out.strip() == "wrote noext.png"
+    assert (tmp_path / "noext.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["figure", "muscle", "--out", "m.svg"]) == 0
+    assert b"<svg" in (tmp_path / "m.svg").read_bytes()[:400]
+
+
+def test_a_dangling_symlink_out_names_its_missing_target(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    link = tmp_path / "runs"
+    link.symlink_to(tmp_path / "gone")
+    assert main(["evolve", "--out", str(link), "--preset", "quick"]) == 2
+    one_error_line(capsys, "is a symlink to", "gone", "which does not exist")
+
+
+# --- 5. and 6. analysis of a damaged or live run -------------------------------------------
+
+
+@pytest.fixture
+def run_copy(reference: Path, tmp_path: Path) -> Path:
+    """A copy of the reference run with a second replication that has no history yet."""
+    out = tmp_path / "run"
+    for path in reference.rglob("*"):
+        if path.is_file():
+            target = out / path.relative_to(reference)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(path.read_bytes())
+    (out / "rep_01").mkdir()
+    return out
+
+
+def test_plot_of_a_live_run_plots_what_exists_and_names_what_is_missing(
+    run_copy: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plot", str(run_copy), "--out", str(tmp_path / "figs")]) == 0
+    out = capsys.readouterr().out
+    assert "plotted replications 0; not plotted (no generation in history.csv yet): 1" in out
+    assert (tmp_path / "figs" / "fitness.png").is_file()
+
+
+def test_damaged_run_files_are_one_line(
+    run_copy: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    history = run_copy / "rep_00" / "history.csv"
+    good_history = history.read_text()
+    history.write_text("alpha,beta\n1,2\n")
+    assert main(["plot", str(run_copy)]) == 2
+    one_error_line(capsys, "lacks the columns generation, best, mean, worst (has: alpha, beta)")
+    history.write_text(good_history)
+
+    genomes = run_copy / "rep_00" / "best_genomes.npy"
+    for content in (b"", None):
+        if content is None:
+            np.save(genomes, np.zeros((0, 381), np.uint16))
+        else:
+            genomes.write_bytes(content)
+        assert main(["replay", str(run_copy), "--replication", "0", "--no-gif"]) == 2
+        one_error_line(capsys, "best_genomes.npy")
+    archive = tmp_path / "g.npz"
+    np.savez(archive, g=np.zeros(381, np.uint16))
+    assert main(["replay", str(run_copy), "--genome", str(archive)]) == 2
+    one_error_line(capsys, "an .npz archive")
+
+    config = run_copy / "config.toml"
+    config.write_bytes(config.read_bytes() + b"\n# \xc3\x28\n")
+    assert main(["plot", str(run_copy)]) == 2
+    one_error_line(capsys, "config.toml", "not UTF-8")
+    assert main(["evolve", "--config", str(config), "--out", str(tmp_path / "x")]) == 2
+    one_error_line(capsys, "not UTF-8")
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "needle"),
+    [
+        ("format", np.array("one"), "'format' is a <U3 array of shape (), not an integer"),
+        ("replication", np.array([0, 1]), "'replication' is a int64 array of shape (2,)"),
+        ("generation", np.array(1.5), "'generation'"),
+        ("config_sha256", np.array(3), "'config_sha256'"),
+        ("rng_state", np.array(["{}", "{}"]), "'rng_state'"),
+        ("rng_state", np.array("[1]"), "does not fit this run"),
+        ("fitness", np.array(["a"] * 10), "inconsistent"),
+        ("history", np.full((2, 5), "x"), "inconsistent"),
+    ],
+)
+def test_a_crafted_checkpoint_is_a_checkpoint_error(
+    reference: Path, tmp_path: Path, key: str, value: Any, needle: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    out = tmp_path / "run"
+    (out / "rep_00").mkdir(parents=True)
+    (out / "config.toml").write_bytes((reference / "config.toml").read_bytes())
+    with np.load(reference / "rep_00" / "checkpoint.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays[key] = value
+    np.savez(out / "rep_00" / "checkpoint.npz", **arrays)
+    with pytest.raises(CheckpointError, match="checkpoint") as caught:
+        evolve(tiny_config(generations=2), out, resume=True, progress=False)
+    assert needle in str(caught.value)
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text(dumps(tiny_config(generations=2)))
+    assert main(["evolve", "--config", str(tiny), "--out", str(out), "--resume"]) == 2
+    one_error_line(capsys, needle)
+
+
+# --- 8. smaller ones ------------------------------------------------------------------------
+
+
+def test_a_full_disk_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    def full(handle: Any) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    target = tmp_path / "checkpoint.npz"
+    with pytest.raises(OSError, match="No space left") as caught:
+        atomic_write(target, full)
+    assert caught.value.filename == str(target) and caught.value.errno == errno.ENOSPC
+    assert list(tmp_path.iterdir()) == []  # no temporary file left
+    # A figure written on a full disk: savefig's OSError has no file name of its own.
+    import matplotlib.figure
+
+    def no_space(self: Any, *args: Any, **kwargs: Any) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(matplotlib.figure.Figure, "savefig", no_space)
+        assert main(["figure", "muscle", "--out", str(tmp_path / "m.png")]) == 2
+    one_error_line(capsys, f"'{tmp_path / 'm.png'}'", "No space left on device")
+
+
+def test_a_str_path_to_load_config_says_to_pass_a_path(tmp_path: Path) -> None:
+    path = tmp_path / "my.toml"
+    path.write_text("[trials]\ncount = 2\n")
+    with pytest.raises(ConfigError, match=r"pass a path: pathlib.Path\("):
+        load_config("paper", str(path))
+    with pytest.raises(ConfigError, match=r"pathlib.Path\('runs/missing.toml'\)"):
+        evolve("runs/missing.toml", tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
+    assert "count = 2" in load_config("paper", path)
+    assert "count = 2" in load_config("paper", "[trials]\ncount = 2\n")
