@@ -121,6 +121,18 @@ def test_threads_are_bounded_by_4_per_cpu_and_1024(capsys: pytest.CaptureFixture
 
 
 @pytest.mark.parametrize(
+    ("threads", "actors"), [(100_000_000_000, None), (1.5, None), (None, 0), (None, 2**40)]
+)
+def test_ray_threads_and_actors_are_bounded_before_ray_is_asked(
+    threads: Any, actors: Any, tmp_path: Path
+) -> None:
+    # Checked before Ray is imported or contacted: no cluster could place such actors.
+    with pytest.raises(ConfigError, match=r"must be an integer in \[1, \d+\]"):
+        evolve(TINY, tmp_path / "x", backend="ray", threads=threads, actors=actors)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
     ("files", "argv", "needles"),
     [
         ({"bad.toml": b"[trials]\ncount = 2 # \xff\xfe\n"},

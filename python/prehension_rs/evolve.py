@@ -200,7 +200,7 @@ def evolve(
         raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
     if out.exists() and not out.is_dir():
         raise RunDirError(f"--out {os.fspath(out)!r} exists and is not a directory")
-    factory = _backend_factory(backend, address=address, actors=actors)
+    factory = _backend_factory(backend, address=address, actors=actors, threads=threads)
     # The evaluator first: a cluster that does not answer leaves ``out_dir`` untouched.
     evaluator = factory(resolved, threads)
     with contextlib.ExitStack() as stack:
@@ -278,7 +278,11 @@ BACKENDS: tuple[str, ...] = ("local", "ray")
 
 
 def _backend_factory(
-    backend: Union[str, BackendFactory], *, address: Optional[str], actors: Optional[int]
+    backend: Union[str, BackendFactory],
+    *,
+    address: Optional[str],
+    actors: Optional[int],
+    threads: Optional[int] = None,
 ) -> BackendFactory:
     if callable(backend):
         return backend
@@ -288,8 +292,9 @@ def _backend_factory(
                 raise ConfigError(f"{name} is only used with backend 'ray', not 'local'")
         return Evaluator
     if backend == "ray":
-        from prehension_rs.ray_backend import RayEvaluator, _import_ray
+        from prehension_rs.ray_backend import RayEvaluator, _import_ray, check_plan
 
+        check_plan(threads, actors)
         _import_ray()  # before anything is written: a missing Ray is a one-line error
 
         def make(resolved: str, threads: Optional[int]) -> PopulationEvaluator:

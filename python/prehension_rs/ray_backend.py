@@ -51,6 +51,7 @@ __all__ = [
     "RayBackendError",
     "RayEvaluator",
     "WorkerMismatchError",
+    "check_plan",
     "check_worker_reports",
     "chunk_bounds",
     "config_digest",
@@ -215,6 +216,17 @@ def _connect(ray: Any, address: Optional[str], timeout_s: float) -> bool:
     return True
 
 
+def check_plan(threads: Optional[int], actors: Optional[int]) -> None:
+    """ConfigError unless ``threads`` and ``actors`` are None or integers in range: threads
+    bounded like a local Evaluator's (1024), actors to 2**20, before Ray is asked for actors
+    that no node could place (it would wait for them until ``start_timeout_s``)."""
+    for name, value, most in (("threads", threads, 1024), ("actors", actors, 1 << 20)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= most
+        ):
+            raise ConfigError(f"{name} must be an integer in [1, {most}], got {value!r}")
+
+
 class RayEvaluator:
     """Evaluates populations on Ray actors; same results as ``Evaluator(config_toml)``.
 
@@ -239,9 +251,7 @@ class RayEvaluator:
         max_chunk_attempts: int = 4,
         crash_marker: Optional[str] = None,
     ) -> None:
-        for name, value in (("threads", threads), ("actors", actors)):
-            if value is not None and (isinstance(value, bool) or value < 1):
-                raise ConfigError(f"{name} must be >= 1, got {value!r}")
+        check_plan(threads, actors)
         self._ray = _import_ray()
         self._config = _resolve_config(config_toml)
         self._digest = config_digest(self._config)
