@@ -721,11 +721,26 @@ impl Default for AnalysisConfig {
     }
 }
 
+/// A number as an error message shows it: plainly, or with an exponent where the plain
+/// form would run to hundreds of digits (`1e308`, not a 309-digit integer).
+struct Shown(f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v.is_finite() && v != 0.0 && !(1e-6..1e16).contains(&v.abs()) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
+}
+
 fn finite(key: &str, v: f64) -> Result<()> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(config_err(key, v, "must be a finite number"))
+        Err(config_err(key, Shown(v), "must be a finite number"))
     }
 }
 
@@ -734,7 +749,7 @@ fn positive(key: &str, v: f64) -> Result<()> {
     if v > 0.0 {
         Ok(())
     } else {
-        Err(config_err(key, v, "must be > 0"))
+        Err(config_err(key, Shown(v), "must be > 0"))
     }
 }
 
@@ -743,7 +758,7 @@ fn non_negative(key: &str, v: f64) -> Result<()> {
     if v >= 0.0 {
         Ok(())
     } else {
-        Err(config_err(key, v, "must be >= 0"))
+        Err(config_err(key, Shown(v), "must be >= 0"))
     }
 }
 
@@ -752,7 +767,7 @@ fn within(key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
     if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(config_err(key, v, &format!("must be in [{lo}, {hi}]")))
+        Err(config_err(key, Shown(v), &format!("must be in [{lo}, {hi}]")))
     }
 }
 
@@ -1051,7 +1066,7 @@ mod tests {
             ("[analysis]\nposition_grid = [0, 6]", "analysis.position_grid[0]"),
             ("[analysis]\nposition_x_m = [0.4, 0.2]", "analysis.position_x_m"),
             // Issue 13: sizes are bounded, products checked, weights kept finite.
-            ("[trials]\ngrasp_weight = 1e308", "trials.grasp_weight"),
+            ("[trials]\ngrasp_weight = 1e308", "trials.grasp_weight = 1e308: must be in"),
             ("[trials]\nreach_coefficient_per_cm = 1e300", "trials.reach_coefficient_per_cm"),
             ("[trials]\nsteps = 1000000000000\nscore_from_step = 1", "trials.steps"),
             ("[network]\ninternal = 1000000", "network.internal"),

@@ -85,7 +85,7 @@ mod tests {
         let err = check_size(Some(381_000_000_000), 2, "a population").unwrap_err();
         assert!(err.contains("a population holds 381000000000 values, 709.7 GiB"), "{err}");
         assert!(check_size(Some(usize::MAX), 2, "x").unwrap_err().contains("values"));
-        assert!(check_size(None, 8, "x").unwrap_err().contains("cannot address"));
+        assert!(check_size(None, 8, "x").unwrap_err().contains("than memory can address"));
     }
 
     #[test]
