@@ -172,7 +172,11 @@ def load_config(
     config: ConfigSource | None = None,
     overrides: Iterable[str] = (),
 ) -> str:
-    """:func:`merge_layers`, validated and completed by Rust: the resolved TOML text."""
+    """:func:`merge_layers`, validated and completed by Rust: the resolved TOML text.
+
+    ``config`` is a :data:`ConfigSource`: a ``str`` is TOML text, a file is read from a
+    ``pathlib.Path`` (``load_config("paper", "my.toml")`` is a ConfigError that says so).
+    """
     return resolve_config(dump_partial(merge_layers(preset, config, overrides)))
 
 

@@ -172,11 +172,14 @@ def evolve(
 ) -> dict[str, Any]:
     """Run (or resume) the paper's evolution and write its results to ``out_dir``.
 
-    ``config`` is TOML text, nested dicts or a TOML file path (``None``: the paper's
-    defaults); ``replications``, ``generations`` and ``seed`` override its ``[evolution]``
-    keys. ``threads`` sets the evaluator's pool (results do not depend on it). Ctrl-C stops
-    at the next generation boundary with everything saved; ``resume=True`` continues it.
-    Returns the summary that is also written to ``out_dir/summary.json``.
+    ``config`` is TOML text (a ``str``), nested dicts or a TOML file as a
+    ``pathlib.Path`` (``None``: the paper's defaults); ``replications``, ``generations``
+    and ``seed`` override its ``[evolution]`` keys. ``threads`` sets the evaluator's pool
+    (results do not depend on it). Ctrl-C stops at the next generation boundary with
+    everything saved; ``resume=True`` continues it, from generation 0 for a replication
+    that has no checkpoint yet. Returns the summary that is also written to
+    ``out_dir/summary.json``. RunDirError if another process runs in ``out_dir`` (it holds
+    ``out_dir/.lock``) or if ``out_dir`` holds results and ``resume`` is false.
 
     ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
     ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
