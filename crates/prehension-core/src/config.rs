@@ -1060,7 +1060,7 @@ mod tests {
             ("[physics]\ncontrol_dt_s = nan", "physics.control_dt_s"),
             // Issue 13: steps the accuracy study does not cover are refused, not simulated.
             ("[physics]\ncontrol_dt_s = 0.3", "physics.control_dt_s"),
-            ("[physics]\ncontrol_dt_s = 0.015", "physics.steps_per_control"),
+            ("[physics]\ncontrol_dt_s = 0.015\nsteps_per_control = 1", "physics.steps_per_control"),
             ("[physics]\ncontrol_dt_s = 0.0001", "physics.control_dt_s"),
             ("[physics]\nsteps_per_control = 100", "physics.steps_per_control"),
             ("[physics]\npgs_iterations = 100000", "physics.pgs_iterations"),

@@ -497,7 +497,9 @@ fn muscles_apply_exactly_the_eq1_torque_at_any_pgs_iteration_count() {
         let mut cfg = Config::default();
         cfg.physics.pgs_iterations = iters;
         cfg.physics.gravity_m_s2 = 0.0;
-        // One substep, so that the step is one solve with the matrix `free_response` reads.
+        // One Rapier step of one substep per control step, so that the control step is one
+        // solve with the matrix `free_response` reads.
+        cfg.physics.steps_per_control = 1;
         cfg.physics.substeps = 1;
         let mut w = World::new(&cfg);
         let mut speeds = Vec::new();
