@@ -269,10 +269,10 @@ impl Default for ArmConfig {
 pub struct HandConfig {
     /// Maximum joint speed of the finger servo, rad/s. Decision (SPEC.md, issue 12): 0.45, where
     /// the paper says 0.30. At 0.30 a hand closing from t = 0 has 0.6 rad of flexion at step
-    /// 200, and the best scripted approach per trial first grasps at step 257-346: F = 0.39
-    /// over the 18 trials. At 0.45 it scores 0.91, grasping from step 183-240
-    /// (`prehension-rs script`).
-    /// The paper's value stays available: `hand.max_velocity_rad_s = 0.30`.
+    /// 200, and no scripted approach lifting by 2.1 s grasped anything; at 0.45 the scripted
+    /// ceiling holds both objects from steps 177-200 in all 18 trials, F = 0.9993
+    /// (`prehension-rs script`). The paper's value stays available:
+    /// `hand.max_velocity_rad_s = 0.30`.
     pub max_velocity_rad_s: f64,
     /// Velocity-proportional gain: commanded speed = gain * (target - angle), 1/s.
     pub gain_per_s: f64,

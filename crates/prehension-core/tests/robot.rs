@@ -252,15 +252,15 @@ fn the_scripted_ceiling_holds_both_objects_from_about_step_200_and_scores_at_lea
     let out = run_ceiling(&cfg).expect("18 trials");
     assert_eq!(out.len(), 18);
     let f: f64 = out.iter().map(|o| o.fitness).sum();
-    assert!(f >= 0.8, "ceiling F = {f}");
+    assert!(f >= 0.9, "ceiling F = {f}");
     for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
         let held: Vec<usize> =
             (0..18).filter(|&i| cfg.trials.objects[i % 2] == kind && out[i].held).collect();
-        assert!(held.len() >= 6, "{kind:?} held in trials {held:?} only");
+        assert!(held.len() >= 8, "{kind:?} held in trials {held:?} only");
     }
-    // Most grasps start within 40 steps of the first scored step.
-    let early = out.iter().filter(|o| o.first_grasp_step.is_some_and(|s| s <= 240)).count();
-    assert!(early >= 16, "{early} of 18 grasps start by step 240");
+    // Most grasps start by the first scored step.
+    let early = out.iter().filter(|o| o.first_grasp_step.is_some_and(|s| s <= 200)).count();
+    assert!(early >= 16, "{early} of 18 grasps start by step 200");
     // The same controller with the paper's literal 0.30 rad/s does far worse.
     let mut literal = cfg.clone();
     literal.hand.max_velocity_rad_s = 0.30;
