@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -34,3 +35,29 @@ def tiny_config(**evolution: int) -> dict[str, dict[str, int]]:
 @pytest.fixture
 def tiny() -> dict[str, dict[str, int]]:
     return tiny_config()
+
+
+def one_error_line(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
+    """The CLI's stderr: exactly one ``prehension-rs: error:`` line containing ``needles``."""
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("prehension-rs: error: "), err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+def without_wall(rows: list[dict[str, float]]) -> list[dict[str, float]]:
+    """History rows without the measured wall time (the one column that may differ)."""
+    return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """An uninterrupted run of tiny_config(generations=2)."""
+    from prehension_rs import evolve
+
+    out = tmp_path_factory.mktemp("reference") / "run"
+    evolve(tiny_config(generations=2), out, progress=False, threads=1)
+    return out

@@ -380,22 +380,25 @@ def test_only_new_best_genomes_get_their_grasp_fraction_evaluated_also_after_a_r
     sequential_run: Path, tmp_path: Path
 ) -> None:
     resolved = resolve_config(dumps(CONCURRENT_CONFIG))
+    bests = [np.load(sequential_run / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
+    # Stop replication 1 or 2 after k of its 4 generations where its best genome at the resume
+    # is the one its checkpoint holds: that grasp fraction is in the history, so only the new
+    # best genomes of the resumed run may be evaluated again. Which stop point keeps its best
+    # depends on the physics, so the first that does is used.
+    stops = [(rep, k) for rep in (1, 2) for k in (1, 2, 3)]
+    kept = [(rep, k) for rep, k in stops if np.array_equal(bests[rep][k], bests[rep][k - 1])]
+    assert kept, "no replication keeps its best genome across any stop point"
+    rep, k = kept[0]
     out = tmp_path / "run"
-    # Replication 0 runs its 4 generations, replication 1 stops after 2.
-    first = _CtrlCAfter(resolved, None, calls=6)
+    first = _CtrlCAfter(resolved, None, calls=4 * rep + k)
     evolve(CONCURRENT_CONFIG, out, progress=False, backend=lambda r, t: first)
     second = _CtrlCAfter(resolved, None, calls=0)
     evolve(CONCURRENT_CONFIG, out, resume=True, progress=False, backend=lambda r, t: second)
     assert_identical_runs(sequential_run, out)
-
-    bests = [np.load(out / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
-    # Replication 1 resumes with the best genome of its checkpoint, which its next
-    # generation keeps: that grasp fraction is in the history, so only the new best genomes
-    # of the resumed run are evaluated again.
-    assert np.array_equal(bests[1][2], bests[1][1])
+    starts = [4 if r < rep else k if r == rep else 0 for r in range(3)]
     new_best = [
         g == 0 or not np.array_equal(b[g], b[g - 1])
-        for b, start in zip(bests, (4, 2, 0))
+        for b, start in zip(bests, starts)
         for g in range(start, len(b))
     ]
     assert second.trial_rows == sum(new_best)

@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from conftest import TESTS_DIR, tiny_config
+from conftest import TESTS_DIR, one_error_line, tiny_config, without_wall
 from prehension_rs import (
     CheckpointError,
     Evaluator,
@@ -29,28 +29,6 @@ from prehension_rs.cli import main
 from prehension_rs.evolve import read_history
 
 TINY = dumps(tiny_config())
-
-
-def one_error_line(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("prehension-rs: error: "), err
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
-
-
-def without_wall(rows: list[dict[str, float]]) -> list[dict[str, float]]:
-    return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
-
-
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An uninterrupted run of tiny_config(generations=2)."""
-    out = tmp_path_factory.mktemp("reference") / "run"
-    evolve(tiny_config(generations=2), out, progress=False, threads=1)
-    return out
 
 
 # --- 1. one run per directory ------------------------------------------------------------

@@ -120,6 +120,19 @@ def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> Non
     )
 
 
+def _add_animation_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--every",
+        type=_int_at_least(1),
+        default=4,
+        metavar="N",
+        help="animate every N-th control step (default 4)",
+    )
+    parser.add_argument(
+        "--no-gif", action="store_true", help="skip the GIF animation (the .glb is written)"
+    )
+
+
 def _add_set_option(parser: argparse.ArgumentParser, text: str) -> None:
     parser.add_argument(
         "--set",
@@ -229,14 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="directory of the replay files (default: .)",
     )
-    script.add_argument(
-        "--every",
-        type=_int_at_least(1),
-        default=4,
-        metavar="N",
-        help="animate every N-th control step (default 4)",
-    )
-    script.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
+    _add_animation_options(script)
     script.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_config_options(script, preset=False)
     script.set_defaults(func=_cmd_script)
@@ -657,16 +663,7 @@ def _add_analysis_commands(commands: Any) -> None:
         metavar="FILE.npy",
         help="replay this genome instead ((n_params,) uint16, or the last row of a 2-D array)",
     )
-    replay.add_argument(
-        "--every",
-        type=_int_at_least(1),
-        default=4,
-        metavar="N",
-        help="animate every N-th control step (default 4)",
-    )
-    replay.add_argument(
-        "--no-gif", action="store_true", help="skip the GIF animation (the .glb is written)"
-    )
+    _add_animation_options(replay)
     replay.set_defaults(func=_cmd_replay)
 
     test = commands.add_parser(
