@@ -443,9 +443,9 @@ fn a_blocked_finger_presses_with_its_cap_at_4_8_and_32_pgs_iterations() {
     // Palm down just over the table, the fingers close until the table stops them. About the
     // MP axis, the contacts on a finger's phalanges (normal and friction impulses, read from
     // Rapier's solver) then push back with the servo's torque cap: measured over 1 s, within
-    // 10% (the pads creep along the table at a few degrees per second, so part of the cap
-    // goes into that motion), whatever the solver's iteration count. A velocity motor row
-    // pressed with whatever its PGS iterations converged to.
+    // 2% (0.0496-0.0498 N·m at the default solver; with one 10 ms Rapier step the pads crept
+    // along the table and read 0.046-0.048), whatever the solver's iteration count. A
+    // velocity motor row pressed with whatever its PGS iterations converged to.
     let cap = Config::default().hand.max_torque_nm;
     let closed = -std::f64::consts::FRAC_PI_2;
     for iters in [4, 8, 32] {
@@ -462,10 +462,12 @@ fn a_blocked_finger_presses_with_its_cap_at_4_8_and_32_pgs_iterations() {
         let mut q = [0.0; N_DOFS];
         w.joint_angles(&mut q);
         let mut pressing = 0;
+        let mps: Vec<f64> = (0..4).map(|f| mean[w.body.dof(DofRole::FingerMp(f))]).collect();
+        eprintln!("{iters} PGS iterations: mean MP contact torques {mps:.4?} N·m, cap {cap}");
         for f in 0..4 {
             let mp = w.body.dof(DofRole::FingerMp(f));
             assert!(mean[mp] < 1.02 * cap, "{iters} PGS: finger {f} pressed with {}", mean[mp]);
-            if (mean[mp] - cap).abs() < 0.1 * cap {
+            if (mean[mp] - cap).abs() < 0.02 * cap {
                 pressing += 1;
             }
         }
