@@ -247,6 +247,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_options(script, preset=False)
     script.set_defaults(func=_cmd_script)
 
+    study = commands.add_parser(
+        "study",
+        help="controlled runs: one evolution per condition of a study file, several seeds each",
+        description="Run (or resume) every condition of STUDY.toml as an evolve run in "
+        "OUT/<condition>, with the same seeds, then evaluate each replication's last best "
+        "genome again from its genes under the study's measure overlay and write "
+        "OUT/study.csv, OUT/study.md (one line per condition) and OUT/study.png. Ctrl-C stops "
+        "at a generation boundary; running the same command again continues. See "
+        "docs/science.md for the file's format and docs/study/ for the studies run here.",
+    )
+    study.add_argument("study_file", type=_nonempty, metavar="STUDY.toml", help="the study file")
+    study.add_argument(
+        "--out", required=True, type=_nonempty, metavar="DIR", help="directory of the runs"
+    )
+    study.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    study.add_argument("--no-progress", action="store_true", help="no progress bars")
+    study.set_defaults(func=_cmd_study)
+
     evolve = commands.add_parser(
         "evolve",
         help="run the paper's evolution (resumable)",
@@ -326,8 +344,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
         return _fail(
-            "a command is required (info, config, figure, bench, script, evolve, plot, replay, "
-            f"test); see {PROG} --help"
+            "a command is required (info, config, figure, bench, script, study, evolve, plot, "
+            f"replay, test); see {PROG} --help"
         )
     try:
         code: int = args.func(args)
@@ -584,6 +602,36 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
             f"stopped before the end; everything is saved in {args.out}. "
             f"Continue with the same options and --resume."
         )
+    return 0
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from prehension_rs import plots
+    from prehension_rs.analysis import open_run
+    from prehension_rs.study import load_study, markdown_table, run_study, write_study
+
+    study = load_study(args.study_file)
+    rows = run_study(study, args.out, threads=args.threads, progress=not args.no_progress)
+    if rows is None:
+        print(
+            f"stopped before the end; everything is saved in {args.out}. "
+            "Run the same command again to continue."
+        )
+        return 0
+    written = write_study(rows, args.out)
+    histories = {}
+    for cond in study.conditions:
+        run = open_run(Path(args.out) / cond.name)
+        histories[cond.name] = {rep: run.history(rep) for rep in run.replications}
+    written += plots.plot_study(
+        histories,
+        args.out,
+        title=f"Controlled runs: {Path(args.study_file).stem}",
+        formats=("png",),
+    )
+    sys.stdout.write(markdown_table(rows))
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 

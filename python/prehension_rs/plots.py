@@ -36,6 +36,7 @@ __all__ = [
     "plot_objects",
     "plot_positions",
     "plot_snapshots",
+    "plot_study",
     "plot_time_series",
     "skeleton",
     "snapshot_figure",
@@ -107,6 +108,43 @@ def plot_fitness(
     ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     return _save(fig, Path(out), "fitness", formats)
+
+
+def plot_study(
+    histories: dict[str, dict[int, dict[str, npt.NDArray[np.float64]]]],
+    out: PathLike,
+    *,
+    title: str = "Controlled runs",
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """A study's conditions side by side: the best fitness per generation (under each
+    condition's own rule) and the held trials of the best genome, one colour per condition,
+    one line per seed."""
+    fig, (ax_f, ax_h) = plt.subplots(1, 2, figsize=(11.0, 4.2), dpi=150)
+    cmap = plt.get_cmap("tab10")
+    for i, (name, reps) in enumerate(histories.items()):
+        colour = cmap(i % 10)
+        for j, (_, h) in enumerate(sorted(reps.items())):
+            gen = h.get("generation", np.arange(len(h.get("best", []))))
+            label = name if j == 0 else None
+            ax_f.plot(gen, h["best"], color=colour, linewidth=1.2, alpha=0.85, label=label)
+            if "best_held_trials" in h:
+                # Seeds offset a little so that equal counts stay visible.
+                held = h["best_held_trials"] + 0.06 * (j - 1)
+                ax_h.step(gen, held, where="post", color=colour, linewidth=1.2, alpha=0.85)
+    ax_f.set_ylabel("best fitness F (own rule)")
+    ax_h.set_ylabel("held trials of the best genome")
+    for ax in (ax_f, ax_h):
+        ax.set_xlabel("generation")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_h.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_f.legend(fontsize=8, loc="upper left")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, Path(out), "study", formats)
 
 
 # --- Figure 6: time series --------------------------------------------------------------------

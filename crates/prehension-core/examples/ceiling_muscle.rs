@@ -68,7 +68,7 @@ fn main() {
             }
             w.step_control(&ArmCommand::Muscles(act), theta);
             let cts = w.contacts();
-            let g = is_grasp(&cts, w.object_bottom_z(), &cfg);
+            let g = is_grasp(&w, &cts, &cfg);
             if g && first.is_none() {
                 first = Some(step);
             }

@@ -597,6 +597,17 @@ pub enum ObjectKind {
     Cylinder,
 }
 
+/// When an elevated object touching the hand counts as grasped (eq. 3's grasp term).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspRule {
+    /// The paper's words: elevated and in contact with the hand.
+    Contact,
+    /// Also moving with the hand: the object's speed relative to the hand's barycentre is
+    /// at most `trials.grasp_max_slip_m_s`.
+    WithHand,
+}
+
 /// The evaluation protocol (paper, "The adaptive process"; SPEC.md section 6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -614,6 +625,13 @@ pub struct TrialConfig {
     /// "Elevated": the object's lowest point is at least this far above the table, m, and
     /// it touches no table (SPEC.md section 6, decision).
     pub grasp_min_height_m: f64,
+    /// What else a grasp needs besides contact with the hand and elevation (SPEC.md section
+    /// 6): `contact` (the paper's words, the default) or `with_hand` (decision, issue 12:
+    /// the object must also move with the hand, so that an object flicked up does not count).
+    pub grasp_rule: GraspRule,
+    /// With `grasp_rule = "with_hand"`: the largest speed of the object's centre of mass
+    /// relative to the hand's barycentre that still counts as moving with the hand, m/s.
+    pub grasp_max_slip_m_s: f64,
     /// Reach term coefficient per centimetre (eq. 3: 0.25).
     pub reach_coefficient_per_cm: f64,
     /// Weight of the grasp term (eq. 3: 500).
@@ -643,6 +661,8 @@ impl Default for TrialConfig {
             postures_deg: default_postures_deg(),
             objects: vec![ObjectKind::Sphere, ObjectKind::Cylinder],
             grasp_min_height_m: 0.01,
+            grasp_rule: GraspRule::Contact,
+            grasp_max_slip_m_s: 0.1,
             reach_coefficient_per_cm: 0.25,
             grasp_weight: 500.0,
         }
@@ -978,6 +998,7 @@ impl Config {
             ));
         }
         non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
+        positive("trials.grasp_max_slip_m_s", t.grasp_max_slip_m_s)?;
         // Eq. 3's coefficients (0.25, 500) within a factor of over 1000: a weight near the
         // largest float overflows the sum of a trial's terms, and every fitness became 0.
         within("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm, 0.0, 1e6)?;

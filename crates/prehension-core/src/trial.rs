@@ -27,7 +27,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::body::N_DOFS;
-use crate::config::{Config, ObjectKind};
+use crate::config::{Config, GraspRule, ObjectKind};
 use crate::network::{Network, N_MOTORS, N_SENSORS};
 use crate::script::ScriptedGrasp;
 use crate::sensors;
@@ -182,12 +182,24 @@ pub fn reach_term(dist_m: f64, coefficient_per_cm: f64) -> f64 {
     1.0 / (1.0 + coefficient_per_cm * dist_m * 100.0)
 }
 
-/// Whether the object counts as grasped (SPEC.md section 6, decision).
+/// Whether the object counts as grasped (SPEC.md section 6, decision): it touches the hand,
+/// touches no table, its lowest point is at least `trials.grasp_min_height_m` above the
+/// table and, with `trials.grasp_rule = "with_hand"`, its centre of mass moves at most
+/// `trials.grasp_max_slip_m_s` relative to the hand's barycentre.
 #[inline]
-pub fn is_grasp(c: &ContactReadings, object_bottom_z: f64, cfg: &Config) -> bool {
-    c.object_hand
+pub fn is_grasp(world: &World, c: &ContactReadings, cfg: &Config) -> bool {
+    let t = &cfg.trials;
+    let lifted = c.object_hand
         && !c.object_table
-        && object_bottom_z >= cfg.scene.table_top_z_m + cfg.trials.grasp_min_height_m
+        && world.object_bottom_z() >= cfg.scene.table_top_z_m + t.grasp_min_height_m;
+    lifted
+        && match t.grasp_rule {
+            GraspRule::Contact => true,
+            GraspRule::WithHand => {
+                (world.object_velocity() - world.hand_barycentre_velocity()).length()
+                    <= t.grasp_max_slip_m_s
+            }
+        }
 }
 
 /// Runs trial `index` with `net` (parameters already set) in `world`, built from `cfg`,
@@ -312,7 +324,7 @@ fn simulate(
         }
         contacts = world.contacts();
         let dist = (world.object_position() - world.hand_barycentre()).length();
-        let grasp = is_grasp(&contacts, world.object_bottom_z(), cfg);
+        let grasp = is_grasp(world, &contacts, cfg);
         out.min_distance_m = out.min_distance_m.min(dist);
         out.grasped_at_end = grasp;
         if grasp && out.first_grasp_step.is_none() {

@@ -367,6 +367,25 @@ impl World {
         c / m
     }
 
+    /// Velocity of the hand's barycentre (the mass-weighted mean of its links' centre-of-mass
+    /// velocities), world frame, m/s.
+    pub fn hand_barycentre_velocity(&self) -> Vector {
+        let mut m = 0.0;
+        let mut v = Vector::ZERO;
+        for &i in &self.hand_links {
+            let rb = &self.sets.bodies[self.layout.links[i]];
+            let mi = rb.mass();
+            m += mi;
+            v += rb.linvel() * mi;
+        }
+        v / m
+    }
+
+    /// Velocity of the object's centre of mass, world frame, m/s.
+    pub fn object_velocity(&self) -> Vector {
+        self.sets.bodies[self.layout.object_body].linvel()
+    }
+
     /// The object's centre of mass, world frame, m.
     pub fn object_position(&self) -> Vector {
         self.sets.bodies[self.layout.object_body].center_of_mass()

@@ -134,7 +134,7 @@ fn a_sphere_5_mm_above_the_table_touches_nothing() {
     let c = w.contacts();
     assert!(!c.object_table, "{c:?}");
     assert_eq!(c.counts, [0; 6]);
-    assert!(!is_grasp(&c, w.object_bottom_z(), &cfg));
+    assert!(!is_grasp(&w, &c, &cfg));
 }
 
 #[test]
@@ -234,7 +234,7 @@ fn scripted_grasp(kind: ObjectKind, posture: usize) -> (u32, Vec<[f64; N_DOFS]>)
     for i in 0..n {
         let (cmd, theta) = s.command(i as f64 * cfg.physics.control_dt_s);
         w.step_control(&cmd, theta);
-        if is_grasp(&w.contacts(), w.object_bottom_z(), &cfg) {
+        if is_grasp(&w, &w.contacts(), &cfg) {
             grasp += 1;
         }
         let mut q = [0.0; N_DOFS];
