@@ -573,6 +573,47 @@ def test_a_checkpoint_without_the_hold_columns_resumes(tmp_path: Path) -> None:
     assert "nan" in csv_path.read_text()
 
 
+def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
+    tmp_path: Path,
+) -> None:
+    """A config.toml of an older version lacks keys added since (here the grasp rule's):
+    the current defaults keep the old behaviour, so the run resumes as if never stopped."""
+    from prehension_rs.evolve import _config_digest
+
+    config = tiny_config(generations=4)
+    reference = tmp_path / "reference"
+    evolve(config, reference, progress=False)
+    out = tmp_path / "run"
+    stopper = _CtrlCAfter(resolve_config(dumps(config)), None, calls=2)
+    evolve(config, out, progress=False, backend=lambda r, t: stopper)
+    saved = out / "config.toml"
+    old = "".join(
+        line
+        for line in saved.read_text().splitlines(keepends=True)
+        if not line.startswith(("grasp_rule", "grasp_max_slip_m_s"))
+    )
+    assert old != saved.read_text()
+    saved.write_text(old)
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files}
+    # What the older version wrote: the digest of its own config text.
+    arrays["config_sha256"] = np.array(_config_digest(old))
+    np.savez(checkpoint, **arrays)
+
+    evolve(config, out, resume=True, progress=False)
+    assert without_wall(history(out)) == without_wall(history(reference))
+    assert saved.read_text() == old  # the run keeps its own record
+    # A key that really differs is still refused.
+    with pytest.raises(ConfigError, match="grasp_rule"):
+        evolve(
+            {**config, "trials": {**config["trials"], "grasp_rule": "with_hand"}},
+            out,
+            resume=True,
+            progress=False,
+        )
+
+
 def test_describe_result_says_how_the_best_genome_did() -> None:
     result = {
         "replication": 0,

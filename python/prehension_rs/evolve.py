@@ -220,10 +220,11 @@ def evolve(
         out.mkdir(parents=True, exist_ok=True)
         # Held until the run returns: what this process checks below stays true.
         stack.enter_context(DirectoryLock(out / ".lock", what="run"))
-        _prepare_out_dir(out, resolved, resume=resume)
+        identity = _prepare_out_dir(out, resolved, resume=resume)
         return _evolve(
             out,
             resolved,
+            identity,
             settings,
             evaluator,
             resume=resume,
@@ -236,6 +237,7 @@ def evolve(
 def _evolve(
     out: Path,
     resolved: str,
+    identity: str,
     settings: EvolutionSettings,
     evaluator: PopulationEvaluator,
     *,
@@ -248,7 +250,7 @@ def _evolve(
     run = _Run(
         out=out,
         settings=settings,
-        config_sha256=_config_digest(resolved),
+        config_sha256=_config_digest(identity),
         evaluator=evaluator,
         scored_steps=max(scored_steps, 1),
         n_trials=int(trials.get("count", 18)),
@@ -397,8 +399,14 @@ def _refuse_results(out: Path) -> None:
     )
 
 
-def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> None:
-    """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills."""
+def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
+    """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills.
+
+    Returns the config text that identifies the run in its checkpoints: the saved
+    ``config.toml`` on a resume, ``resolved`` (then saved) on a fresh start. A config saved
+    by an older version that lacks keys added since resumes when the current schema's
+    defaults for them (which keep the old behaviour) are what is asked for now.
+    """
     saved_path = out / "config.toml"
     if resume:
         if not saved_path.is_file():
@@ -408,18 +416,26 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> None:
             saved_doc = _toml.loads(saved)
         except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
             raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
-        difference = _first_difference(saved_doc, _toml.loads(resolved))
+        try:
+            completed = _toml.loads(resolve_config(saved))
+        except ConfigError as exc:
+            raise ConfigError(
+                f"the config saved in {os.fspath(saved_path)!r} is not valid for this "
+                f"version: {exc}"
+            ) from None
+        difference = _first_difference(completed, _toml.loads(resolved))
         if difference is not None:
             raise ConfigError(
                 f"the config differs from the one saved in {os.fspath(saved_path)!r} "
                 f"({difference}); resume with the settings of the original run"
             )
         remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
-        return
+        return saved
     if _holds_results(out):  # again under the lock: another process may have started
         _refuse_results(out)
     remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
     atomic_write_text(saved_path, resolved)
+    return resolved
 
 
 def _first_difference(a: Any, b: Any, path: str = "") -> Optional[str]:
