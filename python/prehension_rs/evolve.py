@@ -413,7 +413,7 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
             raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
         try:
             saved = saved_path.read_text("utf-8")
-            saved_doc = _toml.loads(saved)
+            _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
         except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
             raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
         try:
