@@ -118,22 +118,26 @@ def plot_study(
     formats: Sequence[str] = ("png", "svg"),
 ) -> list[Path]:
     """A study's conditions side by side: the best fitness per generation (under each
-    condition's own rule) and the held trials of the best genome, one colour per condition,
-    one line per seed."""
+    condition's own rule), one line per seed, and the held trials of the best genomes summed
+    over the seeds, one colour per condition."""
     fig, (ax_f, ax_h) = plt.subplots(1, 2, figsize=(11.0, 4.2), dpi=150)
     cmap = plt.get_cmap("tab10")
     for i, (name, reps) in enumerate(histories.items()):
         colour = cmap(i % 10)
+        held: dict[float, float] = {}
         for j, (_, h) in enumerate(sorted(reps.items())):
             gen = h.get("generation", np.arange(len(h.get("best", []))))
             label = name if j == 0 else None
             ax_f.plot(gen, h["best"], color=colour, linewidth=1.2, alpha=0.85, label=label)
-            if "best_held_trials" in h:
-                # Seeds offset a little so that equal counts stay visible.
-                held = h["best_held_trials"] + 0.06 * (j - 1)
-                ax_h.step(gen, held, where="post", color=colour, linewidth=1.2, alpha=0.85)
+            for g, n in zip(gen, h.get("best_held_trials", np.zeros(len(gen)))):
+                held[float(g)] = held.get(float(g), 0.0) + (0.0 if np.isnan(n) else float(n))
+        if held:
+            # Offset a little per condition, so that equal counts stay visible.
+            gens = sorted(held)
+            counts = [held[g] + 0.04 * i for g in gens]
+            ax_h.step(gens, counts, where="post", color=colour, linewidth=1.4, label=name)
     ax_f.set_ylabel("best fitness F (own rule)")
-    ax_h.set_ylabel("held trials of the best genome")
+    ax_h.set_ylabel("held trials of the best genomes, all seeds")
     for ax in (ax_f, ax_h):
         ax.set_xlabel("generation")
         ax.grid(True, alpha=0.3)
