@@ -313,24 +313,19 @@ def test_concurrent_replications_give_the_sequential_run(
 
 
 class _CtrlCAfter:
-    """The local evaluator, pressing Ctrl-C during its ``calls``-th ``evaluate``: the run
-    stops cleanly at the end of that generation."""
+    """The local evaluator, pressing Ctrl-C during its ``calls``-th ``evaluate_trials``: the
+    run stops cleanly at the end of that generation."""
 
     def __init__(self, resolved: str, threads: int | None, calls: int) -> None:
         self._evaluator = Evaluator(resolved, threads)
         self.n_params = self._evaluator.n_params
-        self.batches: list[int] = []
-        self.trial_rows = 0  # genomes sent to evaluate_trials
+        self.batches: list[int] = []  # genomes of each evaluate_trials
         self._calls = calls
 
-    def evaluate(self, genes: Any) -> Any:
+    def evaluate_trials(self, genes: Any) -> Any:
         self.batches.append(len(genes))
         if len(self.batches) == self._calls:
             signal.raise_signal(signal.SIGINT)
-        return self._evaluator.evaluate(genes)
-
-    def evaluate_trials(self, genes: Any) -> Any:
-        self.trial_rows += len(genes)
         return self._evaluator.evaluate_trials(genes)
 
 
@@ -376,15 +371,17 @@ def test_a_concurrent_run_stopped_part_way_resumes_to_the_same_run(
     assert_identical_runs(sequential_run, out)
 
 
-def test_only_new_best_genomes_get_their_grasp_fraction_evaluated_also_after_a_resume(
+def test_best_genomes_are_never_evaluated_again_also_after_a_resume(
     sequential_run: Path, tmp_path: Path
 ) -> None:
+    """The history's best-genome columns come from the outcomes of the evaluation that gave
+    the fitness (issue 14): one evaluate_trials per generation, of the new genomes only, and
+    no second simulation of the best genome, also after a resume."""
     resolved = resolve_config(dumps(CONCURRENT_CONFIG))
     bests = [np.load(sequential_run / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
     # Stop replication 1 or 2 after k of its 4 generations where its best genome at the resume
-    # is the one its checkpoint holds: that grasp fraction is in the history, so only the new
-    # best genomes of the resumed run may be evaluated again. Which stop point keeps its best
-    # depends on the physics, so the first that does is used.
+    # is the one its checkpoint holds: its metrics are in the history. Which stop point keeps
+    # its best depends on the physics, so the first that does is used.
     stops = [(rep, k) for rep in (1, 2) for k in (1, 2, 3)]
     kept = [(rep, k) for rep, k in stops if np.array_equal(bests[rep][k], bests[rep][k - 1])]
     assert kept, "no replication keeps its best genome across any stop point"
@@ -396,12 +393,13 @@ def test_only_new_best_genomes_get_their_grasp_fraction_evaluated_also_after_a_r
     evolve(CONCURRENT_CONFIG, out, resume=True, progress=False, backend=lambda r, t: second)
     assert_identical_runs(sequential_run, out)
     starts = [4 if r < rep else k if r == rep else 0 for r in range(3)]
-    new_best = [
-        g == 0 or not np.array_equal(b[g], b[g - 1])
-        for b, start in zip(bests, starts)
-        for g in range(start, len(b))
+    histories = [history(out, r) for r in range(3)]
+    added = [
+        h[-1]["evaluations"] - (h[start - 1]["evaluations"] if start else 0)
+        for h, start in zip(histories, starts)
     ]
-    assert second.trial_rows == sum(new_best)
+    assert len(second.batches) == sum(4 - start for start in starts)
+    assert sum(second.batches) == sum(added)
 
 
 @pytest.mark.parametrize("value", ["0", "-1"])
@@ -454,9 +452,6 @@ def test_early_termination_is_refused_by_a_backend_without_bounds(tmp_path: Path
             self.inner = Evaluator(resolved, threads)
             self.n_params = self.inner.n_params
 
-        def evaluate(self, genes: Any) -> Any:
-            return self.inner.evaluate(genes)
-
         def evaluate_trials(self, genes: Any) -> Any:
             return self.inner.evaluate_trials(genes)
 
@@ -496,9 +491,6 @@ class _SyntheticHolds:
     def __init__(self, resolved: str, threads: int | None) -> None:
         self._evaluator = Evaluator(resolved, threads)
         self.n_params = self._evaluator.n_params
-
-    def evaluate(self, genes: Any) -> Any:
-        return self._evaluator.evaluate(genes)
 
     def evaluate_trials(self, genes: Any) -> Any:
         details = dict(self._evaluator.evaluate_trials(genes))

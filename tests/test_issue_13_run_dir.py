@@ -84,9 +84,8 @@ def test_the_lock_is_held_for_the_whole_run(tmp_path: Path) -> None:
 
         class Probe:
             n_params = evaluator.n_params
-            evaluate_trials = evaluator.evaluate_trials
 
-            def evaluate(self, genes: Any) -> Any:
+            def evaluate_trials(self, genes: Any) -> Any:
                 fd = os.open(out / ".lock", os.O_RDWR)
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -95,7 +94,7 @@ def test_the_lock_is_held_for_the_whole_run(tmp_path: Path) -> None:
                     seen.append(True)
                 finally:
                     os.close(fd)
-                return evaluator.evaluate(genes)
+                return evaluator.evaluate_trials(genes)
 
         return Probe()
 
@@ -112,11 +111,8 @@ def _failing_backend(resolved: str, threads: Any) -> Any:
     class Broken:
         n_params = Evaluator(resolved, 1).n_params
 
-        def evaluate(self, genes: Any) -> Any:
-            raise OSError(errno.ECONNRESET, "the cluster went away")
-
         def evaluate_trials(self, genes: Any) -> Any:
-            raise AssertionError("not reached")
+            raise OSError(errno.ECONNRESET, "the cluster went away")
 
     return Broken()
 
@@ -151,11 +147,9 @@ from prehension_rs._toml import loads
 def stall(resolved, threads):
     class Stalled:
         n_params = Evaluator(resolved, 1).n_params
-        def evaluate(self, genes):
+        def evaluate_trials(self, genes):
             print("evaluating", flush=True)
             time.sleep(600)
-        def evaluate_trials(self, genes):
-            raise AssertionError
     return Stalled()
 
 evolve(loads(open(sys.argv[1]).read()), sys.argv[2], progress=False, backend=stall)

@@ -109,15 +109,29 @@ class Evaluator:
         """Fitness (n,) with exact early termination, and which genomes stopped (n,): a
         genome stops once it cannot reach its bound (-inf: none); a stopped genome's fitness
         is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
-    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
-        """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
+    def evaluate_trials(
+        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+    ) -> dict[str, npt.NDArray[Any]]:
+        """Per-trial outcomes, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
         (int64: the longest run of consecutive grasp steps among the scored steps),
+        ``first_grasp_step`` (int64: the first step with a grasp, scored or not; -1: never),
         ``grasped_at_end`` (bool: grasped at the last step), ``held`` (bool:
         ``longest_grasp_run >= HELD_MIN_RUN_STEPS`` and ``grasped_at_end``),
         ``min_distance_m`` (the closest hand-object distance over all steps; inf for a
         diverged trial), ``final_height_m``, ``fell`` (bool), ``diverged`` (bool); plus
-        ``total`` (n,)."""
+        ``total`` (n,), the fitness ``evaluate`` gives, bit for bit.
+
+        With ``bounds`` (one per genome), the evaluation of ``evaluate_bounded``, with
+        ``stopped`` (n,) bool: a stopped genome's ``total`` is an upper bound below its
+        bound, its trials not run have default outcomes; the others' are as without."""
+    def evaluate_conditions(
+        self, configs: Sequence[str], genes: npt.NDArray[Any]
+    ) -> list[dict[str, npt.NDArray[Any]]]:
+        """``evaluate_trials`` of the population under each of ``configs`` (configs that
+        differ from this evaluator's in their scene or trials, e.g. the object's position,
+        with the same network), all on this evaluator's pool in one call: one dict per
+        config, in order, bit for bit what an Evaluator of that config gives."""
     def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, Any]:
         """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),

@@ -235,6 +235,10 @@ def _position_grid(
     return np.linspace(x0, x1, int(nx)), np.linspace(y0, y1, int(ny))
 
 
+#: Conditions per ``Evaluator.evaluate_conditions`` call: the progress bar's step.
+_CONDITIONS_PER_CALL = 12
+
+
 def _evaluate_conditions(
     configs: Sequence[str],
     genomes: npt.NDArray[np.uint16],
@@ -243,15 +247,20 @@ def _evaluate_conditions(
     desc: str,
     progress: bool,
 ) -> list[tuple[int, dict[str, Any]]]:
-    """All ``genomes`` under each config, one ``evaluate_trials`` per config (a progress bar
+    """All ``genomes`` under each config, on one evaluator's pool
+    (``Evaluator.evaluate_conditions``, a few conditions per call so that a progress bar
     counts them): per config, its number of trials and the per-trial results."""
-    out = []
+    out: list[tuple[int, dict[str, Any]]] = []
+    if not configs:
+        return out
+    evaluator = Evaluator(configs[0], threads)
     bar = _progress(len(configs), desc, progress)
     try:
-        for config in configs:
-            evaluator = Evaluator(config, threads)
-            out.append((evaluator.n_trials, evaluator.evaluate_trials(genomes)))
-            bar.update(1)
+        for start in range(0, len(configs), _CONDITIONS_PER_CALL):
+            part = list(configs[start : start + _CONDITIONS_PER_CALL])
+            for res in evaluator.evaluate_conditions(part, genomes):
+                out.append((int(np.shape(res["fitness"])[1]), res))
+            bar.update(len(part))
     finally:
         bar.close()
     return out

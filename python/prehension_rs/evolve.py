@@ -73,8 +73,8 @@ __all__ = [
     "resolve_run_config",
 ]
 
-#: Columns of ``history.csv`` measured on the generation's best genome by one
-#: ``evaluate_trials`` of it: the grasped share of its scored steps, its trials with a grasp,
+#: Columns of ``history.csv`` measured on the generation's best genome, from the per-trial
+#: outcomes of the evaluation that gave its fitness: the grasped share of its scored steps, its trials with a grasp,
 #: its trials that held the object (``held``: at least ``HELD_MIN_RUN_STEPS`` consecutive
 #: grasp steps and grasped at the last step), its longest run of consecutive grasp steps
 #: (the maximum over its trials) and its closest approach (the minimum over its trials of
@@ -184,8 +184,10 @@ def evolve(
     ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
     ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
     ``address``, ``actors`` actors of ``threads`` threads each), or a callable
-    ``(resolved_config_toml, threads) -> evaluator`` with ``n_params``, ``evaluate`` and
-    ``evaluate_trials`` (and optionally ``close``). Results do not depend on the backend.
+    ``(resolved_config_toml, threads) -> evaluator`` with ``n_params`` and
+    ``evaluate_trials`` (its ``total`` is the fitness; with ``evolution.early_stop`` it also
+    has ``evaluate_bounded`` and takes ``bounds=``), and optionally ``close``. Results do not
+    depend on the backend.
 
     ``concurrent`` replications (1: one after the other) advance in lockstep: each step
     evaluates the new genomes of all of them in one backend call, so that a cluster gets
@@ -265,12 +267,13 @@ def _evolve(
 
 
 class PopulationEvaluator(Protocol):
-    """What the run loop needs of an evaluator (the native ``Evaluator`` is one)."""
+    """What the run loop needs of an evaluator (the native ``Evaluator`` is one): the
+    per-trial outcomes of a population and its fitness (``total``), in one call. With
+    ``evolution.early_stop``, an evaluator that also has ``evaluate_bounded`` is called as
+    ``evaluate_trials(genes, bounds=...)``."""
 
     @property
     def n_params(self) -> int: ...
-
-    def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]: ...
 
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]: ...
 
@@ -583,24 +586,36 @@ class _Run:
         return self._rep_summary(rep.index, rep.dir, rep.state, complete)
 
     def _step(self, reps: Sequence[_Replication]) -> None:
-        """One generation of each of ``reps``, their genomes evaluated in one batch."""
+        """One generation of each of ``reps``, their genomes evaluated in one batch whose
+        per-trial outcomes also give the best genomes' BEST_TRIAL_COLUMNS."""
         started = time.perf_counter()
         asked = [rep.ga.ask() for rep in reps]
+        evaluated = [rep.ga.pending for rep in reps]  # population indices of ``asked``
         sizes = [len(genes) for genes in asked]
+        genes = np.concatenate(asked)
         if self.settings.early_stop:
             # Each replication's intact copies already have their fitness: a new genome
             # below the lowest of them cannot be selected (exact early termination).
             bounds = np.repeat([r.ga.stop_bound() for r in reps], sizes).tolist()
-            bounded = self.evaluator.evaluate_bounded  # type: ignore[attr-defined]
-            fitness, _ = bounded(np.concatenate(asked), bounds)
+            details = self.evaluator.evaluate_trials(genes, bounds=bounds)  # type: ignore[call-arg]
         else:
-            fitness = self.evaluator.evaluate(np.concatenate(asked))
+            details = self.evaluator.evaluate_trials(genes)
         offsets = np.cumsum(sizes)[:-1]
-        for rep, part in zip(reps, np.split(np.asarray(fitness), offsets)):
+        for rep, part in zip(reps, np.split(np.asarray(details["total"]), offsets)):
             rep.ga.tell(part)
         bests = [rep.ga.best() for rep in reps]
         best_genomes = [rep.ga.population[best].copy() for rep, best in zip(reps, bests)]
-        measured = self._best_trial_metrics(reps, best_genomes)
+        stopped = np.asarray(details.get("stopped", np.zeros(len(genes), dtype=bool)))
+        fresh: list[Optional[tuple[float, ...]]] = []
+        for first_row, indices, best in zip([0, *offsets], evaluated, bests):
+            where = np.flatnonzero(indices == best)
+            row = int(first_row) + int(where[0]) if where.size else -1
+            fresh.append(
+                _trial_metrics(details, row, self.scored_steps)
+                if row >= 0 and not stopped[row]
+                else None
+            )
+        measured = self._best_trial_metrics(reps, best_genomes, fresh)
         elapsed = time.perf_counter() - started
         for rep, genes, best, best_genome, metrics in zip(
             reps, asked, bests, best_genomes, measured
@@ -620,34 +635,30 @@ class _Run:
             state.best_genomes.append(best_genome)
 
     def _best_trial_metrics(
-        self, reps: Sequence[_Replication], genomes: Sequence[npt.NDArray[np.uint16]]
+        self,
+        reps: Sequence[_Replication],
+        genomes: Sequence[npt.NDArray[np.uint16]],
+        fresh: Sequence[Optional[tuple[float, ...]]],
     ) -> list[tuple[float, ...]]:
-        """The BEST_TRIAL_COLUMNS of each replication's best genome. A best genome that is
-        still the previous generation's (it rarely changes) has them in the history, also
-        after a resume (unless that row predates a column); the others are evaluated
-        together in one call."""
+        """The BEST_TRIAL_COLUMNS of each replication's best genome: ``fresh`` (from this
+        step's evaluation) where it was evaluated in this step; else, a best genome that is
+        still the previous generation's (an intact copy) has them in the history, also after
+        a resume (unless that row predates a column); the rest (rare: an intact copy that
+        ties with the previous best) are evaluated together in one call."""
         first, last = _COLUMN[BEST_TRIAL_COLUMNS[0]], _COLUMN[BEST_TRIAL_COLUMNS[-1]] + 1
         known: list[Optional[tuple[float, ...]]] = []
-        for rep, genome in zip(reps, genomes):
+        for rep, genome, metrics in zip(reps, genomes, fresh):
             state = rep.state
             previous = state.history[-1][first:last] if state.history else None
             same = bool(state.best_genomes) and np.array_equal(state.best_genomes[-1], genome)
-            known.append(previous if same and not np.isnan(previous).any() else None)
+            if metrics is None and same and not np.isnan(previous).any():
+                metrics = previous
+            known.append(metrics)
         new = [i for i, metrics in enumerate(known) if metrics is None]
         if new:
             details = self.evaluator.evaluate_trials(np.stack([genomes[i] for i in new]))
-            steps = np.asarray(details["grasp_steps"], dtype=np.float64)
-            held = np.asarray(details["held"], dtype=bool)
-            longest = np.asarray(details["longest_grasp_run"], dtype=np.float64)
-            closest = np.asarray(details["min_distance_m"], dtype=np.float64)
             for row, i in enumerate(new):
-                known[i] = (
-                    float(steps[row].sum() / (steps[row].size * self.scored_steps)),
-                    float(np.count_nonzero(steps[row] > 0)),
-                    float(np.count_nonzero(held[row])),
-                    float(longest[row].max()),
-                    float(closest[row].min()),
-                )
+                known[i] = _trial_metrics(details, row, self.scored_steps)
         return [metrics for metrics in known if metrics is not None]
 
     def _save_checkpoint(
@@ -776,6 +787,20 @@ class _Run:
                     else value
                 )
         return entry
+
+
+def _trial_metrics(
+    details: Mapping[str, npt.NDArray[Any]], row: int, scored_steps: int
+) -> tuple[float, ...]:
+    """The BEST_TRIAL_COLUMNS of genome ``row`` of an ``evaluate_trials`` result."""
+    steps = np.asarray(details["grasp_steps"][row], dtype=np.float64)
+    return (
+        float(steps.sum() / (steps.size * scored_steps)),
+        float(np.count_nonzero(steps > 0)),
+        float(np.count_nonzero(np.asarray(details["held"][row], dtype=bool))),
+        float(np.asarray(details["longest_grasp_run"][row], dtype=np.float64).max()),
+        float(np.asarray(details["min_distance_m"][row], dtype=np.float64).min()),
+    )
 
 
 def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:

@@ -19,6 +19,18 @@ use crate::trial::{
 };
 use crate::world::World;
 
+/// What a bounded evaluation ([`Evaluator::evaluate_params_bounded_trials`]) computed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundedOutcomes {
+    /// Every trial's outcome, `n * n_trials`, genome-major.
+    pub outcomes: Vec<TrialOutcome>,
+    /// Per genome its fitness: the plain evaluation's, bit for bit, when not stopped, else an
+    /// upper bound below its bound.
+    pub fitness: Vec<f64>,
+    /// Per genome, whether its evaluation stopped early.
+    pub stopped: Vec<bool>,
+}
+
 /// Evaluates genomes of one config.
 pub struct Evaluator {
     cfg: Config,
@@ -167,6 +179,30 @@ impl Evaluator {
         n: usize,
         bounds: &[f64],
     ) -> Result<(Vec<f64>, Vec<bool>)> {
+        let b = self.evaluate_params_bounded_trials(params, n, bounds)?;
+        Ok((b.fitness, b.stopped))
+    }
+
+    /// [`Self::evaluate_params_bounded_trials`] for genomes of 16-bit genes.
+    pub fn evaluate_genes_bounded_trials(
+        &self,
+        genes: &[u16],
+        n: usize,
+        bounds: &[f64],
+    ) -> Result<BoundedOutcomes> {
+        self.evaluate_params_bounded_trials(&self.decode_rows(genes, n)?, n, bounds)
+    }
+
+    /// [`Self::evaluate_params_bounded`] with what it computed: every trial's outcome too.
+    /// A genome that was not stopped has the outcomes of [`Self::evaluate_params`], bit for
+    /// bit; a stopped one has, in the trial where it stopped, what that trial had reached
+    /// (its `fitness` the trial's upper bound) and default outcomes in the trials not run.
+    pub fn evaluate_params_bounded_trials(
+        &self,
+        params: &[f64],
+        n: usize,
+        bounds: &[f64],
+    ) -> Result<BoundedOutcomes> {
         self.check_rows(params.len(), n)?;
         if bounds.len() != n {
             return Err(CoreError::Genome(format!(
@@ -181,17 +217,18 @@ impl Evaluator {
         self.check_values(params)?;
         let nt = self.n_trials();
         let trial_max = trial_max_fitness(&self.cfg);
-        let results: Vec<(f64, bool)> = self.pool.install(|| {
+        let results: Vec<(Vec<TrialOutcome>, f64, bool)> = self.pool.install(|| {
             (0..n)
                 .into_par_iter()
                 .map(|g| {
                     let mut net = self.net.clone();
                     net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
                     let mut world = self.take_world();
+                    let mut outcomes = vec![TrialOutcome::default(); nt];
                     // The same left-to-right sum as `total_fitness`, so bit for bit equal.
                     let mut total = 0.0;
                     let mut stopped = false;
-                    for t in 0..nt {
+                    for (t, slot) in outcomes.iter_mut().enumerate() {
                         let rule = StopRule {
                             before: total,
                             after_max: (nt - 1 - t) as f64 * trial_max,
@@ -199,6 +236,7 @@ impl Evaluator {
                         };
                         let (o, stop) =
                             guarded(|| run_trial_bounded(&mut world, &mut net, &self.cfg, t, rule));
+                        *slot = o;
                         total += o.fitness;
                         if stop {
                             total += rule.after_max;
@@ -207,11 +245,93 @@ impl Evaluator {
                         }
                     }
                     self.give_world(world);
-                    (total, stopped)
+                    (outcomes, total, stopped)
                 })
                 .collect()
         });
-        Ok(results.into_iter().unzip())
+        let mut out = BoundedOutcomes {
+            outcomes: Vec::with_capacity(n * nt),
+            fitness: Vec::with_capacity(n),
+            stopped: Vec::with_capacity(n),
+        };
+        for (outcomes, total, stopped) in results {
+            out.outcomes.extend(outcomes);
+            out.fitness.push(total);
+            out.stopped.push(stopped);
+        }
+        Ok(out)
+    }
+
+    /// Evaluates the same `n` genomes of parameter values under each of `conditions` (configs
+    /// that differ from this evaluator's in their scene or trials, e.g. the object's position
+    /// or the object itself, but have its network) on this evaluator's pool, every
+    /// (condition, genome, trial) one task. Returns per condition its `n * n_trials`
+    /// outcomes, genome-major: those of an [`Evaluator`] of that condition, bit for bit.
+    pub fn evaluate_params_conditions(
+        &self,
+        conditions: &[Config],
+        params: &[f64],
+        n: usize,
+    ) -> Result<Vec<Vec<TrialOutcome>>> {
+        self.check_rows(params.len(), n)?;
+        self.check_values(params)?;
+        let p = self.n_params();
+        let mut nets = Vec::with_capacity(conditions.len());
+        for (c, cfg) in conditions.iter().enumerate() {
+            cfg.validate().map_err(|e| CoreError::Config(format!("condition {c}: {e}")))?;
+            let net = Network::new(&cfg.network)?;
+            if net.n_params() != p {
+                return Err(CoreError::Config(format!(
+                    "condition {c}: its network has {} parameters, this evaluator's {p}",
+                    net.n_params()
+                )));
+            }
+            nets.push(net);
+        }
+        // One stack of worlds per condition: a world is built from its condition's scene.
+        let worlds: Vec<Mutex<Vec<World>>> =
+            conditions.iter().map(|_| Mutex::new(Vec::new())).collect();
+        let tasks: Vec<(usize, usize)> = conditions
+            .iter()
+            .enumerate()
+            .flat_map(|(c, cfg)| (0..n * cfg.trials.count).map(move |task| (c, task)))
+            .collect();
+        let outcomes: Vec<TrialOutcome> = self.pool.install(|| {
+            tasks
+                .par_iter()
+                .map(|&(c, task)| {
+                    let cfg = &conditions[c];
+                    let nt = cfg.trials.count;
+                    let (g, t) = (task / nt, task % nt);
+                    let mut net = nets[c].clone();
+                    net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
+                    let spare = worlds[c].lock().unwrap_or_else(|e| e.into_inner()).pop();
+                    let mut world = spare.unwrap_or_else(|| World::new(cfg));
+                    let o = guarded_trial(&mut world, &mut net, cfg, t, None);
+                    worlds[c].lock().unwrap_or_else(|e| e.into_inner()).push(world);
+                    o
+                })
+                .collect()
+        });
+        let mut rest = outcomes.as_slice();
+        Ok(conditions
+            .iter()
+            .map(|cfg| {
+                let (head, tail) = rest.split_at(n * cfg.trials.count);
+                rest = tail;
+                head.to_vec()
+            })
+            .collect())
+    }
+
+    /// [`Self::evaluate_params_conditions`] for genomes of 16-bit genes.
+    pub fn evaluate_genes_conditions(
+        &self,
+        conditions: &[Config],
+        genes: &[u16],
+        n: usize,
+    ) -> Result<Vec<Vec<TrialOutcome>>> {
+        self.evaluate_params_conditions(conditions, &self.decode_rows(genes, n)?, n)
     }
 
     /// Runs trial `trial` of one genome of parameter values and records every step.

@@ -57,6 +57,38 @@ fn per_trial<'py, T: Element>(
     table(py, outcomes.iter().map(field).collect(), &[shape.0, shape.1])
 }
 
+/// Every field of `outcomes` (genome-major, `rows x n_trials`) as an (rows, n_trials)
+/// array, plus `total` (rows,): each genome's fitness, the sum of its trials' shares in
+/// trial order. `first_grasp_step` is -1 for a trial with no grasp.
+fn outcomes_dict<'py>(
+    py: Python<'py>,
+    outcomes: &[TrialOutcome],
+    rows: usize,
+    n_trials: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let shape = (rows, n_trials);
+    let out = PyDict::new(py);
+    out.set_item("fitness", per_trial(py, outcomes, shape, |o| o.fitness)?)?;
+    out.set_item("reach", per_trial(py, outcomes, shape, |o| o.reach)?)?;
+    out.set_item("grasp_steps", per_trial(py, outcomes, shape, |o| i64::from(o.grasp_steps))?)?;
+    out.set_item(
+        "longest_grasp_run",
+        per_trial(py, outcomes, shape, |o| i64::from(o.longest_grasp_run))?,
+    )?;
+    out.set_item(
+        "first_grasp_step",
+        per_trial(py, outcomes, shape, |o| o.first_grasp_step.map_or(-1, i64::from))?,
+    )?;
+    out.set_item("grasped_at_end", per_trial(py, outcomes, shape, |o| o.grasped_at_end)?)?;
+    out.set_item("held", per_trial(py, outcomes, shape, |o| o.held)?)?;
+    out.set_item("min_distance_m", per_trial(py, outcomes, shape, |o| o.min_distance_m)?)?;
+    out.set_item("final_height_m", per_trial(py, outcomes, shape, |o| o.final_height_m)?)?;
+    out.set_item("fell", per_trial(py, outcomes, shape, |o| o.fell)?)?;
+    out.set_item("diverged", per_trial(py, outcomes, shape, |o| o.diverged)?)?;
+    out.set_item("total", total_fitness(outcomes, n_trials).into_pyarray(py))?;
+    Ok(out)
+}
+
 /// A recorded trial as a dict of numpy arrays (step-major) and the link names.
 pub(crate) fn trace_dict(py: Python<'_>, trace: Trace) -> PyResult<Bound<'_, PyDict>> {
     let (t, links) = (trace.steps, trace.link_names.len());
@@ -186,13 +218,7 @@ impl PyEvaluator {
         bounds: &Bound<'py, PyAny>,
     ) -> PyResult<Bounded<'py>> {
         let g = self.population(genes, true)?;
-        let bounds: Vec<f64> = bounds.extract().map_err(|_| {
-            let shown = bounds.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
-            GenomeError::new_err(format!(
-                "bounds must be a sequence of {} floats, one per genome, got {shown}",
-                g.rows
-            ))
-        })?;
+        let bounds = bounds_of(bounds, g.rows)?;
         let ev = &self.inner;
         let (fitness, stopped) = py
             .detach(|| match &g.values {
@@ -203,35 +229,68 @@ impl PyEvaluator {
         Ok((fitness.into_pyarray(py), stopped.into_pyarray(py)))
     }
 
-    /// Per-trial details, each (n, n_trials), plus `total` (n,).
+    /// Per-trial outcomes, each (n, n_trials), plus `total` (n,), the fitness `evaluate`
+    /// gives, bit for bit. With `bounds`, the evaluation of `evaluate_bounded` (exact early
+    /// termination) and `stopped` (n,): a stopped genome's `total` is an upper bound below its
+    /// bound and its trials not run have default outcomes.
+    #[pyo3(signature = (genes, bounds=None))]
     fn evaluate_trials<'py>(
         &self,
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
+        bounds: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
-        let outcomes = py.detach(|| run(ev, &g)).map_err(to_py)?;
-        let shape = (g.rows, ev.n_trials());
-        let out = PyDict::new(py);
-        out.set_item("fitness", per_trial(py, &outcomes, shape, |o| o.fitness)?)?;
-        out.set_item("reach", per_trial(py, &outcomes, shape, |o| o.reach)?)?;
-        out.set_item(
-            "grasp_steps",
-            per_trial(py, &outcomes, shape, |o| i64::from(o.grasp_steps))?,
-        )?;
-        out.set_item(
-            "longest_grasp_run",
-            per_trial(py, &outcomes, shape, |o| i64::from(o.longest_grasp_run))?,
-        )?;
-        out.set_item("grasped_at_end", per_trial(py, &outcomes, shape, |o| o.grasped_at_end)?)?;
-        out.set_item("held", per_trial(py, &outcomes, shape, |o| o.held)?)?;
-        out.set_item("min_distance_m", per_trial(py, &outcomes, shape, |o| o.min_distance_m)?)?;
-        out.set_item("final_height_m", per_trial(py, &outcomes, shape, |o| o.final_height_m)?)?;
-        out.set_item("fell", per_trial(py, &outcomes, shape, |o| o.fell)?)?;
-        out.set_item("diverged", per_trial(py, &outcomes, shape, |o| o.diverged)?)?;
-        out.set_item("total", total_fitness(&outcomes, ev.n_trials()).into_pyarray(py))?;
+        let Some(bounds) = bounds else {
+            let outcomes = py.detach(|| run(ev, &g)).map_err(to_py)?;
+            return outcomes_dict(py, &outcomes, g.rows, ev.n_trials());
+        };
+        let bounds = bounds_of(bounds, g.rows)?;
+        let b = py
+            .detach(|| match &g.values {
+                Values::Genes(genes) => ev.evaluate_genes_bounded_trials(genes, g.rows, &bounds),
+                Values::Params(params) => {
+                    ev.evaluate_params_bounded_trials(params, g.rows, &bounds)
+                }
+            })
+            .map_err(to_py)?;
+        let out = outcomes_dict(py, &b.outcomes, g.rows, ev.n_trials())?;
+        out.set_item("total", b.fitness.into_pyarray(py))?;
+        out.set_item("stopped", b.stopped.into_pyarray(py))?;
         Ok(out)
+    }
+
+    /// `evaluate_trials` of the population under each of `configs` (TOML texts that differ
+    /// from this evaluator's config in their scene or trials, with its network), all on this
+    /// evaluator's pool in one call: a list of dicts, one per config, in order.
+    fn evaluate_conditions<'py>(
+        &self,
+        py: Python<'py>,
+        configs: Vec<String>,
+        genes: &Bound<'py, PyAny>,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let g = self.population(genes, true)?;
+        let ev = &self.inner;
+        let per_condition = py
+            .detach(|| {
+                let conditions = configs
+                    .iter()
+                    .map(|text| Config::from_toml(text))
+                    .collect::<CoreResult<Vec<Config>>>()?;
+                let outcomes = match &g.values {
+                    Values::Genes(genes) => ev.evaluate_genes_conditions(&conditions, genes, g.rows),
+                    Values::Params(params) => {
+                        ev.evaluate_params_conditions(&conditions, params, g.rows)
+                    }
+                }?;
+                Ok(conditions.iter().map(|c| c.trials.count).zip(outcomes).collect::<Vec<_>>())
+            })
+            .map_err(to_py)?;
+        per_condition
+            .iter()
+            .map(|(nt, outcomes)| outcomes_dict(py, outcomes, g.rows, *nt))
+            .collect()
     }
 
     /// Every control step of one trial of one genome (n_params,).
@@ -291,6 +350,16 @@ impl PyEvaluator {
         out.set_item("control_steps", steps)?;
         Ok(out)
     }
+}
+
+/// The bounds of a bounded evaluation: one float per genome (`rows`).
+fn bounds_of(bounds: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<f64>> {
+    bounds.extract().map_err(|_| {
+        let shown = bounds.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+        GenomeError::new_err(format!(
+            "bounds must be a sequence of {rows} floats, one per genome, got {shown}"
+        ))
+    })
 }
 
 /// 1 for a one-dimensional numpy array, else 2 (the population form, checked later).
