@@ -92,9 +92,12 @@ pub enum DofRole {
     FingerPip(usize),
     /// Finger f DIP flexion, target (2/3) theta.
     FingerDip(usize),
-    /// Thumb MP-A abduction, target -(2/3) theta_thumb (SPEC.md, decision).
+    /// Thumb MP-A abduction, target `hand.thumb_abduction_ratio` x theta_thumb (default
+    /// -theta_thumb: MP-A's flexion part, decision; see `HandConfig`).
     ThumbAbduction,
-    /// Thumb MP-A supination/pronation, target theta_thumb.
+    /// Thumb MP-A supination/pronation, target `hand.thumb_supination_ratio` x theta_thumb
+    /// (default -(2/3) theta_thumb, the paper's "-(2.0/3.0)/theta", SPEC.md section 3; its
+    /// range [-120, 0] holds it at 0).
     ThumbSupination,
     /// Thumb MP-B flexion, target theta_thumb (its angle is the thumb's proprioceptor).
     ThumbMpb,
