@@ -242,7 +242,8 @@ def test_record_is_one_trial_step_by_step(population: np.ndarray) -> None:
         "distance_m": (steps,),
         "grasp": (steps,),
     }
-    assert {k: v.shape for k, v in trace.items() if k != "link_names"} == shapes
+    arrays = {k: v.shape for k, v in trace.items() if k not in ("link_names", "outcome")}
+    assert arrays == shapes
     assert trace["grasp"].dtype == np.bool_
     assert len(trace["link_names"]) == 27
     assert trace["link_names"] == [d["name"] for d in model_info(TINY)["dofs"]]
@@ -254,6 +255,9 @@ def test_record_is_one_trial_step_by_step(population: np.ndarray) -> None:
     reach = (1.0 / (1.0 + 0.25 * 100.0 * trace["distance_m"][scored])).sum()
     assert reach == pytest.approx(details["reach"][0, 1], rel=1e-12)
     assert trace["grasp"][scored].sum() == details["grasp_steps"][0, 1]
+    # ...and its outcome is the evaluated trial's, bit for bit (issue 14).
+    for key, value in trace["outcome"].items():
+        assert np.asarray(value).tobytes() == np.asarray(details[key][0, 1]).tobytes(), key
     # Genes or their decoded parameters: the same trial.
     again = evaluator.record(evaluator.decode(population[0]), 1)
     np.testing.assert_array_equal(again["joint_angles"], trace["joint_angles"])

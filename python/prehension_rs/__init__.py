@@ -19,6 +19,7 @@ from prehension_rs._native import (
     hill_muscle_force,
     model_info,
     resolve_config,
+    resolve_config_dict,
 )
 from prehension_rs.config import load_config
 from prehension_rs.errors import CheckpointError, GltfError, RunDirError
@@ -41,4 +42,5 @@ __all__ = [
     "load_config",
     "model_info",
     "resolve_config",
+    "resolve_config_dict",
 ]

@@ -54,12 +54,26 @@ def resolve_config(toml_text: str) -> str:
     Raises ConfigError naming the offending key and its allowed values.
     """
 
+def resolve_config_dict(toml_text: str) -> dict[str, Any]:
+    """``resolve_config`` as data: the complete config as nested dicts (every key present,
+    keys of a table sorted), what the resolved text parses to.
+
+    Raises ConfigError naming the offending key and its allowed values.
+    """
+
 def model_info(toml_text: str) -> dict[str, Any]:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
     links that have a body, named after their DOF; the massless spacer links between two
     DOFs of one joint are left out), ``total_mass_kg``, ``n_sensors``, ``n_motors``,
-    ``n_params``, ``n_trials``."""
+    ``n_params``, ``n_trials``; ``links``, the link tree (per link, parents first: ``name``,
+    ``parent`` (an index, None: the torso), ``anchor_m`` and ``axis`` of its joint at the zero
+    posture, ``shapes`` (dicts of ``kind`` ball/capsule/cuboid/ellipsoid and its sizes, m),
+    ``in_hand``, ``touch_sensor`` (0..5 or None)); ``sensors``, the sensor vector's groups
+    in order (dicts of ``name``, ``offset``, ``size``: vision, arm_proprio, hand_proprio,
+    touch); ``scene``, its geometry (``table_top_z_m``, ``table_half_thickness_m``,
+    ``table_centre_xy_m``, ``table_half_extents_m``, ``palm_link``: the link that carries
+    the palm)."""
 
 def hill_muscle_force(
     activation: npt.ArrayLike,
@@ -137,7 +151,10 @@ class Evaluator:
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
         ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6) uint32,
-        ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
+        ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str and
+        ``outcome``, the trial's outcome as ``evaluate_trials`` has it (a dict of scalars:
+        ``fitness``, ``grasp_steps``, ``longest_grasp_run``, ``first_grasp_step``, ``held``,
+        ...)."""
     def bench(self, genes: npt.NDArray[Any], repeats: Optional[int] = None) -> dict[str, float]:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""

@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._files import naming
-from prehension_rs._native import ConfigError, Evaluator, resolve_config
+from prehension_rs._native import ConfigError, Evaluator, resolve_config, resolve_config_dict
 from prehension_rs.config import apply_overrides, dump_partial, merge
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
@@ -222,16 +222,16 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
 
 def position_grid(config: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """The x values (near to far) and y values (right to left) of the position test."""
-    return _position_grid(_toml.loads(config))
+    return _position_grid(resolve_config_dict(config))
 
 
 def _position_grid(
     doc: Mapping[str, Any],
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    section = doc.get("analysis", {})
-    nx, ny = section.get("position_grid", [10, 6])
-    x0, x1 = section.get("position_x_m", [0.22, 0.38])
-    y0, y1 = section.get("position_y_m", [-0.10, 0.10])
+    section = doc["analysis"]
+    nx, ny = section["position_grid"]
+    x0, x1 = section["position_x_m"]
+    y0, y1 = section["position_y_m"]
     return np.linspace(x0, x1, int(nx)), np.linspace(y0, y1, int(ny))
 
 
@@ -278,9 +278,9 @@ def position_test(
 
     Returns, per genome, one row per condition (POSITION_COLUMNS), x-major then object.
     """
-    doc = _toml.loads(config)
+    doc = resolve_config_dict(config)
     xs, ys = _position_grid(doc)
-    objects: Sequence[str] = doc["trials"].get("objects", ["sphere", "cylinder"])
+    objects: Sequence[str] = doc["trials"]["objects"]
     scored = max(int(doc["trials"]["steps"]) - int(doc["trials"]["score_from_step"]), 1)
     conditions = [
         (ix, iy, obj) for ix in range(len(xs)) for iy in range(len(ys)) for obj in objects
@@ -347,11 +347,11 @@ def object_specs(config: str) -> list[dict[str, Any]]:
 
     ConfigError if there is none or two share a name (the name labels the CSV and figure).
     """
-    return _object_specs(_toml.loads(config))
+    return _object_specs(resolve_config_dict(config))
 
 
 def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
-    specs = doc.get("analysis", {}).get("test_objects", [])
+    specs = doc["analysis"]["test_objects"]
     if not specs:
         raise ConfigError("analysis.test_objects is empty: there is no object to test")
     out = [_spec(s) for s in specs]
@@ -408,7 +408,7 @@ def object_test(
     Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS): the test objects in
     config order, trials in order, then the training group's trials.
     """
-    base = _toml.loads(config)
+    base = resolve_config_dict(config)
     # The test objects, then None: the training trials.
     specs: list[Optional[dict[str, Any]]] = [*_object_specs(base), None]
     # Per spec, ``config`` with it as the scene's test object (None: without one).
@@ -426,7 +426,7 @@ def object_test(
     for spec, condition, (n_trials, res) in zip(specs, conditions, results):
         trials = range(n_trials)
         if spec is None:
-            resolved = _toml.loads(condition)
+            resolved = resolve_config_dict(condition)
             objects = [trial_object(resolved["scene"], trial_kind(resolved, t)) for t in trials]
         else:
             objects = [spec] * n_trials

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any, NoReturn, Optional
 
 import numpy as np
 
-from prehension_rs import _toml
 from prehension_rs._files import naming
 from prehension_rs._native import (
     HELD_MIN_RUN_STEPS,
@@ -26,6 +25,7 @@ from prehension_rs._native import (
     __version__,
     hill_muscle_force,
     model_info,
+    resolve_config_dict,
 )
 from prehension_rs.config import PRESETS, load_config, merge_layers
 from prehension_rs.errors import RunDirError
@@ -464,7 +464,7 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     resolved = load_config("paper", _path(args.config), args.overrides)
-    trials = _toml.loads(resolved).get("trials", {})
+    trials = resolve_config_dict(resolved)["trials"]
     evaluator = Evaluator(resolved, args.threads)
     genomes = args.genomes or max(2, 2 * evaluator.threads)
     rng = np.random.default_rng(args.seed)
@@ -489,7 +489,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     else:
         print(
             f"threads {result['threads']}, {evaluations} evaluations "
-            f"({evaluator.n_trials} trials x {trials.get('steps', 400)} steps) in {seconds:.2f} s\n"
+            f"({evaluator.n_trials} trials x {trials['steps']} steps) in {seconds:.2f} s\n"
             f"control steps/s: {result['control_steps_per_s']:.0f}\n"
             f"evaluations/s:   {result['evaluations_per_s']:.3f}"
         )
@@ -504,7 +504,7 @@ def _cmd_script(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import trial_kind
 
     resolved = load_config("paper", _path(args.config), args.overrides)
-    doc = _toml.loads(resolved)
+    doc = resolve_config_dict(resolved)
     out = run_ceiling(resolved)
     n = len(out["fitness"])
     header = [
@@ -814,18 +814,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             f"--trial {args.trial} is out of range: "
             f"the config has trials 0..{evaluator.n_trials - 1}"
         )
-    doc = _toml.loads(run.config)
+    doc = resolve_config_dict(run.config)
     scene = doc["scene"]
     obj = trial_kind(doc, args.trial)
     record = evaluator.record(genome, args.trial)
-    details = evaluator.evaluate_trials(genome[None, :])
-    fitness = float(details["fitness"][0, args.trial])
+    outcome = record["outcome"]
+    fitness = float(outcome["fitness"])
     out = _figs_dir(args)
     stem = out / f"replay_{label}_t{args.trial:02d}"
     shown = trial_object(scene, obj)["name"]
     title = (
         f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
-        f"trial fitness {fitness:.4g}; {_hold_text(details, args.trial)}"
+        f"trial fitness {fitness:.4g}; {_hold_text(outcome)}"
     )
     for path in _write_replay(args, record, stem, title, doc, obj):
         print(f"wrote {path}")
@@ -875,13 +875,13 @@ def _write_replay(
     return [str(p) for p in written]
 
 
-def _hold_text(details: dict[str, Any], trial: int) -> str:
-    """Trial ``trial`` of the first genome of ``evaluate_trials`` ``details``: its grasp
-    steps, longest run of them and whether it held the object."""
-    held = "yes" if bool(details["held"][0, trial]) else "no"
+def _hold_text(outcome: dict[str, Any]) -> str:
+    """A recorded trial's ``outcome``: its grasp steps, longest run of them and whether it
+    held the object."""
+    held = "yes" if bool(outcome["held"]) else "no"
     return (
-        f"grasp {int(details['grasp_steps'][0, trial])} steps, longest run "
-        f"{int(details['longest_grasp_run'][0, trial])}, held {held}"
+        f"grasp {int(outcome['grasp_steps'])} steps, longest run "
+        f"{int(outcome['longest_grasp_run'])}, held {held}"
     )
 
 

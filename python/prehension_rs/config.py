@@ -3,6 +3,8 @@
 Rust owns the schema: :func:`load_config` merges the layers into one partial TOML document
 and hands it to ``resolve_config``, which rejects unknown keys and out-of-range values and
 returns the complete config text. That text is what every run saves beside its results.
+Python reads a config as data from Rust (:func:`resolved_dict`, every default filled), so
+no default is restated here.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from importlib import resources
 from typing import Any, Union
 
 from prehension_rs import _toml
-from prehension_rs._native import ConfigError, resolve_config
+from prehension_rs._native import ConfigError, resolve_config, resolve_config_dict
 
 __all__ = [
     "PRESETS",
@@ -27,6 +29,7 @@ __all__ = [
     "merge_layers",
     "parse_override",
     "preset_text",
+    "resolved_dict",
     "to_dict",
 ]
 
@@ -104,6 +107,20 @@ def to_dict(source: ConfigSource) -> dict[str, Any]:
     if isinstance(source, Mapping):
         return merge({}, source)
     return _read_file(source)
+
+
+def resolved_dict(source: ConfigSource | None = None) -> dict[str, Any]:
+    """A config source (``None``: the paper's defaults), validated and completed by Rust, as
+    nested dicts with every key present."""
+    if source is None:
+        return resolve_config_dict("")
+    if isinstance(source, str):
+        try:
+            return resolve_config_dict(source)
+        except ConfigError:
+            _parse_str(source)  # not TOML: say so (and whether it looks like a file name)
+            raise
+    return resolve_config_dict(dump_partial(to_dict(source)))
 
 
 def merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -195,23 +212,19 @@ class EvolutionSettings:
 
     @classmethod
     def from_toml(cls, resolved: str) -> EvolutionSettings:
-        """Read the section from resolved config text; check that the GA can run it."""
-        section = _toml.loads(resolved).get("evolution")
-        if not isinstance(section, Mapping):
-            raise ConfigError("the resolved config has no [evolution] section")
-        try:
-            settings = cls(
-                population=int(section["population"]),
-                parents=int(section["parents"]),
-                copies_per_parent=int(section["copies_per_parent"]),
-                mutation_rate=float(section["mutation_rate"]),
-                generations=int(section["generations"]),
-                replications=int(section["replications"]),
-                seed=int(section["seed"]),
-                early_stop=bool(section.get("early_stop", False)),
-            )
-        except KeyError as exc:
-            raise ConfigError(f"the resolved config lacks evolution.{exc.args[0]}") from None
+        """Read the section from config text (resolved by Rust); check that the GA can run
+        it."""
+        section = resolve_config_dict(resolved)["evolution"]
+        settings = cls(
+            population=int(section["population"]),
+            parents=int(section["parents"]),
+            copies_per_parent=int(section["copies_per_parent"]),
+            mutation_rate=float(section["mutation_rate"]),
+            generations=int(section["generations"]),
+            replications=int(section["replications"]),
+            seed=int(section["seed"]),
+            early_stop=bool(section["early_stop"]),
+        )
         settings.check()
         return settings
 

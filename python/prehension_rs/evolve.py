@@ -55,7 +55,13 @@ from prehension_rs._files import (
     check_out_path,
     remove_stale_temporaries,
 )
-from prehension_rs._native import ConfigError, Evaluator, __version__, resolve_config
+from prehension_rs._native import (
+    ConfigError,
+    Evaluator,
+    __version__,
+    resolve_config,
+    resolve_config_dict,
+)
 from prehension_rs.config import ConfigSource, EvolutionSettings, dump_partial, to_dict
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import GAState, TruncationGA, make_rng
@@ -74,11 +80,11 @@ __all__ = [
 ]
 
 #: Columns of ``history.csv`` measured on the generation's best genome, from the per-trial
-#: outcomes of the evaluation that gave its fitness: the grasped share of its scored steps, its trials with a grasp,
-#: its trials that held the object (``held``: at least ``HELD_MIN_RUN_STEPS`` consecutive
-#: grasp steps and grasped at the last step), its longest run of consecutive grasp steps
-#: (the maximum over its trials) and its closest approach (the minimum over its trials of
-#: the hand-object distance, m; ``inf`` if every trial diverged).
+#: outcomes of the evaluation that gave its fitness: the grasped share of its scored steps,
+#: its trials with a grasp, its trials that held the object (``held``: at least
+#: ``HELD_MIN_RUN_STEPS`` consecutive grasp steps and grasped at the last step), its longest
+#: run of consecutive grasp steps (the maximum over its trials) and its closest approach (the
+#: minimum over its trials of the hand-object distance, m; ``inf`` if every trial diverged).
 BEST_TRIAL_COLUMNS: tuple[str, ...] = (
     "best_grasp_fraction",
     "best_grasped_trials",
@@ -247,15 +253,15 @@ def _evolve(
     progress: bool,
     concurrent: int,
 ) -> dict[str, Any]:
-    trials = _toml.loads(resolved).get("trials", {})
-    scored_steps = int(trials.get("steps", 400)) - int(trials.get("score_from_step", 200))
+    trials = resolve_config_dict(resolved)["trials"]
+    scored_steps = int(trials["steps"]) - int(trials["score_from_step"])
     run = _Run(
         out=out,
         settings=settings,
         config_sha256=_config_digest(identity),
         evaluator=evaluator,
         scored_steps=max(scored_steps, 1),
-        n_trials=int(trials.get("count", 18)),
+        n_trials=int(trials["count"]),
         progress=progress,
     )
     with _StopOnSigint() as stop:
@@ -420,13 +426,13 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
         except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
             raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
         try:
-            completed = _toml.loads(resolve_config(saved))
+            completed = resolve_config_dict(saved)
         except ConfigError as exc:
             raise ConfigError(
                 f"the config saved in {os.fspath(saved_path)!r} is not valid for this "
                 f"version: {exc}"
             ) from None
-        difference = _first_difference(completed, _toml.loads(resolved))
+        difference = _first_difference(completed, resolve_config_dict(resolved))
         if difference is not None:
             raise ConfigError(
                 f"the config differs from the one saved in {os.fspath(saved_path)!r} "

@@ -27,9 +27,9 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._files import make_dir, naming
-from prehension_rs._native import __version__, default_config_toml
+from prehension_rs._native import __version__, model_info
 from prehension_rs.analysis import trial_object
-from prehension_rs.config import ConfigSource, merge, to_dict
+from prehension_rs.config import ConfigSource, resolved_dict
 from prehension_rs.errors import GltfError
 
 __all__ = ["OBJECT_NODE", "ROOT_NODE", "TABLE_NODE", "read_glb", "write_glb"]
@@ -53,16 +53,12 @@ _TYPES = {1: "SCALAR", 3: "VEC3", 4: "VEC4"}
 #: -90 degrees about x (x y z w): the simulation's +z becomes glTF's +y.
 _Z_UP_TO_Y_UP = [-float(np.sqrt(0.5)), 0.0, 0.0, float(np.sqrt(0.5))]
 
-#: The last arm link, the palm: the arm is a chain up to it, each digit a chain hanging on it.
-_PALM = "wrist_abduction"
 #: Radius of the phalanges (the paper's sections are 7 to 9 mm).
 _DIGIT_RADIUS_M = 0.004
 #: A child closer than this to its parent's origin shares it (a spacer link).
 _SAME_ORIGIN_M = 1e-3
 #: A digit's tip, as a fraction of the segment before it.
 _TIP_FRACTION = 0.75
-#: The table is a slab of this half thickness under its top (as world.rs builds it).
-_TABLE_HALF_THICKNESS_M = 0.02
 _AROUND, _LATITUDES = 16, 8
 
 #: Base colours, sRGB.
@@ -102,15 +98,16 @@ def write_glb(
     kind unknown; ConfigError if ``config`` is not TOML.
     """
     names, time_s, poses, object_pose = _checked(record)
-    doc = _toml.loads(default_config_toml())
-    if config is not None:
-        doc = merge(doc, to_dict(config))
+    doc = resolved_dict(config)
     scene = doc["scene"]
     gltf = _Builder()
     materials = {key: gltf.material(key, rgb) for key, rgb in _COLOURS.items()}
 
-    palm = names.index(_PALM) if _PALM in names else len(names) - 1
-    meshes = _link_meshes(names, poses[0], doc["body"], palm)
+    # The link tree, the palm and the table's thickness as the core builds them.
+    info = model_info(_toml.dumps(doc))
+    palm_name = info["scene"]["palm_link"]
+    palm = names.index(palm_name) if palm_name in names else len(names) - 1
+    meshes = _link_meshes(names, poses[0], doc["body"], palm, _parents(names, info["links"]))
     nodes: list[int] = []
     for i, (name, mesh) in enumerate(zip(names, meshes)):
         part = "hand" if i >= palm else "arm"
@@ -121,7 +118,7 @@ def write_glb(
             OBJECT_NODE, gltf.mesh(OBJECT_NODE, obj_mesh, materials["object"]), object_pose[0]
         )
     )
-    table_mesh, table_pose = _table(scene)
+    table_mesh, table_pose = _table(scene, float(info["scene"]["table_half_thickness_m"]))
     table = gltf.node(TABLE_NODE, gltf.mesh(TABLE_NODE, table_mesh, materials["table"]), table_pose)
     root = gltf.root([*nodes, table])
 
@@ -346,23 +343,33 @@ def _matrices(q: F64) -> F64:
     )
 
 
-def _parents(names: Sequence[str], palm: int) -> list[Optional[int]]:
-    """Each link's parent: a chain from the shoulder to the palm, then each digit (a name's
-    first word: index, ..., thumb) a chain whose first link hangs on the palm."""
-    parents: list[Optional[int]] = [i - 1 if i else None for i in range(palm + 1)]
-    last: dict[str, int] = {}
-    for i in range(palm + 1, len(names)):
-        digit = names[i].split("_")[0]
-        parents.append(last.get(digit, palm))
-        last[digit] = i
-    return parents
+def _parents(names: Sequence[str], links: Sequence[Mapping[str, Any]]) -> list[Optional[int]]:
+    """Each recorded link's parent (an index into ``names``; None: the torso), from the
+    core's link tree (``model_info(...)["links"]``); a link the model does not have (a
+    hand-made record) hangs on the link before it."""
+    index = {name: i for i, name in enumerate(names)}
+    parent_of = {
+        str(link["name"]): None if link["parent"] is None else str(links[link["parent"]]["name"])
+        for link in links
+    }
+    out: list[Optional[int]] = []
+    for i, name in enumerate(names):
+        if name not in parent_of:
+            out.append(i - 1 if i else None)
+            continue
+        parent = parent_of[name]
+        out.append(None if parent is None else index.get(parent))
+    return out
 
 
 def _link_meshes(
-    names: Sequence[str], poses: F64, body: Mapping[str, Any], palm: int
+    names: Sequence[str],
+    poses: F64,
+    body: Mapping[str, Any],
+    palm: int,
+    parents: Sequence[Optional[int]],
 ) -> list[_Mesh]:
     """Each link's mesh in its own frame, from where its relatives are at one step."""
-    parents = _parents(names, palm)
     rot = _matrices(poses[:, 3:])
     origin = poses[:, :3]
 
@@ -516,11 +523,11 @@ def _object_mesh(kind: Optional[str], scene: Mapping[str, Any]) -> _Mesh:
     raise GltfError(f"unknown test object shape {shape!r}")
 
 
-def _table(scene: Mapping[str, Any]) -> tuple[_Mesh, F64]:
+def _table(scene: Mapping[str, Any], half_thickness_m: float) -> tuple[_Mesh, F64]:
     """The table slab, centred on its node, and the node's pose."""
     hx, hy = (float(v) for v in scene["table_half_extents_m"])
     cx, cy = (float(v) for v in scene["table_centre_xy_m"])
-    half = np.array([hx, hy, _TABLE_HALF_THICKNESS_M])
+    half = np.array([hx, hy, half_thickness_m])
     top = float(scene["table_top_z_m"])
-    pose = np.array([cx, cy, top - _TABLE_HALF_THICKNESS_M, 0.0, 0.0, 0.0, 1.0])
+    pose = np.array([cx, cy, top - half_thickness_m, 0.0, 0.0, 0.0, 1.0])
     return _box(np.zeros(3), half), pose

@@ -8,6 +8,7 @@ no function here simulates anything.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +26,7 @@ from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
 from prehension_rs._files import make_dir, naming
-from prehension_rs._native import HELD_MIN_RUN_STEPS
+from prehension_rs._native import HELD_MIN_RUN_STEPS, default_config_toml, model_info
 from prehension_rs.analysis import trial_object
 
 __all__ = [
@@ -49,8 +50,20 @@ PathLike = Union[str, "os.PathLike[str]"]
 TOUCH_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky", "palm+wrist")
 #: Hand proprioceptor order: thumb MP-B, then the PIP of index, middle, ring, pinky.
 FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")
-_HAND_PROPRIO = slice(10, 15)
-_TOUCH = slice(15, 21)
+
+
+def _sensor_group(name: str) -> slice:
+    """Where sensor group ``name`` (``vision``, ``arm_proprio``, ``hand_proprio``,
+    ``touch``) lies in the sensor vector, from the core's layout (``model_info``)."""
+    for group in _sensor_layout():
+        if group["name"] == name:
+            return slice(int(group["offset"]), int(group["offset"]) + int(group["size"]))
+    raise KeyError(name)
+
+
+@functools.lru_cache(maxsize=1)
+def _sensor_layout() -> tuple[dict[str, Any], ...]:
+    return tuple(model_info(default_config_toml())["sensors"])
 
 
 def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Path]:
@@ -215,14 +228,14 @@ def plot_time_series(
 
     ax = axes[3]
     for j, name in enumerate(FINGERS):
-        ax.plot(t, sensors[:, _HAND_PROPRIO][:, j], color=cmap(j), label=name)
+        ax.plot(t, sensors[:, _sensor_group("hand_proprio")][:, j], color=cmap(j), label=name)
     ax.set_ylabel("finger flexion\n(0 open, 1 closed)")
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
     ax = axes[4]
     for j, name in enumerate(TOUCH_NAMES):
-        ax.plot(t, sensors[:, _TOUCH][:, j], color=cmap(j), label=name)
+        ax.plot(t, sensors[:, _sensor_group("touch")][:, j], color=cmap(j), label=name)
     ax.set_ylabel("touch sensor")
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))

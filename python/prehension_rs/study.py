@@ -38,7 +38,7 @@ import numpy as np
 
 from prehension_rs import _toml
 from prehension_rs._files import atomic_write_text, make_dir
-from prehension_rs._native import ConfigError, Evaluator
+from prehension_rs._native import ConfigError, Evaluator, resolve_config_dict
 from prehension_rs.analysis import open_run
 from prehension_rs.config import PRESETS, dump_partial, merge, preset_text
 from prehension_rs.evolve import evolve
@@ -193,7 +193,7 @@ def measure_study(
     rows = []
     for cond in study.conditions:
         run = open_run(Path(out_dir) / cond.name)
-        config = _resolve(merge(_toml.loads(run.config), study.measure))
+        config = _resolve(merge(resolve_config_dict(run.config), study.measure))
         evaluator = Evaluator(config, threads)
         for rep in run.replications:
             history = run.history(rep)

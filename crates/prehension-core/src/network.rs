@@ -87,9 +87,18 @@ pub const GENE_MAX: u16 = 65535;
 const N_VISION: usize = 3;
 const N_ARM_PROPRIO: usize = 7;
 const N_HAND_PROPRIO: usize = 5;
-const N_TOUCH: usize = 6;
+/// Number of touch sensors: the five digits, then palm + wrist.
+pub const N_TOUCH: usize = 6;
 const N_ARM: usize = 14;
 const N_HAND: usize = 2;
+/// The sensor vector's groups in order, each with its number of values (paper, "The
+/// sensors"; SPEC.md section 4): the layout [`Network::step`] reads.
+pub const SENSOR_GROUPS: [(&str, usize); 4] = [
+    ("vision", N_VISION),
+    ("arm_proprio", N_ARM_PROPRIO),
+    ("hand_proprio", N_HAND_PROPRIO),
+    ("touch", N_TOUCH),
+];
 /// Offset of the touch readings in the sensor vector.
 const TOUCH_AT: usize = N_VISION + N_ARM_PROPRIO + N_HAND_PROPRIO;
 /// Guards against configs whose parameter vector could not be allocated.

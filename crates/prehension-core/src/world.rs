@@ -4,8 +4,10 @@
 //! and one free object; built once per object kind as a template, copied for every trial,
 //! stepped one control period at a time.
 //!
-//! Every 2-DOF joint is two revolute joints with a massless spacer link between them
-//! (RAPIER_NOTES.md: 2-DOF multibody joints are not implemented). Nothing sleeps, the robot
+//! Every 2-DOF joint is two revolute joints with a massless spacer link between them: a
+//! Rapier multibody joint with exactly two free rotations panics ("not yet implemented"),
+//! and Rapier's own MJCF loader builds such joints the same way (the project's notes on
+//! Rapier, kept outside this repository in `shared/RAPIER_NOTES.md`). Nothing sleeps, the robot
 //! does not collide with itself (collision groups), joint limits are Rapier's.
 
 use rapier::prelude::*;
@@ -16,7 +18,10 @@ use crate::hand;
 use crate::muscle::HillMuscle;
 
 /// Number of touch sensors: thumb, index, middle, ring, pinky, palm+wrist.
-pub const N_TOUCH: usize = 6;
+pub use crate::network::N_TOUCH;
+
+/// Half the thickness of the table slab under its top (`scene.table_top_z_m`), m.
+pub const TABLE_HALF_THICKNESS_M: f64 = 0.02;
 const NOT_ROBOT: u8 = u8::MAX;
 
 /// How the arm is driven during one control period.
@@ -950,7 +955,7 @@ fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
 
     // Table: a fixed slab whose top is at table_top_z_m.
     let s = &cfg.scene;
-    let thick = 0.02;
+    let thick = TABLE_HALF_THICKNESS_M;
     let table_body = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
         s.table_centre_xy_m[0],
         s.table_centre_xy_m[1],

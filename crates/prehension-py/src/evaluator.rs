@@ -103,6 +103,14 @@ pub(crate) fn trace_dict(py: Python<'_>, trace: Trace) -> PyResult<Bound<'_, PyD
     out.set_item("distance_m", table(py, trace.distance_m, &[t])?)?;
     out.set_item("grasp", table(py, trace.grasp, &[t])?)?;
     out.set_item("link_names", trace.link_names)?;
+    let outcome = outcomes_dict(py, &[trace.outcome], 1, 1)?;
+    let scalars = PyDict::new(py);
+    for (key, value) in outcome.iter() {
+        if key.extract::<String>()? != "total" {
+            scalars.set_item(key, value.call_method0("item")?)?;
+        }
+    }
+    out.set_item("outcome", scalars)?;
     Ok(out)
 }
 
@@ -279,7 +287,9 @@ impl PyEvaluator {
                     .map(|text| Config::from_toml(text))
                     .collect::<CoreResult<Vec<Config>>>()?;
                 let outcomes = match &g.values {
-                    Values::Genes(genes) => ev.evaluate_genes_conditions(&conditions, genes, g.rows),
+                    Values::Genes(genes) => {
+                        ev.evaluate_genes_conditions(&conditions, genes, g.rows)
+                    }
                     Values::Params(params) => {
                         ev.evaluate_params_conditions(&conditions, params, g.rows)
                     }

@@ -12,9 +12,10 @@ mod script;
 
 use numpy::ndarray::ArrayD;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
-use prehension_core::body::{ArmHand, DofRole};
+use prehension_core::body::{ArmHand, DofRole, Shape, TouchPart};
 use prehension_core::muscle::HillMuscle;
-use prehension_core::network::{Network, N_MOTORS, N_SENSORS};
+use prehension_core::network::{Network, N_MOTORS, N_SENSORS, SENSOR_GROUPS};
+use prehension_core::world::TABLE_HALF_THICKNESS_M;
 use prehension_core::Config;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -35,6 +36,42 @@ fn resolve_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
     py.detach(move || Config::from_toml(&text).map(|c| c.to_toml())).map_err(to_py)
 }
 
+/// Validate a (partial) TOML config, fill the defaults, return the complete config as
+/// nested dicts: what `resolve_config`'s text parses to, with no TOML in between.
+#[pyfunction]
+fn resolve_config_dict<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyAny>> {
+    let text = toml_text.to_owned();
+    let cfg = py.detach(move || Config::from_toml(&text)).map_err(to_py)?;
+    let value = toml::Value::try_from(&cfg)
+        .map_err(|e| PrehensionError::new_err(format!("internal: config as data: {e}")))?;
+    to_python(py, &value)
+}
+
+/// A TOML value as Python data: tables as dicts (keys sorted), arrays as lists.
+fn to_python<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        toml::Value::String(s) => s.into_pyobject(py)?.into_any(),
+        toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
+        toml::Value::Float(f) => f.into_pyobject(py)?.into_any(),
+        toml::Value::Boolean(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
+        toml::Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(to_python(py, item)?)?;
+            }
+            list.into_any()
+        }
+        toml::Value::Table(table) => {
+            let dict = PyDict::new(py);
+            for (key, item) in table {
+                dict.set_item(key, to_python(py, item)?)?;
+            }
+            dict.into_any()
+        }
+    })
+}
+
 fn dof_kind(role: DofRole) -> &'static str {
     match role {
         DofRole::Arm(_) => "arm",
@@ -49,7 +86,38 @@ fn dof_kind(role: DofRole) -> &'static str {
     }
 }
 
-/// The model as data: DOFs with ranges and kinds, segment masses, and the counts.
+/// A link's collider shape as a dict: its kind and sizes (zero-posture world frame, m).
+fn shape_dict<'py>(py: Python<'py>, shape: &Shape) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match shape {
+        Shape::Ball { centre, radius } => {
+            d.set_item("kind", "ball")?;
+            d.set_item("centre_m", centre.to_vec())?;
+            d.set_item("radius_m", radius)?;
+        }
+        Shape::Capsule { a, b, radius } => {
+            d.set_item("kind", "capsule")?;
+            d.set_item("a_m", a.to_vec())?;
+            d.set_item("b_m", b.to_vec())?;
+            d.set_item("radius_m", radius)?;
+        }
+        Shape::Cuboid { centre, half, rot_y } => {
+            d.set_item("kind", "cuboid")?;
+            d.set_item("centre_m", centre.to_vec())?;
+            d.set_item("half_m", half.to_vec())?;
+            d.set_item("rot_y_rad", rot_y)?;
+        }
+        Shape::Ellipsoid { centre, radii } => {
+            d.set_item("kind", "ellipsoid")?;
+            d.set_item("centre_m", centre.to_vec())?;
+            d.set_item("radii_m", radii.to_vec())?;
+        }
+    }
+    Ok(d)
+}
+
+/// The model as data: DOFs with ranges and kinds, segment masses, the link tree (parents,
+/// shapes), the sensor layout, the scene's geometry, and the counts.
 #[pyfunction]
 fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDict>> {
     let cfg = Config::from_toml(toml_text).map_err(to_py)?;
@@ -57,7 +125,25 @@ fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDi
     let network = Network::new(&cfg.network).map_err(to_py)?;
     let dofs = PyList::empty(py);
     let segments = PyList::empty(py);
+    let links = PyList::empty(py);
     for link in &body.links {
+        let entry = PyDict::new(py);
+        entry.set_item("name", &link.name)?;
+        entry.set_item("parent", link.parent)?;
+        entry.set_item("anchor_m", link.anchor.to_vec())?;
+        entry.set_item("axis", link.axis.to_vec())?;
+        let shapes = PyList::empty(py);
+        for shape in &link.shapes {
+            shapes.append(shape_dict(py, shape)?)?;
+        }
+        entry.set_item("shapes", shapes)?;
+        entry.set_item("in_hand", link.in_hand)?;
+        let touch = match link.touch {
+            TouchPart::Sensor(k) => Some(k),
+            TouchPart::Arm => None,
+        };
+        entry.set_item("touch_sensor", touch)?;
+        links.append(entry)?;
         let dof = PyDict::new(py);
         dof.set_item("name", &link.name)?;
         dof.set_item("lo_deg", link.range[0].to_degrees())?;
@@ -72,7 +158,27 @@ fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDi
             segments.append(segment)?;
         }
     }
+    let sensors = PyList::empty(py);
+    let mut offset = 0;
+    for (name, size) in SENSOR_GROUPS {
+        let group = PyDict::new(py);
+        group.set_item("name", name)?;
+        group.set_item("offset", offset)?;
+        group.set_item("size", size)?;
+        sensors.append(group)?;
+        offset += size;
+    }
+    let palm = body.links.iter().find(|l| l.role == DofRole::Arm(6)).map(|l| l.name.clone());
+    let scene = PyDict::new(py);
+    scene.set_item("table_top_z_m", cfg.scene.table_top_z_m)?;
+    scene.set_item("table_half_thickness_m", TABLE_HALF_THICKNESS_M)?;
+    scene.set_item("table_centre_xy_m", cfg.scene.table_centre_xy_m.to_vec())?;
+    scene.set_item("table_half_extents_m", cfg.scene.table_half_extents_m.to_vec())?;
+    scene.set_item("palm_link", palm)?;
     let info = PyDict::new(py);
+    info.set_item("links", links)?;
+    info.set_item("sensors", sensors)?;
+    info.set_item("scene", scene)?;
     info.set_item("dofs", dofs)?;
     info.set_item("segments", segments)?;
     info.set_item("total_mass_kg", body.total_mass_kg())?;
@@ -129,6 +235,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GenomeError", py.get_type::<GenomeError>())?;
     m.add_function(wrap_pyfunction!(default_config_toml, m)?)?;
     m.add_function(wrap_pyfunction!(resolve_config, m)?)?;
+    m.add_function(wrap_pyfunction!(resolve_config_dict, m)?)?;
     m.add_function(wrap_pyfunction!(model_info, m)?)?;
     m.add_function(wrap_pyfunction!(hill_muscle_force, m)?)?;
     m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
