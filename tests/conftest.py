@@ -1,21 +1,13 @@
-"""Shared fixtures. ``PREHENSION_FAKE_NATIVE=1`` swaps in tests/fake_native.py (dev aid)."""
+"""Shared fixtures."""
 
 from __future__ import annotations
 
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 TESTS_DIR = Path(__file__).resolve().parent
-
-if os.environ.get("PREHENSION_FAKE_NATIVE") == "1":
-    sys.path.insert(0, str(TESTS_DIR))
-    import fake_native
-
-    sys.modules["prehension_rs._native"] = fake_native
 
 
 def tiny_config(**evolution: int) -> dict[str, dict[str, int]]:

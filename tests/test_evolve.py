@@ -196,7 +196,6 @@ def _wait_for_generations(out: Path, n: int, proc: subprocess.Popen[bytes], time
 KILL_CONFIG: dict[str, Any] = tiny_config(generations=12, replications=2)
 KILL_CONFIG["trials"]["steps"] = 80
 KILL_CONFIG["trials"]["score_from_step"] = 40
-SLOW_FAKE = {"FAKE_EVAL_DELAY_S": "0.01"}  # only read by tests/fake_native.py
 
 
 @pytest.fixture(scope="module")
@@ -216,7 +215,7 @@ def test_sigkill_mid_run_then_resume_gives_the_uninterrupted_history(
     reference = kill_reference
 
     out = tmp_path / "killed"
-    proc = _cli(out, "--concurrent", str(concurrent), env=SLOW_FAKE)
+    proc = _cli(out, "--concurrent", str(concurrent))
     try:
         _wait_for_generations(out, 3, proc, timeout=120)
     finally:
@@ -243,7 +242,7 @@ def test_sigint_stops_at_a_generation_boundary_and_resumes(
 ) -> None:
     (tmp_path / "tiny.toml").write_text(dumps(KILL_CONFIG))
     out = tmp_path / "interrupted"
-    proc = _cli(out, env=SLOW_FAKE)
+    proc = _cli(out)
     _wait_for_generations(out, 2, proc, timeout=120)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
