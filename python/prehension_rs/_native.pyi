@@ -23,6 +23,7 @@ __all__ = [
     "model_info",
     "record_ceiling",
     "resolve_config",
+    "resolve_config_dict",
     "run_ceiling",
 ]
 
