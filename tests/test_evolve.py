@@ -569,7 +569,7 @@ def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
 ) -> None:
     """A config.toml of an older version lacks keys added since (here the grasp rule's):
     the current defaults keep the old behaviour, so the run resumes as if never stopped."""
-    from prehension_rs.evolve import _config_digest
+    from prehension_rs.config import config_digest
 
     config = tiny_config(generations=4)
     reference = tmp_path / "reference"
@@ -589,7 +589,7 @@ def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
     with np.load(checkpoint) as data:
         arrays = {key: data[key] for key in data.files}
     # What the older version wrote: the digest of its own config text.
-    arrays["config_sha256"] = np.array(_config_digest(old))
+    arrays["config_sha256"] = np.array(config_digest(old))
     np.savez(checkpoint, **arrays)
 
     evolve(config, out, resume=True, progress=False)

@@ -12,12 +12,24 @@ from prehension_rs.ga import BITS_PER_GENE, TruncationGA, make_rng, mutate, rank
 N_PARAMS = 381
 
 
-def paper_ga(seed: int = 1, replication: int = 0, **kw: object) -> TruncationGA:
+class ReevaluatingGA(TruncationGA):
+    """The GA with its intact copies' fitness forgotten at each breeding, so that they are
+    asked again: the reference for the reuse of parent fitness (a test-only variant)."""
+
+    def _breed(self) -> None:
+        super()._breed()
+        self.fitness[:] = np.nan
+
+
+def paper_ga(
+    seed: int = 1, replication: int = 0, reuse_parent_fitness: bool = True, **kw: object
+) -> TruncationGA:
     args: dict[str, object] = dict(
         population=100, parents=20, copies_per_parent=5, mutation_rate=0.015
     )
     args.update(kw)
-    return TruncationGA(N_PARAMS, rng=make_rng(seed, replication), **args)  # type: ignore[arg-type]
+    cls = TruncationGA if reuse_parent_fitness else ReevaluatingGA
+    return cls(N_PARAMS, rng=make_rng(seed, replication), **args)  # type: ignore[arg-type]
 
 
 def popcount_fitness(genes: np.ndarray) -> np.ndarray:

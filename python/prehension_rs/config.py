@@ -9,6 +9,8 @@ no default is restated here.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -23,6 +25,7 @@ __all__ = [
     "ConfigSource",
     "EvolutionSettings",
     "apply_overrides",
+    "config_digest",
     "dump_partial",
     "load_config",
     "merge",
@@ -121,6 +124,14 @@ def resolved_dict(source: ConfigSource | None = None) -> dict[str, Any]:
             _parse_str(source)  # not TOML: say so (and whether it looks like a file name)
             raise
     return resolve_config_dict(dump_partial(to_dict(source)))
+
+
+def config_digest(config_toml: str) -> str:
+    """SHA-256 of a config's values (the digest ``evolve`` puts in checkpoints): of the
+    values, not the text, so that a reformatted but equal config still resumes. Of the text
+    as given (a saved config of an older version keeps its digest): not resolved here."""
+    canonical = json.dumps(_toml.loads(config_toml), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
 def merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:

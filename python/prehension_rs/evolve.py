@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import hashlib
 import io
 import json
 import os
@@ -62,7 +61,13 @@ from prehension_rs._native import (
     resolve_config,
     resolve_config_dict,
 )
-from prehension_rs.config import ConfigSource, EvolutionSettings, dump_partial, to_dict
+from prehension_rs.config import (
+    ConfigSource,
+    EvolutionSettings,
+    config_digest,
+    dump_partial,
+    to_dict,
+)
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import GAState, TruncationGA, make_rng
 
@@ -258,7 +263,7 @@ def _evolve(
     run = _Run(
         out=out,
         settings=settings,
-        config_sha256=_config_digest(identity),
+        config_sha256=config_digest(identity),
         evaluator=evaluator,
         scored_steps=max(scored_steps, 1),
         n_trials=int(trials["count"]),
@@ -306,22 +311,16 @@ def _backend_factory(
                 raise ConfigError(f"{name} is only used with backend 'ray', not 'local'")
         return Evaluator
     if backend == "ray":
-        from prehension_rs.ray_backend import RayEvaluator, _import_ray, check_plan
+        from prehension_rs.ray_backend import RayEvaluator, check_plan, import_ray
 
         check_plan(threads, actors)
-        _import_ray()  # before anything is written: a missing Ray is a one-line error
+        import_ray()  # before anything is written: a missing Ray is a one-line error
 
         def make(resolved: str, threads: Optional[int]) -> PopulationEvaluator:
             return RayEvaluator(resolved, threads, address=address, actors=actors)
 
         return make
     raise ConfigError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-
-
-def _config_digest(resolved: str) -> str:
-    # Of the values, not the text, so that a reformatted but equal config still resumes.
-    canonical = json.dumps(_toml.loads(resolved), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
 def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:

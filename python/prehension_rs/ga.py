@@ -83,7 +83,6 @@ class TruncationGA:
         copies_per_parent: int,
         mutation_rate: float,
         rng: np.random.Generator,
-        reuse_parent_fitness: bool = True,
     ) -> None:
         if n_params <= 0:
             raise ValueError(f"n_params must be >= 1, got {n_params}")
@@ -99,7 +98,6 @@ class TruncationGA:
         self.parents = parents
         self.copies_per_parent = copies_per_parent
         self.mutation_rate = mutation_rate
-        self.reuse_parent_fitness = reuse_parent_fitness
         self.rng = rng
         self.generation = 0
         self.population: npt.NDArray[np.uint16] = rng.integers(
@@ -161,8 +159,7 @@ class TruncationGA:
         intact[:: self.copies_per_parent] = True
         children[~intact] = mutate(children[~intact], self.mutation_rate, self.rng)
         fitness = np.full(self.population_size, np.nan)
-        if self.reuse_parent_fitness:
-            fitness[intact] = self.fitness[chosen]
+        fitness[intact] = self.fitness[chosen]
         self.population = children
         self.fitness = fitness
         self.generation += 1

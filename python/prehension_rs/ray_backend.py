@@ -1,7 +1,7 @@
 """Evaluation of populations on a Ray cluster, with the same fitness as the local pool.
 
 :class:`RayEvaluator` has the part of :class:`~prehension_rs.Evaluator`'s interface that
-the run loop uses (``n_params``, ``evaluate``, ``evaluate_trials``), so ``evolve(...,
+the run loop uses (``n_params``, ``evaluate_trials``; and ``evaluate``), so ``evolve(...,
 backend="ray")`` keeps the GA, the checkpoints and the logs on the driver exactly as with
 the local backend and only moves the evaluation.
 
@@ -44,7 +44,7 @@ import numpy.typing as npt
 
 from prehension_rs._native import ConfigError, Evaluator, PrehensionError, __version__
 from prehension_rs._native import resolve_config as _resolve_config
-from prehension_rs.evolve import _config_digest
+from prehension_rs.config import config_digest
 
 __all__ = [
     "INSTALL_HINT",
@@ -55,6 +55,7 @@ __all__ = [
     "check_worker_reports",
     "chunk_bounds",
     "config_digest",
+    "import_ray",
 ]
 
 #: What to run when Ray is missing.
@@ -67,11 +68,6 @@ class RayBackendError(PrehensionError):
 
 class WorkerMismatchError(RayBackendError):
     """A Ray worker runs another prehension-rs version, or resolves the config differently."""
-
-
-def config_digest(resolved_toml: str) -> str:
-    """SHA-256 of a resolved config's values (the digest ``evolve`` puts in checkpoints)."""
-    return _config_digest(resolved_toml)
 
 
 def chunk_bounds(n: int, weights: Sequence[int]) -> list[tuple[int, int]]:
@@ -156,7 +152,8 @@ class _ChunkWorker:
         return self._evaluator.evaluate_trials(genes)
 
 
-def _import_ray() -> Any:
+def import_ray() -> Any:
+    """The ``ray`` module; RayBackendError saying how to install it if it is missing."""
     try:
         return importlib.import_module("ray")
     except ImportError:
@@ -252,7 +249,7 @@ class RayEvaluator:
         crash_marker: Optional[str] = None,
     ) -> None:
         check_plan(threads, actors)
-        self._ray = _import_ray()
+        self._ray = import_ray()
         self._config = _resolve_config(config_toml)
         self._digest = config_digest(self._config)
         self._start_timeout_s = start_timeout_s
