@@ -1,0 +1,288 @@
+//! Building the Rapier sets of one scene: the robot, the table, the torso and the object.
+
+use super::*;
+
+fn ellipsoid_points(radii: V3, centre: Vector) -> Vec<Vector> {
+    let (n_lat, n_lon) = (6, 10);
+    let mut pts = Vec::with_capacity(n_lat * n_lon + 2);
+    pts.push(centre + Vector::new(0.0, 0.0, radii[2]));
+    pts.push(centre - Vector::new(0.0, 0.0, radii[2]));
+    for i in 1..=n_lat {
+        let th = std::f64::consts::PI * i as f64 / (n_lat + 1) as f64;
+        for j in 0..n_lon {
+            let ph = 2.0 * std::f64::consts::PI * j as f64 / n_lon as f64;
+            pts.push(
+                centre
+                    + Vector::new(
+                        radii[0] * th.sin() * ph.cos(),
+                        radii[1] * th.sin() * ph.sin(),
+                        radii[2] * th.cos(),
+                    ),
+            );
+        }
+    }
+    pts
+}
+
+/// Collider for `shape`, positioned relative to a body whose origin is `origin` (zero posture,
+/// identity orientation), with mass `mass`.
+fn collider_for(shape: &Shape, origin: V3, mass: f64, friction: f64) -> ColliderBuilder {
+    let o = vec3(origin);
+    let b = match shape {
+        Shape::Ball { centre, radius } => {
+            ColliderBuilder::ball(*radius).translation(vec3(*centre) - o)
+        }
+        Shape::Capsule { a, b, radius } => {
+            ColliderBuilder::capsule_from_endpoints(vec3(*a) - o, vec3(*b) - o, *radius)
+        }
+        Shape::Cuboid { centre, half, rot_y } => ColliderBuilder::cuboid(half[0], half[1], half[2])
+            .position(Pose::from_parts(vec3(*centre) - o, Rotation::from_rotation_y(*rot_y))),
+        Shape::Ellipsoid { centre, radii } => {
+            ColliderBuilder::convex_hull(&ellipsoid_points(*radii, vec3(*centre) - o))
+                .expect("an ellipsoid's points span a volume")
+        }
+    };
+    // Mass properties computed once here: with `.mass(m)` Rapier integrates the shape again
+    // (a triangle mesh for the hulls) whenever a copied template's bodies are first stepped.
+    let props = b.clone().mass(mass).build().mass_properties();
+    b.mass_properties(props).friction(friction)
+}
+
+/// The paper's sphere or cylinder as an object spec.
+fn paper_object(cfg: &Config, kind: ObjectKind) -> ObjectSpec {
+    let s = &cfg.scene;
+    let (name, shape, size_m) = match kind {
+        ObjectKind::Sphere => ("sphere", ShapeKind::Sphere, vec![s.sphere_radius_m]),
+        ObjectKind::Cylinder => {
+            ("cylinder", ShapeKind::Cylinder, vec![s.cylinder_radius_m, s.cylinder_height_m])
+        }
+    };
+    ObjectSpec { name: name.into(), shape, size_m }
+}
+
+/// An object's collider (no mass yet), the height of its centre above the table, its start
+/// orientation and its volume.
+fn object_collider(spec: &ObjectSpec) -> (ColliderBuilder, f64, Rotation, f64) {
+    let z = &spec.size_m;
+    let upright = Rotation::IDENTITY;
+    // Rapier's cylinders and capsules lie along y.
+    let y_to_z = Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    let shape = match spec.shape {
+        ShapeKind::Sphere => ColliderBuilder::ball(z[0]),
+        ShapeKind::Cylinder => {
+            let border = 0.002f64.min(z[0] * 0.25);
+            ColliderBuilder::round_cylinder(z[1] / 2.0 - border, z[0] - border, border)
+        }
+        ShapeKind::Box => ColliderBuilder::cuboid(z[0] / 2.0, z[1] / 2.0, z[2] / 2.0),
+        ShapeKind::Capsule => ColliderBuilder::capsule_y(z[1] / 2.0 - z[0], z[0]),
+        ShapeKind::Ellipsoid => {
+            ColliderBuilder::convex_hull(&ellipsoid_points([z[0], z[1], z[2]], Vector::ZERO))
+                .expect("an ellipsoid's points span a volume")
+        }
+    };
+    let rot = if spec.shape == ShapeKind::Cylinder { y_to_z } else { upright };
+    (shape, spec.rest_half_height(), rot, spec.volume())
+}
+
+pub(super) fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let mut mbs = MultibodyJointSet::new();
+    let friction = cfg.physics.robot_friction;
+
+    let mount = bodies.insert(RigidBodyBuilder::fixed().can_sleep(false));
+    // The robot never collides with itself: with the fingers in multibodies of their own,
+    // Multibody::set_self_contacts_enabled no longer covers finger-palm and thumb-finger pairs.
+    let robot_groups =
+        InteractionGroups::new(Group::GROUP_1, !Group::GROUP_1, InteractionTestMode::And);
+    let mut links = Vec::with_capacity(N_DOFS);
+    let mut touch_of_collider = Vec::new();
+    let set_touch = |h: ColliderHandle, t: u8, tc: &mut Vec<u8>| {
+        let slot = h.0.into_raw_parts().0 as usize;
+        if tc.len() <= slot {
+            tc.resize(slot + 1, NOT_ROBOT);
+        }
+        tc[slot] = t;
+    };
+    for link in &body.links {
+        let rb = bodies
+            .insert(RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false));
+        let volume: f64 = link.shapes.iter().map(Shape::volume).sum();
+        for s in &link.shapes {
+            let mass = link.mass_kg * s.volume() / volume;
+            let h = colliders.insert_with_parent(
+                collider_for(s, link.anchor, mass, friction).collision_groups(robot_groups),
+                rb,
+                &mut bodies,
+            );
+            let t = match link.touch {
+                TouchPart::Sensor(k) => k as u8,
+                TouchPart::Arm => NOT_ROBOT - 1,
+            };
+            set_touch(h, t, &mut touch_of_collider);
+        }
+        links.push(rb);
+    }
+    // Arm colliders are robot parts but feed no sensor: drop them from the map (the touch
+    // scan only needs hand parts; arm-table contacts are not "hand" contacts).
+    for t in touch_of_collider.iter_mut() {
+        if *t == NOT_ROBOT - 1 {
+            *t = NOT_ROBOT;
+        }
+    }
+
+    let palm = body.dof(DofRole::Arm(6));
+    let split = cfg.physics.articulation == Articulation::Split;
+    let mut impulse_joints = ImpulseJointSet::new();
+    let mut finger_roots = Vec::new();
+    let mut finger_root_offsets = Vec::new();
+    for (i, link) in body.links.iter().enumerate() {
+        let mut parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
+        let mut parent = link.parent.map(|p| links[p]).unwrap_or(mount);
+        if split && link.parent == Some(palm) {
+            // A finger's own multibody: a massless, collider-less root at the finger's first
+            // joint, free in Rapier's eyes (its 6 DOFs carry the finger's whole inertia) and
+            // held on the palm by a fixed impulse joint.
+            let root = bodies.insert(
+                RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false),
+            );
+            let offset = vec3(link.anchor) - vec3(parent_anchor);
+            impulse_joints.insert(
+                parent,
+                root,
+                FixedJointBuilder::new().local_anchor1(offset).local_anchor2(Vector::ZERO),
+                true,
+            );
+            finger_roots.push(root);
+            finger_root_offsets.push(offset);
+            parent = root;
+            parent_anchor = link.anchor;
+        }
+        let axis = vec3(link.axis).normalize();
+        let joint = RevoluteJointBuilder::new(axis)
+            .local_anchor1(vec3(link.anchor) - vec3(parent_anchor))
+            .local_anchor2(Vector::ZERO)
+            .limits(link.range)
+            .build();
+        // No motor (a builder's default): every actuator is an implicit spring and damper
+        // (`apply_actuators`).
+        mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
+    }
+
+    let multibodies: Vec<MultibodyIndex> = std::iter::once(links[0])
+        .chain(finger_roots.iter().copied())
+        .map(|h| mbs.rigid_body_link(h).expect("robot link").multibody)
+        .collect();
+    let mb_of: Vec<usize> = links
+        .iter()
+        .map(|&h| {
+            let m = mbs.rigid_body_link(h).expect("robot link").multibody;
+            multibodies.iter().position(|&x| x == m).expect("a robot multibody")
+        })
+        .collect();
+    let link_ids: Vec<usize> =
+        links.iter().map(|&h| mbs.rigid_body_link(h).expect("robot link").id).collect();
+    for &index in &multibodies {
+        let mb = mbs.get_multibody_mut(index).expect("robot");
+        mb.set_self_contacts_enabled(false);
+        // Resolves the root (fixed mount, or a finger's free root) and so the DOF indices.
+        mb.forward_kinematics(&bodies, true);
+    }
+    let dof_index: Vec<usize> = (0..N_DOFS)
+        .map(|i| {
+            let mb = mbs.get_multibody(multibodies[mb_of[i]]).expect("robot");
+            mb.link(link_ids[i]).expect("link").assembly_id()
+        })
+        .collect();
+    for (m, &index) in multibodies.iter().enumerate() {
+        let mb = mbs.get_multibody_mut(index).expect("robot");
+        let damping = mb.damping_mut();
+        // A finger root's free DOFs must be undamped: damping there is a drag on the finger
+        // through space, not a joint property. Rapier gives them its default 0.1 N·m·s/rad per
+        // angular DOF, which lagged the wrist by 1 degree RMS in a scripted reach.
+        if m > 0 {
+            damping.as_mut_slice()[..6].fill(0.0);
+        }
+        for (i, link) in body.links.iter().enumerate() {
+            if mb_of[i] != m {
+                continue;
+            }
+            damping[dof_index[i]] = match link.role {
+                DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
+                _ => hand::servo_gains(&cfg.hand).1,
+            };
+        }
+    }
+
+    // Table: a fixed slab whose top is at table_top_z_m.
+    let s = &cfg.scene;
+    let thick = TABLE_HALF_THICKNESS_M;
+    let table_body = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
+        s.table_centre_xy_m[0],
+        s.table_centre_xy_m[1],
+        s.table_top_z_m - thick,
+    )));
+    let table = colliders.insert_with_parent(
+        ColliderBuilder::cuboid(s.table_half_extents_m[0], s.table_half_extents_m[1], thick)
+            .friction(s.table_friction),
+        table_body,
+        &mut bodies,
+    );
+    let torso = if s.torso {
+        let tb =
+            bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(-0.06, 0.22, -0.2)));
+        Some(colliders.insert_with_parent(
+            ColliderBuilder::cuboid(0.08, 0.14, 0.28).friction(0.5),
+            tb,
+            &mut bodies,
+        ))
+    } else {
+        None
+    };
+
+    let (shape, half_h, rot, volume) = match &s.test_object {
+        Some(spec) => object_collider(spec),
+        None => object_collider(&paper_object(cfg, object)),
+    };
+    let object_body = bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .pose(Pose::from_parts(
+                Vector::new(s.object_xy_m[0], s.object_xy_m[1], s.table_top_z_m + half_h),
+                rot,
+            ))
+            .can_sleep(false),
+    );
+    let object_collider = colliders.insert_with_parent(
+        shape.mass(volume * s.object_density_kg_m3).friction(s.object_friction),
+        object_body,
+        &mut bodies,
+    );
+
+    let sets = Sets {
+        islands: IslandManager::new(),
+        broad_phase: BroadPhaseBvh::new(),
+        narrow_phase: NarrowPhase::new(),
+        bodies,
+        colliders,
+        impulse_joints,
+        multibody_joints: mbs,
+        soft_bodies: SoftBodySet::new(),
+        ccd: CCDSolver::new(),
+    };
+    let layout = Layout {
+        mount,
+        links,
+        multibodies,
+        mb_of,
+        link_ids,
+        dof_index,
+        finger_root_offsets,
+        palm,
+        table,
+        torso,
+        object_body,
+        object_collider,
+        touch_of_collider,
+    };
+    (sets, layout)
+}

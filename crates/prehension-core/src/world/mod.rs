@@ -1,0 +1,469 @@
+//! The Rapier world: the robot as reduced-coordinate multibodies (the arm rooted at a fixed
+//! shoulder mount; with `physics.articulation = "split"` each finger a multibody of its own
+//! whose free root is held on the palm by a fixed impulse joint), the fixed table and torso,
+//! and one free object; built once per object kind as a template, copied for every trial,
+//! stepped one control period at a time.
+//!
+//! Every 2-DOF joint is two revolute joints with a massless spacer link between them: a
+//! Rapier multibody joint with exactly two free rotations panics ("not yet implemented"),
+//! and Rapier's own MJCF loader builds such joints the same way (the project's notes on
+//! Rapier, kept outside this repository in `shared/RAPIER_NOTES.md`). Nothing sleeps, the robot
+//! does not collide with itself (collision groups), joint limits are Rapier's.
+
+use rapier::prelude::*;
+
+use crate::body::{ArmHand, DofRole, Shape, TouchPart, N_DOFS, V3};
+use crate::config::{ArmActuator, Articulation, Config, ObjectKind, ObjectSpec, ShapeKind};
+use crate::hand;
+use crate::muscle::HillMuscle;
+
+mod actuate;
+mod build;
+mod contacts;
+
+use self::build::build;
+
+/// Number of touch sensors: thumb, index, middle, ring, pinky, palm+wrist.
+pub use crate::network::N_TOUCH;
+
+/// Half the thickness of the table slab under its top (`scene.table_top_z_m`), m.
+pub const TABLE_HALF_THICKNESS_M: f64 = 0.02;
+const NOT_ROBOT: u8 = u8::MAX;
+
+/// How the arm is driven during one control period.
+#[derive(Debug, Clone, Copy)]
+pub enum ArmCommand {
+    /// Activations of the 14 muscles in [0, 1]: joint j's agonist is `2j`, antagonist `2j+1`.
+    Muscles([f64; 14]),
+    /// PD position servo (an implicit joint spring and damper) to these joint angles, radians.
+    Targets([f64; 7]),
+}
+
+/// Everything Rapier holds, cloneable (the pipeline is kept apart).
+#[derive(Clone)]
+struct Sets {
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+}
+
+/// Handles into [`Sets`], identical in every template (same insertion order).
+#[derive(Debug, Clone)]
+struct Layout {
+    mount: RigidBodyHandle,
+    links: Vec<RigidBodyHandle>,
+    /// The robot's multibodies: the arm (with the palm) first, then one per finger when split.
+    multibodies: Vec<MultibodyIndex>,
+    /// Per DOF: its multibody (index into `multibodies`), link id and generalized index.
+    mb_of: Vec<usize>,
+    link_ids: Vec<usize>,
+    dof_index: Vec<usize>,
+    /// Per finger multibody (`multibodies[1..]`): its root body's offset from the palm body's
+    /// origin, in the palm's frame.
+    finger_root_offsets: Vec<Vector>,
+    /// The DOF whose link is the palm.
+    palm: usize,
+    table: ColliderHandle,
+    torso: Option<ColliderHandle>,
+    object_body: RigidBodyHandle,
+    object_collider: ColliderHandle,
+    /// Touch sensor of each collider, indexed by the collider handle's slot.
+    touch_of_collider: Vec<u8>,
+}
+
+/// Raw contact readings of one moment.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactReadings {
+    /// Real contact points (signed distance <= threshold) on each touch part, with anything
+    /// outside the robot.
+    pub counts: [u32; N_TOUCH],
+    /// The object touches the hand (any touch part).
+    pub object_hand: bool,
+    /// The object touches the table.
+    pub object_table: bool,
+    /// Deepest penetration of any contact point seen (positive = overlap), m.
+    pub max_penetration_m: f64,
+}
+
+/// One simulated experiment scene, reused across trials.
+pub struct World {
+    /// The robot description the world was built from.
+    pub body: ArmHand,
+    cfg: Config,
+    muscle: HillMuscle,
+    templates: Vec<(ObjectKind, Sets)>,
+    sets: Sets,
+    layout: Layout,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    gravity: Vector,
+    object: ObjectKind,
+    hand_links: Vec<usize>,
+    hand_targets: [Option<f64>; N_DOFS],
+    /// Stiff fingers only: the rate-limited setpoint each hand joint's position servo holds.
+    hand_setpoints: [f64; N_DOFS],
+    /// Joint limits are handed to Rapier only near or beyond them (`gate_limit`); off only
+    /// in the test that shows the gating changes nothing.
+    gate_limits: bool,
+    time_s: f64,
+    /// The state stopped being finite, or (after a Rapier step) physical: a joint far
+    /// beyond its range or the robot moving impossibly fast. Nothing is stepped until the
+    /// next reset (Rapier panics on NaN joint coordinates). Checked once wherever the state
+    /// changes: after each Rapier step and each overwrite of joints or object.
+    diverged: bool,
+}
+
+/// A body-data point as a Rapier vector.
+pub fn vec3(a: V3) -> Vector {
+    Vector::new(a[0], a[1], a[2])
+}
+
+impl World {
+    /// Builds the scene templates (one per object kind) and prepares the first trial's world
+    /// with the first object in the zero posture.
+    pub fn new(cfg: &Config) -> Self {
+        let body = ArmHand::new(cfg);
+        let mut templates = Vec::new();
+        let mut layout = None;
+        for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
+            let (sets, lay) = build(cfg, &body, kind);
+            layout.get_or_insert(lay);
+            templates.push((kind, sets));
+        }
+        let layout = layout.expect("two templates were built");
+        let mut params = IntegrationParameters::default();
+        params.dt = cfg.physics.control_dt_s / cfg.physics.steps_per_control as f64;
+        params.num_solver_iterations = cfg.physics.substeps;
+        params.num_internal_pgs_iterations = cfg.physics.pgs_iterations;
+        params.contact_softness = SpringCoefficients::new(
+            cfg.physics.contact_natural_frequency,
+            cfg.physics.contact_damping_ratio,
+        );
+        params.normalized_prediction_distance = cfg.physics.prediction_distance_m;
+        params.contact_recycling = false;
+        params.max_ccd_substeps = usize::from(cfg.physics.ccd);
+        let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
+        let sets = templates[0].1.clone();
+        Self {
+            muscle: HillMuscle::new(&cfg.muscle),
+            cfg: cfg.clone(),
+            templates,
+            sets,
+            layout,
+            pipeline: PhysicsPipeline::new(),
+            params,
+            gravity: Vector::new(0.0, 0.0, -cfg.physics.gravity_m_s2),
+            object: ObjectKind::Sphere,
+            hand_links,
+            hand_targets: [None; N_DOFS],
+            hand_setpoints: [0.0; N_DOFS],
+            gate_limits: true,
+            time_s: 0.0,
+            diverged: false,
+            body,
+        }
+    }
+
+    /// The config the world was built from.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Resets the world to a fresh copy of `object`'s template, with the arm at `arm_deg`
+    /// (joints A..G, degrees), the hand open and everything at rest. Independent of anything
+    /// simulated before: the result is bit-identical whatever ran first.
+    pub fn reset(&mut self, object: ObjectKind, arm_deg: &[f64; 7]) {
+        let t = &self.templates.iter().find(|(k, _)| *k == object).expect("both kinds").1;
+        self.sets.islands.clone_from(&t.islands);
+        self.sets.broad_phase.clone_from(&t.broad_phase);
+        self.sets.narrow_phase.clone_from(&t.narrow_phase);
+        self.sets.bodies.clone_from(&t.bodies);
+        self.sets.colliders.clone_from(&t.colliders);
+        self.sets.impulse_joints.clone_from(&t.impulse_joints);
+        self.sets.multibody_joints.clone_from(&t.multibody_joints);
+        self.sets.soft_bodies.clone_from(&t.soft_bodies);
+        self.sets.ccd.clone_from(&t.ccd);
+        self.pipeline = PhysicsPipeline::new();
+        self.object = object;
+        self.time_s = 0.0;
+        self.diverged = false;
+        let mut q = [0.0; N_DOFS];
+        for (j, d) in arm_deg.iter().enumerate() {
+            q[j] = d.to_radians();
+        }
+        self.set_joint_angles(&q);
+        self.hand_targets = [None; N_DOFS];
+        self.hand_setpoints = q;
+    }
+
+    /// Overwrites every joint angle (radians, DOF order) with zero velocity, and moves the
+    /// link bodies there. For resets and scripted set-ups, not for use mid-trial.
+    pub fn set_joint_angles(&mut self, q: &[f64; N_DOFS]) {
+        let lay = &self.layout;
+        // The arm first: the finger multibodies' roots are then put where the palm now is.
+        for (m, &index) in lay.multibodies.iter().enumerate() {
+            let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
+            let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
+            let mut disp = vec![0.0; mb.ndofs()];
+            if m > 0 {
+                // The free root's generalized displacement: translation, then the rotation
+                // as a scaled axis applied on the left (Rapier's free-joint integration).
+                let target = palm_pose * Pose::from_translation(lay.finger_root_offsets[m - 1]);
+                let current = *mb.link(0).expect("root").local_to_world();
+                let dt = target.translation - current.translation;
+                let dr = (target.rotation * current.rotation.inverse()).to_scaled_axis();
+                disp[..6].copy_from_slice(&[dt.x, dt.y, dt.z, dr.x, dr.y, dr.z]);
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                if lay.mb_of[i] != m {
+                    continue;
+                }
+                let id = lay.link_ids[i];
+                let cur = mb.link(id).expect("link").joint.coords()[3];
+                disp[lay.dof_index[i]] = qi - cur;
+            }
+            mb.apply_displacements(&disp);
+            mb.generalized_velocity_mut().fill(0.0);
+            mb.forward_kinematics(&self.sets.bodies, false);
+            mb.update_rigid_bodies(&mut self.sets.bodies, true);
+        }
+        for &h in &lay.links {
+            let rb = &mut self.sets.bodies[h];
+            rb.set_linvel(Vector::ZERO, true);
+            rb.set_angvel(Vector::ZERO, true);
+        }
+        self.check_finite();
+    }
+
+    /// Simulated time since the last reset, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// The object of the current trial.
+    pub fn object_kind(&self) -> ObjectKind {
+        self.object
+    }
+
+    /// Joint angles (radians, DOF order) into `out`.
+    pub fn joint_angles(&self, out: &mut [f64; N_DOFS]) {
+        for i in 0..N_DOFS {
+            let mb = self.multibody_of(i);
+            out[i] = mb.link(self.layout.link_ids[i]).expect("link").joint.coords()[3];
+        }
+    }
+
+    /// Joint speeds (rad/s, DOF order) into `out`.
+    pub fn joint_velocities(&self, out: &mut [f64; N_DOFS]) {
+        for i in 0..N_DOFS {
+            out[i] = self.multibody_of(i).generalized_velocity()[self.layout.dof_index[i]];
+        }
+    }
+
+    /// The multibody holding DOF `i`.
+    fn multibody_of(&self, i: usize) -> &Multibody {
+        let index = self.layout.multibodies[self.layout.mb_of[i]];
+        self.sets.multibody_joints.get_multibody(index).expect("robot")
+    }
+
+    /// Whether joint limits are handed to Rapier only near or beyond them (the default) or
+    /// always. The two give bit-identical motion (the test of that turns gating off).
+    pub fn set_limit_gating(&mut self, on: bool) {
+        self.gate_limits = on;
+    }
+
+    /// How many of the 27 joints had their limit handed to Rapier for the last step.
+    pub fn limits_in_solver(&self) -> usize {
+        (0..N_DOFS)
+            .filter(|&i| {
+                let link = self.multibody_of(i).link(self.layout.link_ids[i]).expect("link");
+                link.joint.data.limit_axes.contains(JointAxesMask::ANG_X)
+            })
+            .count()
+    }
+
+    /// Largest distance between a finger multibody's root and its place on the palm, m: how
+    /// far the fixed impulse joints holding the fingers on the palm give (0 when the robot is
+    /// one multibody).
+    pub fn finger_mount_error_m(&self) -> f64 {
+        let lay = &self.layout;
+        let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
+        let mut worst: f64 = 0.0;
+        for (m, &index) in lay.multibodies.iter().enumerate().skip(1) {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
+            let root = mb.link(0).expect("root").local_to_world().translation;
+            let target = palm_pose * lay.finger_root_offsets[m - 1];
+            worst = worst.max((root - target).length());
+        }
+        worst
+    }
+
+    /// Largest rotation of a finger multibody's root relative to the palm, rad: how far the
+    /// fixed impulse joints let a finger twist on the palm (0 when the robot is one
+    /// multibody). Under a sustained grasp this grows to 5-20 degrees (docs/accuracy.md).
+    pub fn finger_mount_twist_rad(&self) -> f64 {
+        let lay = &self.layout;
+        let palm = self.sets.bodies[lay.links[lay.palm]].rotation();
+        let mut worst: f64 = 0.0;
+        for &index in lay.multibodies.iter().skip(1) {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
+            let root = mb.link(0).expect("root").local_to_world().rotation;
+            worst = worst.max((palm.inverse() * root).to_scaled_axis().length());
+        }
+        worst
+    }
+
+    /// Mass-weighted centre of the hand's links (palm, thumb, fingers), world frame, m.
+    pub fn hand_barycentre(&self) -> Vector {
+        let mut m = 0.0;
+        let mut c = Vector::ZERO;
+        for &i in &self.hand_links {
+            let rb = &self.sets.bodies[self.layout.links[i]];
+            let mi = rb.mass();
+            m += mi;
+            c += rb.center_of_mass() * mi;
+        }
+        c / m
+    }
+
+    /// Velocity of the hand's barycentre (the mass-weighted mean of its links' centre-of-mass
+    /// velocities), world frame, m/s.
+    pub fn hand_barycentre_velocity(&self) -> Vector {
+        let mut m = 0.0;
+        let mut v = Vector::ZERO;
+        for &i in &self.hand_links {
+            let rb = &self.sets.bodies[self.layout.links[i]];
+            let mi = rb.mass();
+            m += mi;
+            v += rb.linvel() * mi;
+        }
+        v / m
+    }
+
+    /// Velocity of the object's centre of mass, world frame, m/s.
+    pub fn object_velocity(&self) -> Vector {
+        self.sets.bodies[self.layout.object_body].linvel()
+    }
+
+    /// The object's centre of mass, world frame, m.
+    pub fn object_position(&self) -> Vector {
+        self.sets.bodies[self.layout.object_body].center_of_mass()
+    }
+
+    /// The object's pose (translation, rotation).
+    pub fn object_pose(&self) -> Pose {
+        *self.sets.bodies[self.layout.object_body].position()
+    }
+
+    /// Places the object's centre at `p` (orientation kept) at rest: for tests and analysis
+    /// (the evaluation protocol always starts it at `scene.object_xy_m` on the table).
+    pub fn set_object_position(&mut self, p: Vector) {
+        let rb = &mut self.sets.bodies[self.layout.object_body];
+        let rot = rb.position().rotation;
+        rb.set_position(Pose::from_parts(p, rot), true);
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(Vector::ZERO, true);
+        self.check_finite();
+    }
+
+    /// The object's lowest point (its bounding box's bottom), m.
+    pub fn object_bottom_z(&self) -> f64 {
+        self.sets.colliders[self.layout.object_collider].compute_aabb().mins.z
+    }
+
+    /// Poses of the 27 link bodies, DOF order.
+    pub fn link_poses(&self) -> impl Iterator<Item = Pose> + '_ {
+        self.layout.links.iter().map(|&h| *self.sets.bodies[h].position())
+    }
+
+    /// The velocity change (rad/s per DOF) that one step of generalised `forces` (N·m per DOF)
+    /// gives from rest through the robot's last implicit mass matrix, `M + dt D + dt^2 K`
+    /// (mass, damping and spring stiffness, as Rapier assembled it for the last step), with no
+    /// constraint: the response the world's own dynamics must match when the forces are the
+    /// model's. Only for `physics.articulation = "one"` and `physics.substeps = 1`, where a
+    /// step is one solve with that matrix (`None` otherwise).
+    pub fn free_response(&self, forces: &[f64; N_DOFS]) -> Option<[f64; N_DOFS]> {
+        let lay = &self.layout;
+        if lay.multibodies.len() != 1 || self.params.num_solver_iterations != 1 {
+            return None;
+        }
+        let mb = self.multibody_of(0);
+        let mut f = rapier::na::DVector::<f64>::zeros(mb.ndofs());
+        for i in 0..N_DOFS {
+            f[lay.dof_index[i]] = forces[i] * self.params.dt;
+        }
+        let dv = mb.inv_augmented_mass().solve(&f)?;
+        let mut out = [0.0; N_DOFS];
+        for i in 0..N_DOFS {
+            out[i] = dv[lay.dof_index[i]];
+        }
+        Some(out)
+    }
+
+    /// Whether the simulation is still valid since the last reset: every body's position and
+    /// velocity and every joint coordinate and speed finite, and after every Rapier step no
+    /// joint more than [`JOINT_RANGE_TOLERANCE_RAD`] beyond its range, no joint faster than
+    /// [`MAX_JOINT_SPEED_RAD_S`] and no robot link faster than [`MAX_LINK_SPEED_M_S`].
+    pub fn is_valid(&self) -> bool {
+        !self.diverged
+    }
+
+    /// Marks the world diverged if its state is no longer finite.
+    fn check_finite(&mut self) {
+        self.diverged = self.diverged || !self.state_is_finite();
+    }
+
+    /// Marks the world diverged if its state is not finite or not physical.
+    fn check_physical(&mut self) {
+        self.check_finite();
+        if self.diverged {
+            return;
+        }
+        let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
+        self.joint_angles(&mut q);
+        self.joint_velocities(&mut qd);
+        let joints_ok = self.body.links.iter().enumerate().all(|(i, link)| {
+            q[i] >= link.range[0] - JOINT_RANGE_TOLERANCE_RAD
+                && q[i] <= link.range[1] + JOINT_RANGE_TOLERANCE_RAD
+                && qd[i].abs() <= MAX_JOINT_SPEED_RAD_S
+        });
+        let links_ok = self
+            .layout
+            .links
+            .iter()
+            .all(|&h| self.sets.bodies[h].linvel().length() <= MAX_LINK_SPEED_M_S);
+        self.diverged = !(joints_ok && links_ok);
+    }
+
+    fn state_is_finite(&self) -> bool {
+        let joints = self.layout.multibodies.iter().all(|&index| {
+            let mb = self.sets.multibody_joints.get_multibody(index).expect("robot");
+            mb.generalized_velocity().iter().all(|v| v.is_finite())
+                && mb.links().all(|l| l.joint.coords().iter().all(|c| c.is_finite()))
+        });
+        joints
+            && self.sets.bodies.iter().all(|(_, rb)| {
+                let p = rb.translation();
+                let lv = rb.linvel();
+                let av = rb.angvel();
+                p.is_finite() && lv.is_finite() && av.is_finite()
+            })
+    }
+}
+
+/// How far a joint may pass its range before the simulation counts as broken down, rad.
+/// Rapier's limits are not speculative, so a joint overshoots by up to one step's motion:
+/// a random genome's flailing arm flicked a 4 g finger 0.41 rad past its open limit at
+/// 33 rad/s (tests/evaluation.rs); a step that blows up leaves the ranges by radians.
+pub const JOINT_RANGE_TOLERANCE_RAD: f64 = 0.5;
+/// The fastest joint speed a valid simulation shows, rad/s (see above: 33 rad/s happens; a
+/// blown-up step reaches thousands).
+pub const MAX_JOINT_SPEED_RAD_S: f64 = 100.0;
+/// The fastest speed of a robot link in a valid simulation, m/s.
+pub const MAX_LINK_SPEED_M_S: f64 = 20.0;
