@@ -33,14 +33,11 @@ import csv
 import io
 import json
 import os
-import signal
-import threading
 import time
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import FrameType
 from typing import Any, Callable, Optional, Protocol, Union
 
 import numpy as np
@@ -54,6 +51,15 @@ from prehension_rs._files import (
     check_out_path,
     remove_stale_temporaries,
 )
+from prehension_rs._history import (
+    BEST_TRIAL_COLUMNS,
+    COLUMN,
+    HISTORY_COLUMNS,
+    INT_COLUMNS,
+    current_layout,
+    read_history,
+    trial_metrics,
+)
 from prehension_rs._native import (
     ConfigError,
     Evaluator,
@@ -61,6 +67,7 @@ from prehension_rs._native import (
     resolve_config,
     resolve_config_dict,
 )
+from prehension_rs._progress import Progress, StopOnSigint
 from prehension_rs.config import (
     ConfigSource,
     EvolutionSettings,
@@ -83,48 +90,6 @@ __all__ = [
     "read_history",
     "resolve_run_config",
 ]
-
-#: Columns of ``history.csv`` measured on the generation's best genome, from the per-trial
-#: outcomes of the evaluation that gave its fitness: the grasped share of its scored steps,
-#: its trials with a grasp, its trials that held the object (``held``: at least
-#: ``HELD_MIN_RUN_STEPS`` consecutive grasp steps and grasped at the last step), its longest
-#: run of consecutive grasp steps (the maximum over its trials) and its closest approach (the
-#: minimum over its trials of the hand-object distance, m; ``inf`` if every trial diverged).
-BEST_TRIAL_COLUMNS: tuple[str, ...] = (
-    "best_grasp_fraction",
-    "best_grasped_trials",
-    "best_held_trials",
-    "best_longest_grasp_run",
-    "best_min_distance_m",
-)
-
-#: Columns of ``history.csv``; ``evaluations`` is cumulative and ``wall_s`` is cumulative
-#: wall time of the replication (including time before a resume; with concurrent
-#: replications, each one counts the whole time of the steps it took part in). ``wall_s``
-#: stays the last column.
-HISTORY_COLUMNS: tuple[str, ...] = (
-    "generation",
-    "best",
-    "mean",
-    "worst",
-    *BEST_TRIAL_COLUMNS,
-    "evaluations",
-    "wall_s",
-)
-_INT_COLUMNS = frozenset(
-    {
-        "generation",
-        "evaluations",
-        "best_grasped_trials",
-        "best_held_trials",
-        "best_longest_grasp_run",
-    }
-)
-_COLUMN = {name: i for i, name in enumerate(HISTORY_COLUMNS)}
-#: Columns added after the first layout: an older ``history.csv`` or checkpoint lacks them
-#: (they read as NaN, and a resumed run measures them again from its next generation on).
-_ADDED_COLUMNS = BEST_TRIAL_COLUMNS[1:]
-_FIRST_LAYOUT = tuple(name for name in HISTORY_COLUMNS if name not in _ADDED_COLUMNS)
 
 #: Version of the checkpoint layout; a checkpoint of another version is refused.
 CHECKPOINT_FORMAT = 1
@@ -269,7 +234,7 @@ def _evolve(
         n_trials=int(trials["count"]),
         progress=progress,
     )
-    with _StopOnSigint() as stop:
+    with StopOnSigint() as stop:
         results = run.replications(resume=resume, stop=stop, concurrent=concurrent)
     finished = len(results) == settings.replications and all(r["complete"] for r in results)
     summary = _summary(settings, results, interrupted=not finished)
@@ -321,31 +286,6 @@ def _backend_factory(
 
         return make
     raise ConfigError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-
-
-def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
-    """Rows of a ``history.csv`` as dicts of numbers (count columns as ints, a count not
-    measured as NaN). A file of an older layout, without the newer best-genome columns
-    (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
-    ``best_min_distance_m``), reads with those columns NaN."""
-    with open(path, newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        missing = [name for name in _ADDED_COLUMNS if name not in (reader.fieldnames or ())]
-        rows = []
-        for row in reader:
-            parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
-            parsed.update((name, float("nan")) for name in missing)
-            rows.append(parsed)
-        return rows
-
-
-def _number(name: str, text: str) -> float:
-    if name in _INT_COLUMNS:
-        try:
-            return int(text)
-        except ValueError:  # "nan": not measured
-            pass
-    return float(text)
 
 
 def describe_result(result: Mapping[str, Any]) -> str:
@@ -475,11 +415,11 @@ class _RepState:
 
     @property
     def evaluations(self) -> int:
-        return int(self.history[-1][_COLUMN["evaluations"]]) if self.history else 0
+        return int(self.history[-1][COLUMN["evaluations"]]) if self.history else 0
 
     @property
     def wall_s(self) -> float:
-        return float(self.history[-1][_COLUMN["wall_s"]]) if self.history else 0.0
+        return float(self.history[-1][COLUMN["wall_s"]]) if self.history else 0.0
 
 
 @dataclass
@@ -518,7 +458,7 @@ class _Run:
         )
 
     def replications(
-        self, *, resume: bool, stop: _StopOnSigint, concurrent: int
+        self, *, resume: bool, stop: StopOnSigint, concurrent: int
     ) -> list[dict[str, Any]]:
         """Evolve the replications, up to ``concurrent`` at a time in lockstep; returns the
         summaries of those started, in order.
@@ -530,7 +470,7 @@ class _Run:
         waiting = list(range(self.settings.replications))
         running: list[_Replication] = []
         results: dict[int, dict[str, Any]] = {}
-        bars = _Progress(
+        bars = Progress(
             self.progress, self.settings, overall=concurrent > 1, n_trials=self.n_trials
         )
         try:
@@ -616,11 +556,11 @@ class _Run:
             where = np.flatnonzero(indices == best)
             row = int(first_row) + int(where[0]) if where.size else -1
             fresh.append(
-                _trial_metrics(details, row, self.scored_steps)
+                trial_metrics(details, row, self.scored_steps)
                 if row >= 0 and not stopped[row]
                 else None
             )
-        measured = self._best_trial_metrics(reps, best_genomes, fresh)
+        measured = self._besttrial_metrics(reps, best_genomes, fresh)
         elapsed = time.perf_counter() - started
         for rep, genes, best, best_genome, metrics in zip(
             reps, asked, bests, best_genomes, measured
@@ -639,7 +579,7 @@ class _Run:
             )
             state.best_genomes.append(best_genome)
 
-    def _best_trial_metrics(
+    def _besttrial_metrics(
         self,
         reps: Sequence[_Replication],
         genomes: Sequence[npt.NDArray[np.uint16]],
@@ -650,7 +590,7 @@ class _Run:
         still the previous generation's (an intact copy) has them in the history, also after
         a resume (unless that row predates a column); the rest (rare: an intact copy that
         ties with the previous best) are evaluated together in one call."""
-        first, last = _COLUMN[BEST_TRIAL_COLUMNS[0]], _COLUMN[BEST_TRIAL_COLUMNS[-1]] + 1
+        first, last = COLUMN[BEST_TRIAL_COLUMNS[0]], COLUMN[BEST_TRIAL_COLUMNS[-1]] + 1
         known: list[Optional[tuple[float, ...]]] = []
         for rep, genome, metrics in zip(reps, genomes, fresh):
             state = rep.state
@@ -663,7 +603,7 @@ class _Run:
         if new:
             details = self.evaluator.evaluate_trials(np.stack([genomes[i] for i in new]))
             for row, i in enumerate(new):
-                known[i] = _trial_metrics(details, row, self.scored_steps)
+                known[i] = trial_metrics(details, row, self.scored_steps)
         return [metrics for metrics in known if metrics is not None]
 
     def _save_checkpoint(
@@ -712,7 +652,7 @@ class _Run:
         generation = _checkpoint_int(arrays, "generation", where)
         history = arrays["history"]
         if history.dtype == np.float64:
-            history = _current_layout(history)
+            history = current_layout(history)
         best_genomes = arrays["best_genomes"]
         fitness = arrays["fitness"]
         rows = generation + 1
@@ -748,7 +688,7 @@ class _Run:
         for row in state.history:
             writer.writerow(
                 [
-                    str(int(v)) if name in _INT_COLUMNS and np.isfinite(v) else repr(v)
+                    str(int(v)) if name in INT_COLUMNS and np.isfinite(v) else repr(v)
                     for name, v in zip(HISTORY_COLUMNS, row)
                 ]
             )
@@ -783,29 +723,11 @@ class _Run:
             # The last best genome's trials; None where not measured (or, for the closest
             # approach, where every trial diverged): JSON has no NaN or infinity.
             for name in BEST_TRIAL_COLUMNS:
-                value = last[_COLUMN[name]]
+                value = last[COLUMN[name]]
                 entry[name] = (
-                    None
-                    if not np.isfinite(value)
-                    else int(value)
-                    if name in _INT_COLUMNS
-                    else value
+                    None if not np.isfinite(value) else int(value) if name in INT_COLUMNS else value
                 )
         return entry
-
-
-def _trial_metrics(
-    details: Mapping[str, npt.NDArray[Any]], row: int, scored_steps: int
-) -> tuple[float, ...]:
-    """The BEST_TRIAL_COLUMNS of genome ``row`` of an ``evaluate_trials`` result."""
-    steps = np.asarray(details["grasp_steps"][row], dtype=np.float64)
-    return (
-        float(steps.sum() / (steps.size * scored_steps)),
-        float(np.count_nonzero(steps > 0)),
-        float(np.count_nonzero(np.asarray(details["held"][row], dtype=bool))),
-        float(np.asarray(details["longest_grasp_run"][row], dtype=np.float64).max()),
-        float(np.asarray(details["min_distance_m"][row], dtype=np.float64).min()),
-    )
 
 
 def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:
@@ -828,18 +750,6 @@ def _checkpoint_text(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: st
             f"{value.dtype} array of shape {value.shape}, not a string"
         )
     return str(value)
-
-
-def _current_layout(history: npt.NDArray[Any]) -> npt.NDArray[Any]:
-    """A checkpoint's history in HISTORY_COLUMNS: one of the first layout (before the
-    _ADDED_COLUMNS) gets those columns as NaN; any other shape is left for the caller to
-    refuse."""
-    if history.ndim != 2 or history.shape[1] != len(_FIRST_LAYOUT):
-        return history
-    out = np.full((history.shape[0], len(HISTORY_COLUMNS)), np.nan)
-    for j, name in enumerate(_FIRST_LAYOUT):
-        out[:, _COLUMN[name]] = history[:, j]
-    return out
 
 
 def np_save(path: Path, array: npt.NDArray[Any]) -> None:
@@ -865,123 +775,3 @@ def _summary(
         else {"replication": best["replication"], "fitness": best["best_fitness"]},
         "results": list(results),
     }
-
-
-# --- Ctrl-C and progress ----------------------------------------------------------------
-
-
-class _StopOnSigint:
-    """Within the block, the first SIGINT asks to stop at the next generation boundary;
-    a second one raises KeyboardInterrupt as usual."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self._previous: Any = None
-        self._installed = False
-
-    def __enter__(self) -> _StopOnSigint:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-            self._installed = True
-        return self
-
-    def _handle(self, signum: int, frame: Optional[FrameType]) -> None:
-        self.requested = True
-        signal.signal(signal.SIGINT, self._previous or signal.default_int_handler)
-
-    def __exit__(self, *exc: object) -> None:
-        if self._installed:
-            signal.signal(signal.SIGINT, self._previous or signal.default_int_handler)
-
-
-class _Progress:
-    """Progress bars: one per replication or, with ``overall``, one for the whole run
-    (readable while several replications advance together)."""
-
-    def __init__(
-        self, enabled: bool, settings: EvolutionSettings, *, overall: bool, n_trials: int
-    ) -> None:
-        self._enabled = enabled
-        self._overall = overall
-        self._n_trials = n_trials
-        self._generations = settings.generations
-        self._replications = settings.replications
-        self._bars: dict[int, Any] = {}  # by replication
-        self._run_bar: Any = None
-        self._run_initial = 0  # generations done before the run bar is drawn
-
-    def _new_bar(self, total: int, initial: int, desc: str) -> Any:
-        from tqdm import tqdm
-
-        return tqdm(
-            total=total, initial=initial, desc=desc, unit="gen", dynamic_ncols=True, leave=True
-        )
-
-    def start(self, rep: _Replication) -> None:
-        """``rep`` joins, with the generations it already has."""
-        if not self._enabled:
-            return
-        done = len(rep.state.history)
-        if not self._overall:
-            self._bars[rep.index] = self._new_bar(self._generations, done, f"rep {rep.index:02d}")
-        elif self._run_bar is None:
-            self._run_initial += done
-        elif done:  # a late joiner after a resume
-            self._run_bar.update(done)
-
-    def advance(self, reps: Sequence[_Replication]) -> None:
-        """Each of ``reps`` has just finished one more generation."""
-        if not self._enabled:
-            return
-        steps = []  # (evaluations, seconds) of each replication's last generation
-        for rep in reps:
-            history = rep.state.history
-            before = history[-2] if len(history) > 1 else (0.0,) * len(HISTORY_COLUMNS)
-            e, w = _COLUMN["evaluations"], _COLUMN["wall_s"]
-            evaluations, seconds = history[-1][e] - before[e], max(history[-1][w] - before[w], 1e-9)
-            steps.append((evaluations, seconds))
-            if not self._overall:
-                self._bars[rep.index].set_postfix(
-                    {
-                        "best": f"{history[-1][1]:.5f}",
-                        "held": self.held(history[-1]),
-                        "mean": f"{history[-1][2]:.5f}",
-                        "evals/s": f"{evaluations / seconds:.1f}",
-                    }
-                )
-                self._bars[rep.index].update(1)
-        if self._overall:
-            if self._run_bar is None:
-                total = self._generations * self._replications
-                self._run_bar = self._new_bar(total, self._run_initial, "replications")
-            # The replications of a step share its time: evaluations add up, seconds do not.
-            rate = sum(e for e, _ in steps) / max(s for _, s in steps)
-            leader = max(reps, key=lambda rep: rep.state.history[-1][1]).state.history[-1]
-            self._run_bar.set_postfix(
-                {
-                    "running": ",".join(f"{i:02d}" for i in sorted(r.index for r in reps)),
-                    "best": f"{leader[1]:.5f}",
-                    "held": self.held(leader),
-                    "evals/s": f"{rate:.1f}",
-                }
-            )
-            self._run_bar.update(len(reps))
-
-    def held(self, row: Sequence[float]) -> str:
-        """The held trials of a history row's best genome, as ``held 3/18`` shows them."""
-        held = row[_COLUMN["best_held_trials"]]
-        return f"{int(held) if np.isfinite(held) else '?'}/{self._n_trials}"
-
-    def finish(self, rep: _Replication) -> None:
-        """``rep`` leaves (it is complete)."""
-        bar = self._bars.pop(rep.index, None)
-        if bar is not None:
-            bar.close()
-
-    def close(self) -> None:
-        """Close every bar still open."""
-        for bar in [*self._bars.values(), self._run_bar]:
-            if bar is not None:
-                bar.close()
-        self._bars.clear()
-        self._run_bar = None

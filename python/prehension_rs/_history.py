@@ -1,0 +1,118 @@
+"""The layout of a replication's ``history.csv``: its columns, how a row's best-genome
+columns are measured from an evaluation's per-trial outcomes, and reading it back (also in
+the first layout, before the best-genome columns existed)."""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Mapping
+from typing import Any, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "ADDED_COLUMNS",
+    "BEST_TRIAL_COLUMNS",
+    "COLUMN",
+    "FIRST_LAYOUT",
+    "HISTORY_COLUMNS",
+    "INT_COLUMNS",
+    "current_layout",
+    "read_history",
+    "trial_metrics",
+]
+
+#: Columns of ``history.csv`` measured on the generation's best genome, from the per-trial
+#: outcomes of the evaluation that gave its fitness: the grasped share of its scored steps,
+#: its trials with a grasp, its trials that held the object (``held``: at least
+#: ``HELD_MIN_RUN_STEPS`` consecutive grasp steps and grasped at the last step), its longest
+#: run of consecutive grasp steps (the maximum over its trials) and its closest approach (the
+#: minimum over its trials of the hand-object distance, m; ``inf`` if every trial diverged).
+BEST_TRIAL_COLUMNS: tuple[str, ...] = (
+    "best_grasp_fraction",
+    "best_grasped_trials",
+    "best_held_trials",
+    "best_longest_grasp_run",
+    "best_min_distance_m",
+)
+
+#: Columns of ``history.csv``; ``evaluations`` is cumulative and ``wall_s`` is cumulative
+#: wall time of the replication (including time before a resume; with concurrent
+#: replications, each one counts the whole time of the steps it took part in). ``wall_s``
+#: stays the last column.
+HISTORY_COLUMNS: tuple[str, ...] = (
+    "generation",
+    "best",
+    "mean",
+    "worst",
+    *BEST_TRIAL_COLUMNS,
+    "evaluations",
+    "wall_s",
+)
+INT_COLUMNS = frozenset(
+    {
+        "generation",
+        "evaluations",
+        "best_grasped_trials",
+        "best_held_trials",
+        "best_longest_grasp_run",
+    }
+)
+COLUMN = {name: i for i, name in enumerate(HISTORY_COLUMNS)}
+#: Columns added after the first layout: an older ``history.csv`` or checkpoint lacks them
+#: (they read as NaN, and a resumed run measures them again from its next generation on).
+ADDED_COLUMNS = BEST_TRIAL_COLUMNS[1:]
+FIRST_LAYOUT = tuple(name for name in HISTORY_COLUMNS if name not in ADDED_COLUMNS)
+
+
+def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
+    """Rows of a ``history.csv`` as dicts of numbers (count columns as ints, a count not
+    measured as NaN). A file of an older layout, without the newer best-genome columns
+    (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
+    ``best_min_distance_m``), reads with those columns NaN."""
+    with open(path, newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        missing = [name for name in ADDED_COLUMNS if name not in (reader.fieldnames or ())]
+        rows = []
+        for row in reader:
+            parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
+            parsed.update((name, float("nan")) for name in missing)
+            rows.append(parsed)
+        return rows
+
+
+def _number(name: str, text: str) -> float:
+    if name in INT_COLUMNS:
+        try:
+            return int(text)
+        except ValueError:  # "nan": not measured
+            pass
+    return float(text)
+
+
+def trial_metrics(
+    details: Mapping[str, npt.NDArray[Any]], row: int, scored_steps: int
+) -> tuple[float, ...]:
+    """The BEST_TRIAL_COLUMNS of genome ``row`` of an ``evaluate_trials`` result."""
+    steps = np.asarray(details["grasp_steps"][row], dtype=np.float64)
+    return (
+        float(steps.sum() / (steps.size * scored_steps)),
+        float(np.count_nonzero(steps > 0)),
+        float(np.count_nonzero(np.asarray(details["held"][row], dtype=bool))),
+        float(np.asarray(details["longest_grasp_run"][row], dtype=np.float64).max()),
+        float(np.asarray(details["min_distance_m"][row], dtype=np.float64).min()),
+    )
+
+
+def current_layout(history: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    """A checkpoint's history in HISTORY_COLUMNS: one of the first layout (before the
+    ADDED_COLUMNS) gets those columns as NaN; any other shape is left for the caller to
+    refuse."""
+    if history.ndim != 2 or history.shape[1] != len(FIRST_LAYOUT):
+        return history
+    out = np.full((history.shape[0], len(HISTORY_COLUMNS)), np.nan)
+    for j, name in enumerate(FIRST_LAYOUT):
+        out[:, COLUMN[name]] = history[:, j]
+    return out
