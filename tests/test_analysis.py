@@ -166,7 +166,8 @@ def test_replay_draws_each_object_resting_on_the_table(name: str) -> None:
     Rapier's cylinder lies along its body's y and the body starts turned to stand upright.
     At the first step every drawn object spans its sizes along the right world axes and
     sits on the table top."""
-    from prehension_rs import plots
+    from prehension_rs.viz.animation import _object_style
+    from prehension_rs.viz.geometry import _object_surface
 
     obj = paper_or_test_object(name)
     trials = {"count": 2, "steps": 3, "score_from_step": 1}
@@ -178,9 +179,9 @@ def test_replay_draws_each_object_resting_on_the_table(name: str) -> None:
     evaluator = Evaluator(config, 1)
     record = evaluator.record(np.zeros(evaluator.n_params, dtype=np.uint16), trial)
     resolved = loads(config)["scene"]
-    style = plots._object_style(obj["name"], resolved)
+    style = _object_style(obj["name"], resolved)
     assert (style["shape"], style["size_m"]) == (obj["shape"], pytest.approx(obj["size_m"]))
-    surface = plots._object_surface(record["object_pose"][0], style["shape"], style["size_m"])
+    surface = _object_surface(record["object_pose"][0], style["shape"], style["size_m"])
     points = surface.reshape(-1, 3)
     extent = points.max(axis=0) - points.min(axis=0)
     # 3 mm: the 9 cm tall cylinder rocks by ~1 degree in its first step as the stiff (300 Hz)
@@ -199,6 +200,7 @@ def test_replay_frames_the_robot_when_the_object_falls_off_the_table() -> None:
     import matplotlib.pyplot as plt
 
     from prehension_rs import plots
+    from prehension_rs.viz.animation import _object_style
 
     trials = {"count": 2, "steps": 40, "score_from_step": 20}
     config = resolve_config(dumps({"trials": trials}))
@@ -229,7 +231,7 @@ def test_replay_frames_the_robot_when_the_object_falls_off_the_table() -> None:
     near = plots.object_near(fallen, scene["table_top_z_m"])
     assert near[:20].all() and not near[-1]
     # The GIF's view is the snapshots' "hand" view.
-    lo, hi = plots.trial_views(fallen, scene, plots._object_style("sphere", scene))["hand"]
+    lo, hi = plots.trial_views(fallen, scene, _object_style("sphere", scene))["hand"]
     assert np.all(np.abs(lo - shoulder) < 1.5) and np.all(np.abs(hi - shoulder) < 1.5)
 
 

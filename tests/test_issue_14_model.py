@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from prehension_rs import default_config_toml, model_info
 from prehension_rs.gltf import _parents
-from prehension_rs.plots import _sensor_group
+from prehension_rs.viz._common import _sensor_group
 
 
 def test_the_link_tree_has_parents_before_children_and_shapes() -> None:

@@ -1,0 +1,37 @@
+"""Figures of a run, by concern: 2-D figures (:mod:`.figures`: fitness curves, Figure 5; a
+trial's time series, Figure 6; the position-test heat maps, Figure 7; the object-test bars,
+Figure 9), the 3-D geometry of a recorded trial (:mod:`.geometry`) and its snapshots and
+animation (:mod:`.animation`). The glTF export is :mod:`prehension_rs.gltf`.
+
+Everything is drawn headless with matplotlib's Agg backend from arrays that Rust produced;
+no function here simulates anything.
+"""
+
+from __future__ import annotations
+
+from prehension_rs.viz._common import FINGERS, TOUCH_NAMES
+from prehension_rs.viz.animation import animate_trial, plot_snapshots, snapshot_figure, trial_views
+from prehension_rs.viz.figures import (
+    plot_fitness,
+    plot_objects,
+    plot_positions,
+    plot_study,
+    plot_time_series,
+)
+from prehension_rs.viz.geometry import object_near, skeleton
+
+__all__ = [
+    "FINGERS",
+    "TOUCH_NAMES",
+    "animate_trial",
+    "object_near",
+    "plot_fitness",
+    "plot_objects",
+    "plot_positions",
+    "plot_snapshots",
+    "plot_study",
+    "plot_time_series",
+    "skeleton",
+    "snapshot_figure",
+    "trial_views",
+]

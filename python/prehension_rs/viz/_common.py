@@ -1,0 +1,61 @@
+"""Shared by the figures: the sensor layout read from the core, saving figures."""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Union
+
+import matplotlib
+import matplotlib.ticker
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+from prehension_rs._files import make_dir, naming
+from prehension_rs._native import default_config_toml, model_info
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Touch sensor order (paper): the five digits, then palm + wrist.
+TOUCH_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky", "palm+wrist")
+#: Hand proprioceptor order: thumb MP-B, then the PIP of index, middle, ring, pinky.
+FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")
+
+
+def _sensor_group(name: str) -> slice:
+    """Where sensor group ``name`` (``vision``, ``arm_proprio``, ``hand_proprio``,
+    ``touch``) lies in the sensor vector, from the core's layout (``model_info``)."""
+    for group in _sensor_layout():
+        if group["name"] == name:
+            return slice(int(group["offset"]), int(group["offset"]) + int(group["size"]))
+    raise KeyError(name)
+
+
+@functools.lru_cache(maxsize=1)
+def _sensor_layout() -> tuple[dict[str, Any], ...]:
+    return tuple(model_info(default_config_toml())["sensors"])
+
+
+def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Path]:
+    make_dir(out)
+    written = []
+    for ext in formats:
+        path = out / f"{stem}.{ext}"
+        with naming(path):
+            fig.savefig(path)
+        written.append(path)
+    plt.close(fig)
+    return written
+
+
+def _save_file(fig: Figure, out_file: PathLike) -> Path:
+    path = Path(out_file)
+    make_dir(path.parent)
+    with naming(path):
+        fig.savefig(path)
+    plt.close(fig)
+    return path

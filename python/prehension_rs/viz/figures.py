@@ -1,0 +1,413 @@
+"""2-D figures of a run: fitness curves (Figure 5), a trial's time series (Figure 6),
+the position-test heat maps (Figure 7) and the object-test bars (Figure 9)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Optional
+
+import matplotlib
+import matplotlib.ticker
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+from matplotlib.lines import Line2D
+
+from prehension_rs._native import HELD_MIN_RUN_STEPS
+from prehension_rs.viz._common import (
+    FINGERS,
+    TOUCH_NAMES,
+    PathLike,
+    _save,
+    _save_file,
+    _sensor_group,
+)
+from prehension_rs.viz.geometry import (
+    NEAR_M,
+    _hand_links,
+    _object_note,
+    object_near,
+)
+
+# --- Figure 5 -------------------------------------------------------------------------------
+
+
+def plot_fitness(
+    histories: dict[int, dict[str, npt.NDArray[np.float64]]],
+    out: PathLike,
+    *,
+    title: str = "Fitness per generation",
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Best (solid) and mean (dashed) fitness per generation of every replication."""
+    fig, ax = plt.subplots(figsize=(8.0, 4.6), dpi=150)
+    cmap = plt.get_cmap("tab10")
+    for i, (rep, h) in enumerate(sorted(histories.items())):
+        colour = cmap(i % 10)
+        gen = h.get("generation", np.arange(len(h.get("best", []))))
+        ax.plot(gen, h["best"], color=colour, linewidth=1.8, label=f"replication {rep}")
+        ax.plot(gen, h["mean"], color=colour, linewidth=1.0, linestyle="--", alpha=0.75)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness F (eq. 3)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    handles, labels = ax.get_legend_handles_labels()
+    handles += [
+        Line2D([], [], color="0.3", linewidth=1.8),
+        Line2D([], [], color="0.3", linewidth=1.0, linestyle="--"),
+    ]
+    labels += ["best of generation", "population mean"]
+    ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return _save(fig, Path(out), "fitness", formats)
+
+
+def plot_study(
+    histories: dict[str, dict[int, dict[str, npt.NDArray[np.float64]]]],
+    out: PathLike,
+    *,
+    title: str = "Controlled runs",
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """A study's conditions side by side: the best fitness per generation (under each
+    condition's own rule) and the held trials of the best genome, one colour per condition,
+    one line per seed."""
+    fig, (ax_f, ax_h) = plt.subplots(1, 2, figsize=(11.0, 4.2), dpi=150)
+    cmap = plt.get_cmap("tab10")
+    for i, (name, reps) in enumerate(histories.items()):
+        colour = cmap(i % 10)
+        for j, (_, h) in enumerate(sorted(reps.items())):
+            gen = h.get("generation", np.arange(len(h.get("best", []))))
+            label = name if j == 0 else None
+            ax_f.plot(gen, h["best"], color=colour, linewidth=1.2, alpha=0.85, label=label)
+            if "best_held_trials" in h:
+                # Seeds offset a little so that equal counts stay visible.
+                held = h["best_held_trials"] + 0.06 * (j - 1)
+                ax_h.step(gen, held, where="post", color=colour, linewidth=1.2, alpha=0.85)
+    ax_f.set_ylabel("best fitness F (own rule)")
+    ax_h.set_ylabel("held trials of the best genome")
+    for ax in (ax_f, ax_h):
+        ax.set_xlabel("generation")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_h.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_f.legend(fontsize=8, loc="upper left")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, Path(out), "study", formats)
+
+
+# --- Figure 6: time series --------------------------------------------------------------------
+
+
+def plot_time_series(
+    record: dict[str, Any],
+    out_file: PathLike,
+    *,
+    title: str,
+    score_from_s: Optional[float] = None,
+    table_top_z_m: Optional[float] = None,
+) -> Path:
+    """Joint angles, hand-object distance, hand speed, finger flexion, touch and grasp of
+    one recorded trial, stacked on one time axis. If the object left the table
+    (``object_near``), a dotted line marks when, and the distance and height scales stop at
+    what it did near the table (down to 16 cm below the table top). The hand speed is that
+    of the mean position of the hand's links."""
+    t = np.asarray(record["time_s"])
+    q = np.degrees(np.asarray(record["joint_angles"]))
+    names = list(record["link_names"])
+    sensors = np.asarray(record["sensors"])
+    hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
+    speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
+    fig, axes = plt.subplots(6, 1, figsize=(9.0, 12.0), dpi=120, sharex=True)
+    cmap = plt.get_cmap("tab10")
+
+    ax = axes[0]
+    # The record's first seven links are the arm DOFs A..G, in joint-angle order.
+    for j, name in enumerate(names[:7]):
+        ax.plot(t, q[:, j], color=cmap(j), label=name.replace("_", " "))
+    ax.set_ylabel("arm joint (deg)")
+    ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    # An object knocked off the table falls without end (there is no floor): its distance
+    # and height would set the scales, so they stop at what the object did near the table.
+    note, left_s, height = None, None, None
+    if table_top_z_m is not None:
+        height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
+        near = object_near(record, table_top_z_m)
+        note = _object_note(record, near, short=True)
+        left_s = float(t[np.flatnonzero(~near)[0]]) if note is not None else None
+
+    ax = axes[1]
+    distance = 100.0 * np.asarray(record["distance_m"])
+    ax.plot(t, distance, color="tab:blue")
+    ax.set_ylabel("hand-object\ndistance (cm)")
+    ax.set_ylim(bottom=0)
+    if height is not None and note is not None:
+        shown = np.isfinite(height) & (height >= -100.0 * NEAR_M - 1.0)
+        top = float(np.nanmax(distance[shown])) if shown.any() else 5.0
+        ax.set_ylim(0.0, max(5.0, 1.1 * top))
+        ax.text(
+            0.01,
+            0.93,
+            note,
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            color="0.25",
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+        )
+
+    ax = axes[2]
+    ax.plot(t, speed, color="tab:red")
+    ax.set_ylabel("hand speed (m/s)")
+    ax.set_ylim(bottom=0)
+
+    ax = axes[3]
+    for j, name in enumerate(FINGERS):
+        ax.plot(t, sensors[:, _sensor_group("hand_proprio")][:, j], color=cmap(j), label=name)
+    ax.set_ylabel("finger flexion\n(0 open, 1 closed)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    ax = axes[4]
+    for j, name in enumerate(TOUCH_NAMES):
+        ax.plot(t, sensors[:, _sensor_group("touch")][:, j], color=cmap(j), label=name)
+    ax.set_ylabel("touch sensor")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+    ax = axes[5]
+    grasp = np.asarray(record["grasp"], dtype=float)
+    ax.fill_between(t, 0, grasp, step="post", color="tab:green", alpha=0.35, label="grasped")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_yticks([0, 1], ["no", "yes"])
+    if height is not None:
+        twin = ax.twinx()
+        twin.plot(t, height, color="0.2", linewidth=1.2)
+        finite = height[np.isfinite(height)]
+        low = float(finite.min()) if len(finite) else 0.0
+        high = float(finite.max()) if len(finite) else 0.0
+        # Down to 16 cm below the table top at most: a fallen object goes off the scale.
+        low = max(low, -100.0 * NEAR_M - 1.0) if note is not None else low
+        twin.set_ylim(min(0.0, low), max(5.0, high + 1.0))
+        twin.set_ylabel("object centre above\ntable (cm), black line")
+    ax.set_ylabel("grasp (green)")
+    ax.set_xlabel("time (s)")
+    ax.set_xlim(t[0], t[-1])
+
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if score_from_s is not None:
+            ax.axvspan(score_from_s, t[-1], color="0.92", zorder=-1)
+    if left_s is not None:
+        for ax in (axes[1], axes[5]):
+            ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
+    axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
+    fig.tight_layout()
+    return _save_file(fig, out_file)
+
+
+# --- Figure 7 -------------------------------------------------------------------------------
+
+
+def plot_positions(
+    rows: list[dict[str, Any]],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    out_file: PathLike,
+    *,
+    title: str,
+    values: Sequence[tuple[str, str]] = (
+        ("grasp_rate", "fraction of trials with a grasp"),
+        ("held_rate", "fraction of trials that held the object"),
+    ),
+) -> Path:
+    """Per object, one heat map of each (column, label) of ``values`` (default: the grasp
+    rate above the held rate): the column over the grid, left/right across and near/far up,
+    seen from above as the robot sees the table (its right on the right)."""
+    objects = list(dict.fromkeys(r["object"] for r in rows))
+    fig, axes = plt.subplots(
+        len(values),
+        len(objects),
+        figsize=(3.6 * len(objects) + 1.6, 4.4 * len(values)),
+        dpi=130,
+        layout="constrained",
+        squeeze=False,
+    )
+    for row_axes, (value, label) in zip(axes, values):
+        _position_maps(row_axes, rows, objects, xs, ys, value, label)
+    fig.supylabel("x (cm): near  <->  far", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    return _save_file(fig, out_file)
+
+
+def _position_maps(
+    axes: Any,
+    rows: list[dict[str, Any]],
+    objects: Sequence[str],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    value: str,
+    label: str,
+) -> None:
+    """One row of ``plot_positions``: a heat map of ``value`` per object, one colour bar."""
+    fig = axes[0].figure
+    hi = max(1e-12, max(float(r[value]) for r in rows))
+    vmax = 1.0 if value in ("grasp_rate", "held_rate", "mean_grasp_fraction") else hi
+    dx = (xs[1] - xs[0]) if len(xs) > 1 else 0.01
+    dy = (ys[1] - ys[0]) if len(ys) > 1 else 0.01
+    # Columns: y from left (+y) to right (-y); rows: x from near (bottom) to far (top).
+    extent = (
+        100 * (ys[-1] + dy / 2),
+        100 * (ys[0] - dy / 2),
+        100 * (xs[0] - dx / 2),
+        100 * (xs[-1] + dx / 2),
+    )
+    image = None
+    for ax, obj in zip(axes, objects):
+        grid = np.full((len(xs), len(ys)), np.nan)
+        for r in rows:
+            if r["object"] == obj:
+                grid[int(r["ix"]), int(r["iy"])] = float(r[value])
+        image = ax.imshow(
+            grid[:, ::-1],
+            origin="lower",
+            extent=extent,
+            cmap="viridis",
+            vmin=0.0,
+            vmax=vmax,
+            aspect="equal",
+            interpolation="nearest",
+        )
+        for r in rows:
+            if r["object"] == obj:
+                v = float(r[value])
+                ax.text(
+                    100 * r["y_m"],
+                    100 * r["x_m"],
+                    f"{v:.2f}" if vmax <= 1 else f"{v:.0f}",
+                    ha="center",
+                    va="center",
+                    fontsize=6,
+                    color="white" if v < 0.6 * vmax else "black",
+                )
+        ax.set_title(f"{obj}: {value.replace('_', ' ')}")
+        ax.set_xlabel("y (cm): robot's left  <->  right")
+    assert image is not None
+    fig.colorbar(image, ax=list(axes), label=label, shrink=0.8)
+
+
+# --- Figure 9 -------------------------------------------------------------------------------
+
+#: Bar colours of the object test (Okabe-Ito blue, bluish green and orange: distinct for
+#: colour-blind eyes).
+_GRASP_COLOUR, _HELD_COLOUR, _FITNESS_COLOUR = "#0072B2", "#009E73", "#E69F00"
+
+
+def _size_label(shape: str, size: Sequence[float]) -> str:
+    """An object's sizes in cm, as a short tick label line."""
+    cm = [f"{100.0 * float(v):.3g}" for v in size]
+    if shape == "sphere":
+        return f"r {cm[0]} cm"
+    if shape == "cylinder":
+        return f"r {cm[0]}, h {cm[1]} cm"
+    if shape == "capsule":
+        return f"r {cm[0]}, l {cm[1]} cm"
+    if shape == "ellipsoid":
+        return "r " + " x ".join(cm) + " cm"
+    return " x ".join(cm) + " cm"
+
+
+def plot_objects(
+    rows: list[dict[str, Any]],
+    out: PathLike,
+    stem: str,
+    *,
+    title: str,
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """Per object, the grasp rate (fraction of its trials with a grasp), the held rate
+    (fraction of its trials that held the object: at least ``HELD_MIN_RUN_STEPS``
+    consecutive grasp steps and grasped at the end) and the fitness F (eq. 3) over its
+    trials, as grouped bars; the ``training`` group's objects (the sphere and cylinder of
+    evolution), if any, come first on a grey ground as the reference.
+
+    ``rows`` are object-test rows (``analysis.OBJECT_COLUMNS``, as ``analysis.object_test``
+    returns them). An object's F is its trials' mean share times the trials of its condition,
+    so a test object's F is the genome's F with that object in every trial.
+    """
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in sorted(rows, key=lambda r: r["group"] != "training"):
+        groups.setdefault((str(r["group"]), str(r["object"])), []).append(r)
+    trials = {
+        g: len({int(r["trial"]) for r in rows if r["group"] == g}) for g in {k[0] for k in groups}
+    }
+    labels, grasp, held, fitness = [], [], [], []
+    for (group, name), members in groups.items():
+        size = members[0]["size_m"]
+        labels.append(
+            f"{name}\n{_size_label(str(members[0]['shape']), size)}"
+            + ("\n(evolved with)" if group == "training" else "")
+        )
+        grasp.append(float(np.mean([bool(r["grasped"]) for r in members])))
+        held.append(float(np.mean([bool(r["held"]) for r in members])))
+        fitness.append(trials[group] * float(np.mean([float(r["fitness"]) for r in members])))
+    x = np.arange(len(labels))
+    width = 0.27
+    fig, ax = plt.subplots(figsize=(1.2 * len(labels) + 1.6, 5.0), dpi=150, layout="constrained")
+    n_training = sum(1 for group, _ in groups if group == "training")
+    if n_training:
+        ax.axvspan(-0.5, n_training - 0.5, color="0.9", zorder=0)
+        ax.axvline(n_training - 0.5, color="0.5", linewidth=0.8, linestyle="--", zorder=1)
+    bars = [
+        ax.bar(
+            x - width,
+            grasp,
+            width,
+            color=_GRASP_COLOUR,
+            zorder=2,
+            label="grasp rate: fraction of trials with a grasp",
+        ),
+        ax.bar(
+            x,
+            held,
+            width,
+            color=_HELD_COLOUR,
+            zorder=2,
+            label=f"held rate: >= {HELD_MIN_RUN_STEPS} grasp steps in a row, grasped at the end",
+        ),
+        ax.bar(
+            x + width,
+            fitness,
+            width,
+            color=_FITNESS_COLOUR,
+            zorder=2,
+            label="fitness F (eq. 3) over the object's trials",
+        ),
+    ]
+    for container in bars:
+        ax.bar_label(container, fmt="%.2f", fontsize=7, padding=1.5)
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_xlim(-0.5, len(labels) - 0.5)
+    ax.set_ylim(0.0, 1.12)
+    ax.set_ylabel("grasp rate, held rate, fitness F (all 0..1)")
+    ax.set_xlabel("object (sizes: r radius or radii x y z, h height, l total length)")
+    ax.grid(True, axis="y", alpha=0.3, zorder=0)
+    ax.legend(
+        fontsize=8,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncols=3 if len(labels) >= 6 else 1,
+        frameon=False,
+    )
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, Path(out), stem, formats)
