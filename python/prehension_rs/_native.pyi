@@ -23,6 +23,7 @@ __all__ = [
     "model_info",
     "record_ceiling",
     "resolve_config",
+    "resolve_config_dict",
     "run_ceiling",
 ]
 
@@ -54,12 +55,26 @@ def resolve_config(toml_text: str) -> str:
     Raises ConfigError naming the offending key and its allowed values.
     """
 
+def resolve_config_dict(toml_text: str) -> dict[str, Any]:
+    """``resolve_config`` as data: the complete config as nested dicts (every key present,
+    keys of a table sorted), what the resolved text parses to.
+
+    Raises ConfigError naming the offending key and its allowed values.
+    """
+
 def model_info(toml_text: str) -> dict[str, Any]:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
     links that have a body, named after their DOF; the massless spacer links between two
     DOFs of one joint are left out), ``total_mass_kg``, ``n_sensors``, ``n_motors``,
-    ``n_params``, ``n_trials``."""
+    ``n_params``, ``n_trials``; ``links``, the link tree (per link, parents first: ``name``,
+    ``parent`` (an index, None: the torso), ``anchor_m`` and ``axis`` of its joint at the zero
+    posture, ``shapes`` (dicts of ``kind`` ball/capsule/cuboid/ellipsoid and its sizes, m),
+    ``in_hand``, ``touch_sensor`` (0..5 or None)); ``sensors``, the sensor vector's groups
+    in order (dicts of ``name``, ``offset``, ``size``: vision, arm_proprio, hand_proprio,
+    touch); ``scene``, its geometry (``table_top_z_m``, ``table_half_thickness_m``,
+    ``table_centre_xy_m``, ``table_half_extents_m``, ``palm_link``: the link that carries
+    the palm)."""
 
 def hill_muscle_force(
     activation: npt.ArrayLike,
@@ -109,21 +124,38 @@ class Evaluator:
         """Fitness (n,) with exact early termination, and which genomes stopped (n,): a
         genome stops once it cannot reach its bound (-inf: none); a stopped genome's fitness
         is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
-    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
-        """Per-trial details, each (n, n_trials): ``fitness`` (this trial's share of F),
+    def evaluate_trials(
+        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+    ) -> dict[str, npt.NDArray[Any]]:
+        """Per-trial outcomes, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
         (int64: the longest run of consecutive grasp steps among the scored steps),
+        ``first_grasp_step`` (int64: the first step with a grasp, scored or not; -1: never),
         ``grasped_at_end`` (bool: grasped at the last step), ``held`` (bool:
         ``longest_grasp_run >= HELD_MIN_RUN_STEPS`` and ``grasped_at_end``),
         ``min_distance_m`` (the closest hand-object distance over all steps; inf for a
         diverged trial), ``final_height_m``, ``fell`` (bool), ``diverged`` (bool); plus
-        ``total`` (n,)."""
+        ``total`` (n,), the fitness ``evaluate`` gives, bit for bit.
+
+        With ``bounds`` (one per genome), the evaluation of ``evaluate_bounded``, with
+        ``stopped`` (n,) bool: a stopped genome's ``total`` is an upper bound below its
+        bound, its trials not run have default outcomes; the others' are as without."""
+    def evaluate_conditions(
+        self, configs: Sequence[str], genes: npt.NDArray[Any]
+    ) -> list[dict[str, npt.NDArray[Any]]]:
+        """``evaluate_trials`` of the population under each of ``configs`` (configs that
+        differ from this evaluator's in their scene or trials, e.g. the object's position,
+        with the same network), all on this evaluator's pool in one call: one dict per
+        config, in order, bit for bit what an Evaluator of that config gives."""
     def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, Any]:
         """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
         ``sensors`` (T, 21), ``motors`` (T, 16), ``contacts`` (T, 6) uint32,
-        ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str."""
+        ``distance_m`` (T,), ``grasp`` (T,) bool; plus ``link_names`` as a list of str and
+        ``outcome``, the trial's outcome as ``evaluate_trials`` has it (a dict of scalars:
+        ``fitness``, ``grasp_steps``, ``longest_grasp_run``, ``first_grasp_step``, ``held``,
+        ...)."""
     def bench(self, genes: npt.NDArray[Any], repeats: Optional[int] = None) -> dict[str, float]:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
