@@ -3,34 +3,6 @@ concern (figures, geometry, animation)."""
 
 from __future__ import annotations
 
-from prehension_rs.viz import (
-    FINGERS,
-    TOUCH_NAMES,
-    animate_trial,
-    object_near,
-    plot_fitness,
-    plot_objects,
-    plot_positions,
-    plot_snapshots,
-    plot_study,
-    plot_time_series,
-    skeleton,
-    snapshot_figure,
-    trial_views,
-)
-
-__all__ = [
-    "FINGERS",
-    "TOUCH_NAMES",
-    "animate_trial",
-    "object_near",
-    "plot_fitness",
-    "plot_objects",
-    "plot_positions",
-    "plot_snapshots",
-    "plot_study",
-    "plot_time_series",
-    "skeleton",
-    "snapshot_figure",
-    "trial_views",
-]
+# The public names and their list live in one place, prehension_rs.viz.
+from prehension_rs.viz import *  # noqa: F403
+from prehension_rs.viz import __all__ as __all__

@@ -38,7 +38,7 @@ import numpy as np
 
 from prehension_rs import _toml
 from prehension_rs._files import atomic_write_text, make_dir
-from prehension_rs._native import ConfigError, Evaluator, resolve_config_dict
+from prehension_rs._native import ConfigError, Evaluator, resolve_config, resolve_config_dict
 from prehension_rs.analysis import open_run
 from prehension_rs.config import PRESETS, dump_partial, merge, preset_text
 from prehension_rs.evolve import evolve
@@ -84,8 +84,8 @@ class Study:
 def load_study(path: Union[str, os.PathLike[str]]) -> Study:
     """Read and check a study file; ConfigError (one line, naming the key) if it is bad.
 
-    Every condition's config is resolved by Rust here, so that a bad key stops the study
-    before anything runs.
+    Every condition's config (and with ``measure`` over it) is resolved, so validated, by
+    Rust here, so that a bad key stops the study before anything runs.
     """
     shown = os.fspath(path)
     try:
@@ -147,7 +147,7 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
         config = merge(base, overlay)
         for what, doc_ in (("", config), (" with study.measure", merge(config, tables["measure"]))):
             try:
-                Evaluator(_resolve(doc_), 1)
+                _resolve(doc_)
             except ConfigError as exc:
                 raise ConfigError(f"study file {shown!r}: conditions.{name}{what}: {exc}") from None
         out.append(Condition(name=name, config=config))
@@ -155,8 +155,6 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
 
 
 def _resolve(doc: Mapping[str, Any]) -> str:
-    from prehension_rs._native import resolve_config
-
     return resolve_config(dump_partial(doc))
 
 
