@@ -125,7 +125,10 @@ class Evaluator:
         genome stops once it cannot reach its bound (-inf: none); a stopped genome's fitness
         is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
     def evaluate_trials(
-        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+        self,
+        genes: npt.NDArray[Any],
+        bounds: Optional[Sequence[float]] = None,
+        orders: Optional[Sequence[Sequence[int]]] = None,
     ) -> dict[str, npt.NDArray[Any]]:
         """Per-trial outcomes, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
@@ -139,7 +142,10 @@ class Evaluator:
 
         With ``bounds`` (one per genome), the evaluation of ``evaluate_bounded``, with
         ``stopped`` (n,) bool: a stopped genome's ``total`` is an upper bound below its
-        bound, its trials not run have default outcomes; the others' are as without."""
+        bound, its trials not run have default outcomes; the others' are as without. With
+        ``orders`` too ((n, n_trials) trial indices, each row a permutation), genome ``g``'s
+        trials run in the order ``orders[g]``: that changes only where a genome stops, never
+        the ``total`` of one not stopped nor which genomes reach their bound."""
     def evaluate_conditions(
         self, configs: Sequence[str], genes: npt.NDArray[Any]
     ) -> list[dict[str, npt.NDArray[Any]]]:

@@ -203,6 +203,33 @@ fn main() {
         ),
         ("split 1x1x8", "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8"),
         ("split 4x1x4", "articulation = \"split\""),
+        ("split 4x2x4", "articulation = \"split\"\nsubsteps = 2"),
+        // Issue 15's levers for the split articulation: a heavier finger root, extra solver
+        // substeps for the robot's island.
+        (
+            "split 4x1x4, root armature 1e-4",
+            "articulation = \"split\"\nfinger_root_armature = 0.0001",
+        ),
+        (
+            "split 4x1x4, root armature 1e-3",
+            "articulation = \"split\"\nfinger_root_armature = 0.001",
+        ),
+        (
+            "split 4x1x4, root armature 1e-2",
+            "articulation = \"split\"\nfinger_root_armature = 0.01",
+        ),
+        (
+            "split 4x1x4, +1 solver iteration",
+            "articulation = \"split\"\nadditional_solver_iterations = 1",
+        ),
+        (
+            "split 4x1x4, +3 solver iterations",
+            "articulation = \"split\"\nadditional_solver_iterations = 3",
+        ),
+        (
+            "split 4x1x4, root armature 1e-3, +1 solver iteration",
+            "articulation = \"split\"\nfinger_root_armature = 0.001\nadditional_solver_iterations = 1",
+        ),
     ];
     // `--only TEXT`: just the settings whose label contains TEXT (and the references).
     let args: Vec<String> = std::env::args().collect();

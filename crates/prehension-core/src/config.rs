@@ -89,6 +89,15 @@ pub struct PhysicsConfig {
     /// at up to 4.9 m/s (a 1.2 m drop, tests/robot.rs). It cost 15% of the step, most of it
     /// the centroid of every fast convex hull, computed again for each sweep.
     pub ccd: bool,
+    /// With `articulation = "split"`: armature (Rapier's per-DoF reflected inertia, added to
+    /// the mass matrix's diagonal) on each finger root's 6 free DOFs, kg for the translations
+    /// and kg m^2 for the rotations. 0 (the default): none. A lever of issue 15 (can a
+    /// heavier root hold the finger's orientation on the palm?); docs/accuracy.md.
+    pub finger_root_armature: f64,
+    /// Rapier's `additional_solver_iterations` on every robot body: extra solver substeps for
+    /// the island that holds the robot (the whole robot, its object and the table share one
+    /// island when they touch). 0 (the default): none. A lever of issue 15; docs/accuracy.md.
+    pub additional_solver_iterations: usize,
 }
 
 /// How the robot's 27 joints are grouped into Rapier multibodies. Both keep every joint a
@@ -125,6 +134,8 @@ impl Default for PhysicsConfig {
             contact_distance_m: 0.001,
             articulation: Articulation::One,
             ccd: false,
+            finger_root_armature: 0.0,
+            additional_solver_iterations: 0,
         }
     }
 }
@@ -866,6 +877,8 @@ impl Config {
         positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
         non_negative("physics.prediction_distance_m", p.prediction_distance_m)?;
         non_negative("physics.contact_distance_m", p.contact_distance_m)?;
+        within("physics.finger_root_armature", p.finger_root_armature, 0.0, 10.0)?;
+        int_within("physics.additional_solver_iterations", p.additional_solver_iterations, 0, 16)?;
 
         let b = &self.body;
         positive("body.total_mass_kg", b.total_mass_kg)?;

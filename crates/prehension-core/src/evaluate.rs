@@ -203,6 +203,38 @@ impl Evaluator {
         n: usize,
         bounds: &[f64],
     ) -> Result<BoundedOutcomes> {
+        let nt = self.n_trials();
+        let canonical: Vec<usize> = (0..n).flat_map(|_| 0..nt).collect();
+        self.evaluate_params_bounded_ordered(params, n, bounds, &canonical)
+    }
+
+    /// [`Self::evaluate_params_bounded_ordered`] for genomes of 16-bit genes.
+    pub fn evaluate_genes_bounded_ordered(
+        &self,
+        genes: &[u16],
+        n: usize,
+        bounds: &[f64],
+        orders: &[usize],
+    ) -> Result<BoundedOutcomes> {
+        self.evaluate_params_bounded_ordered(&self.decode_rows(genes, n)?, n, bounds, orders)
+    }
+
+    /// [`Self::evaluate_params_bounded_trials`] with genome `g`'s trials run in the order
+    /// `orders[g * n_trials..(g + 1) * n_trials]` (a permutation of the trial indices), e.g.
+    /// its parent's weakest trials first so that the bound bites sooner. The order changes
+    /// only where a genome stops: one that is not stopped has its fitness summed over its
+    /// trials in trial order, so it is [`Self::evaluate_params`]'s bit for bit whatever the
+    /// order; a stopped one's fitness is an upper bound below its bound (the sum of the trials
+    /// run, in the order run, plus what the rest could add), so a genome that reaches its
+    /// bound is never stopped and the genomes above any bound are the same under every order.
+    /// Outcomes are returned in trial order.
+    pub fn evaluate_params_bounded_ordered(
+        &self,
+        params: &[f64],
+        n: usize,
+        bounds: &[f64],
+        orders: &[usize],
+    ) -> Result<BoundedOutcomes> {
         self.check_rows(params.len(), n)?;
         if bounds.len() != n {
             return Err(CoreError::Genome(format!(
@@ -213,9 +245,10 @@ impl Evaluator {
         if let Some(g) = bounds.iter().position(|b| b.is_nan()) {
             return Err(CoreError::Genome(format!("bound of genome {g} is NaN")));
         }
+        let nt = self.n_trials();
+        check_orders(orders, n, nt)?;
         let p = self.n_params();
         self.check_values(params)?;
-        let nt = self.n_trials();
         let trial_max = trial_max_fitness(&self.cfg);
         let results: Vec<(Vec<TrialOutcome>, f64, bool)> = self.pool.install(|| {
             (0..n)
@@ -225,26 +258,28 @@ impl Evaluator {
                     net.set_params(&params[g * p..(g + 1) * p]).expect("validated above");
                     let mut world = self.take_world();
                     let mut outcomes = vec![TrialOutcome::default(); nt];
-                    // The same left-to-right sum as `total_fitness`, so bit for bit equal.
-                    let mut total = 0.0;
+                    let mut done = 0.0; // the trials run so far, summed in the order run
                     let mut stopped = false;
-                    for (t, slot) in outcomes.iter_mut().enumerate() {
+                    for (k, &t) in orders[g * nt..(g + 1) * nt].iter().enumerate() {
                         let rule = StopRule {
-                            before: total,
-                            after_max: (nt - 1 - t) as f64 * trial_max,
+                            before: done,
+                            after_max: (nt - 1 - k) as f64 * trial_max,
                             bound: bounds[g],
                         };
                         let (o, stop) =
                             guarded(|| run_trial_bounded(&mut world, &mut net, &self.cfg, t, rule));
-                        *slot = o;
-                        total += o.fitness;
+                        outcomes[t] = o;
+                        done += o.fitness;
                         if stop {
-                            total += rule.after_max;
+                            done += rule.after_max;
                             stopped = true;
                             break;
                         }
                     }
                     self.give_world(world);
+                    // Not stopped: the same left-to-right sum as `total_fitness`, bit for bit.
+                    let total =
+                        if stopped { done } else { outcomes.iter().map(|o| o.fitness).sum() };
                     (outcomes, total, stopped)
                 })
                 .collect()
@@ -375,6 +410,28 @@ fn guarded_trial(
     trace: Option<&mut Trace>,
 ) -> TrialOutcome {
     guarded(|| (run_trial(world, net, cfg, index, trace), false)).0
+}
+
+/// Checks that `orders` holds `n` permutations of `0..nt`.
+fn check_orders(orders: &[usize], n: usize, nt: usize) -> Result<()> {
+    if orders.len() != n * nt {
+        return Err(CoreError::Genome(format!(
+            "expected {} trial indices in orders ({n} genomes x {nt} trials), got {}",
+            n * nt,
+            orders.len()
+        )));
+    }
+    for (g, row) in orders.chunks(nt.max(1)).enumerate() {
+        let mut seen = vec![false; nt];
+        for &t in row {
+            if t >= nt || std::mem::replace(&mut seen[t], true) {
+                return Err(CoreError::Genome(format!(
+                    "orders of genome {g}: must be a permutation of the trials 0..{nt}, got {row:?}"
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Runs `f`, a trial; a panic inside it becomes a diverged, unstopped trial.

@@ -214,6 +214,75 @@ fn early_termination_is_exact() {
     assert!(ev.evaluate_genes_bounded(&genes, n, &[f64::NAN; 3]).is_err());
 }
 
+/// Trials a bounded evaluation simulated at least one step of (stopped ones included).
+fn trials_run(outcomes: &[prehension_core::trial::TrialOutcome]) -> usize {
+    outcomes.iter().filter(|o| o.min_distance_m.is_finite()).count()
+}
+
+#[test]
+fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
+    let ev = Evaluator::new(small(), Some(2)).unwrap();
+    let (n, nt) = (4, ev.n_trials());
+    let genes = random_genes(n, ev.n_params(), 5);
+    let plain_trials = ev.evaluate_genes(&genes, n).unwrap();
+    let plain = total_fitness(&plain_trials, nt);
+    let canonical: Vec<usize> = (0..n).flat_map(|_| 0..nt).collect();
+    let reversed: Vec<usize> = (0..n).flat_map(|_| (0..nt).rev()).collect();
+    // Each genome's own weakest trials first (what a parent's outcomes approximate).
+    let weakest: Vec<usize> = plain_trials
+        .chunks(nt)
+        .flat_map(|row| {
+            let mut idx: Vec<usize> = (0..nt).collect();
+            idx.sort_by(|&a, &b| row[a].fitness.total_cmp(&row[b].fitness));
+            idx
+        })
+        .collect();
+    for orders in [&canonical, &reversed, &weakest] {
+        // No bound: every outcome and total is the plain evaluation's, bit for bit.
+        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &[f64::NEG_INFINITY; 4], orders);
+        let b = b.unwrap();
+        assert_eq!((&b.outcomes, &b.fitness), (&plain_trials, &plain));
+        // Its own fitness as the bound: never stopped, the same total bit for bit.
+        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &plain, orders).unwrap();
+        assert_eq!((b.fitness, b.stopped), (plain.clone(), vec![false; n]));
+        // One bound for all, between the genomes: the genomes that reach it are never
+        // stopped, under every order, and keep their plain fitness; a stopped one is below
+        // the bound (one just below it may finish unstopped, with its plain fitness).
+        let mut sorted = plain.clone();
+        sorted.sort_by(f64::total_cmp);
+        let bound = 0.5 * (sorted[1] + sorted[2]);
+        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &[bound; 4], orders).unwrap();
+        for g in 0..n {
+            assert!(plain[g] < bound || !b.stopped[g], "genome {g}");
+            if b.stopped[g] {
+                assert!(plain[g] <= b.fitness[g] && b.fitness[g] < bound, "genome {g}");
+            } else {
+                assert_eq!(b.fitness[g].to_bits(), plain[g].to_bits(), "genome {g}");
+            }
+        }
+    }
+    // The weakest trials first never run more trials than the canonical order: the sum of
+    // the k weakest trials is the smallest sum of k trials, so the bound bites no later.
+    let bounds: Vec<f64> = plain.iter().map(|f| f + 0.05).collect();
+    let first = ev.evaluate_genes_bounded_ordered(&genes, n, &bounds, &canonical).unwrap();
+    let weak = ev.evaluate_genes_bounded_ordered(&genes, n, &bounds, &weakest).unwrap();
+    assert!(first.stopped.iter().chain(&weak.stopped).all(|&s| s));
+    for g in 0..n {
+        let rows = g * nt..(g + 1) * nt;
+        let (c, w) = (trials_run(&first.outcomes[rows.clone()]), trials_run(&weak.outcomes[rows]));
+        assert!(w <= c, "genome {g}: {w} trials run weakest first, {c} in trial order");
+    }
+    // Orders that are not permutations are errors.
+    let bad = |orders: &[usize]| ev.evaluate_genes_bounded_ordered(&genes, n, &plain, orders);
+    assert!(bad(&canonical[1..]).is_err());
+    let mut twice = canonical.clone();
+    twice[1] = 0;
+    assert!(bad(&twice).is_err());
+    let mut beyond = canonical.clone();
+    beyond[0] = nt;
+    assert!(bad(&beyond).is_err());
+}
+
 /// The hold metrics of `grasp` (every step of a trial) and `distance_m` from step
 /// `score_from` on, computed here independently of the core's counters: (longest run of
 /// grasps in the scored steps, grasped at the last step, closest approach over all steps).

@@ -240,26 +240,42 @@ impl PyEvaluator {
     /// Per-trial outcomes, each (n, n_trials), plus `total` (n,), the fitness `evaluate`
     /// gives, bit for bit. With `bounds`, the evaluation of `evaluate_bounded` (exact early
     /// termination) and `stopped` (n,): a stopped genome's `total` is an upper bound below its
-    /// bound and its trials not run have default outcomes.
-    #[pyo3(signature = (genes, bounds=None))]
+    /// bound and its trials not run have default outcomes. With `orders` too ((n, n_trials)
+    /// trial indices, each row a permutation), genome `g`'s trials run in the order
+    /// `orders[g]`: only where a genome stops changes, never the `total` of one that is not
+    /// stopped nor which genomes reach their bound.
+    #[pyo3(signature = (genes, bounds=None, orders=None))]
     fn evaluate_trials<'py>(
         &self,
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
         bounds: Option<&Bound<'py, PyAny>>,
+        orders: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
         let Some(bounds) = bounds else {
+            if orders.is_some() {
+                return Err(GenomeError::new_err(
+                    "orders needs bounds: the trial order matters only to early termination",
+                ));
+            }
             let outcomes = py.detach(|| run(ev, &g)).map_err(to_py)?;
             return outcomes_dict(py, &outcomes, g.rows, ev.n_trials());
         };
         let bounds = bounds_of(bounds, g.rows)?;
+        let nt = ev.n_trials();
+        let orders: Vec<usize> = match orders {
+            Some(o) => orders_of(o, g.rows, nt)?,
+            None => (0..g.rows).flat_map(|_| 0..nt).collect(),
+        };
         let b = py
             .detach(|| match &g.values {
-                Values::Genes(genes) => ev.evaluate_genes_bounded_trials(genes, g.rows, &bounds),
+                Values::Genes(genes) => {
+                    ev.evaluate_genes_bounded_ordered(genes, g.rows, &bounds, &orders)
+                }
                 Values::Params(params) => {
-                    ev.evaluate_params_bounded_trials(params, g.rows, &bounds)
+                    ev.evaluate_params_bounded_ordered(params, g.rows, &bounds, &orders)
                 }
             })
             .map_err(to_py)?;
@@ -370,6 +386,22 @@ fn bounds_of(bounds: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<f64>> {
             "bounds must be a sequence of {rows} floats, one per genome, got {shown}"
         ))
     })
+}
+
+/// The trial orders of a bounded evaluation: `rows` rows of `nt` trial indices, flattened
+/// (whether each row is a permutation is checked by the core).
+fn orders_of(orders: &Bound<'_, PyAny>, rows: usize, nt: usize) -> PyResult<Vec<usize>> {
+    let fail = || {
+        let shown = orders.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+        GenomeError::new_err(format!(
+            "orders must be {rows} rows of {nt} trial indices, one row per genome, got {shown}"
+        ))
+    };
+    let nested: Vec<Vec<usize>> = orders.extract().map_err(|_| fail())?;
+    if nested.len() != rows || nested.iter().any(|r| r.len() != nt) {
+        return Err(fail());
+    }
+    Ok(nested.concat())
 }
 
 /// 1 for a one-dimensional numpy array, else 2 (the population form, checked later).

@@ -196,6 +196,10 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, 
         .collect();
     for (m, &index) in multibodies.iter().enumerate() {
         let mb = mbs.get_multibody_mut(index).expect("robot");
+        if m > 0 {
+            // physics.finger_root_armature: extra inertia on the free root (0: none).
+            mb.armature_mut().as_mut_slice()[..6].fill(cfg.physics.finger_root_armature);
+        }
         let damping = mb.damping_mut();
         // A finger root's free DOFs must be undamped: damping there is a drag on the finger
         // through space, not a joint property. Rapier gives them its default 0.1 N·m·s/rad per
@@ -211,6 +215,13 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, 
                 DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
                 _ => hand::servo_gains(&cfg.hand).1,
             };
+        }
+    }
+
+    let extra = cfg.physics.additional_solver_iterations;
+    if extra > 0 {
+        for &h in links.iter().chain(&finger_roots) {
+            bodies.get_mut(h).expect("robot body").set_additional_solver_iterations(extra);
         }
     }
 
