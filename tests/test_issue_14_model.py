@@ -51,3 +51,29 @@ def test_the_scene_geometry() -> None:
     assert scene["palm_link"] == "wrist_abduction"
     assert scene["table_half_thickness_m"] > 0
     assert isinstance(scene["table_top_z_m"], float)
+
+
+def test_each_trials_object_is_the_cores() -> None:
+    """Issue 14 (one object vocabulary): the training sphere and cylinder are object specs
+    made from the scene's keys, cycled by ``trials.objects``; a ``scene.test_object``
+    replaces them in every trial. Python reads them, it does not re-derive them."""
+    from prehension_rs import resolve_config
+    from prehension_rs.analysis import trial_object, trial_objects
+
+    text = resolve_config(
+        '[scene]\nsphere_radius_m = 0.025\n[trials]\nobjects = ["cylinder", "sphere", "sphere"]\n'
+    )
+    objects = trial_objects(text)
+    assert len(objects) == model_info(text)["n_trials"] == 18
+    cylinder = {"name": "cylinder", "shape": "cylinder", "size_m": [0.02, 0.06]}
+    sphere = {"name": "sphere", "shape": "sphere", "size_m": [0.025]}
+    assert objects[:4] == [cylinder, sphere, sphere, cylinder]
+    cube = {"name": "cube", "shape": "box", "size_m": [0.04, 0.04, 0.04]}
+    boxed = resolve_config(
+        '[scene]\ntest_object = { name = "cube", shape = "box", size_m = [0.04, 0.04, 0.04] }\n'
+    )
+    assert trial_objects(boxed) == [cube] * 18
+    scene = {"sphere_radius_m": 0.025, "cylinder_height_m": 0.07}
+    assert trial_object(scene, "cylinder") == {**cylinder, "size_m": [0.02, 0.07]}
+    assert trial_object(scene, None) == sphere
+    assert trial_object({**scene, "test_object": cube}, "cylinder") == cube

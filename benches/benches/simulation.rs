@@ -16,7 +16,7 @@ fn genes(n: usize, p: usize) -> Vec<u16> {
 fn control_step(c: &mut Criterion) {
     let cfg = Config::default();
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &cfg.trials.postures_deg[4]);
+    w.reset(&cfg.scene.training_object(ObjectKind::Sphere), &cfg.trials.postures_deg[4]);
     let mut g = c.benchmark_group("world");
     g.throughput(Throughput::Elements(1));
     g.bench_function("control_step", |b| {

@@ -74,7 +74,9 @@ def model_info(toml_text: str) -> dict[str, Any]:
     in order (dicts of ``name``, ``offset``, ``size``: vision, arm_proprio, hand_proprio,
     touch); ``scene``, its geometry (``table_top_z_m``, ``table_half_thickness_m``,
     ``table_centre_xy_m``, ``table_half_extents_m``, ``palm_link``: the link that carries
-    the palm)."""
+    the palm; ``trial_objects``: per trial, its object as dicts of ``name``, ``shape`` and
+    ``size_m``, the scene's ``test_object`` if it has one, else the training sphere or
+    cylinder of ``trials.objects``)."""
 
 def hill_muscle_force(
     activation: npt.ArrayLike,

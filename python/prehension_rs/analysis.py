@@ -23,7 +23,13 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._files import naming
-from prehension_rs._native import ConfigError, Evaluator, resolve_config, resolve_config_dict
+from prehension_rs._native import (
+    ConfigError,
+    Evaluator,
+    model_info,
+    resolve_config,
+    resolve_config_dict,
+)
 from prehension_rs.config import apply_overrides, dump_partial, merge
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
@@ -40,6 +46,7 @@ __all__ = [
     "position_test",
     "trial_kind",
     "trial_object",
+    "trial_objects",
     "write_objects_csv",
     "write_positions_csv",
 ]
@@ -365,17 +372,23 @@ def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def trial_objects(config: str) -> list[dict[str, Any]]:
+    """Each trial's object (a dict of name, shape, size_m) under ``config`` (TOML text), as
+    the core simulates it (``model_info``'s ``scene.trial_objects``): the scene's
+    ``test_object`` in every trial if it has one, else the training sphere or cylinder of
+    ``trials.objects`` at the scene's sizes."""
+    return [_spec(o) for o in model_info(config)["scene"]["trial_objects"]]
+
+
 def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any]:
     """The object (name, shape, size_m) of a trial whose own object is ``kind`` (``None``
-    or anything but ``"cylinder"``: the sphere) under the config's ``[scene]``: the scene's
-    ``test_object`` if it has one (it replaces the sphere and cylinder in every trial, as in
-    the simulation), else the paper's sphere or cylinder at the scene's sizes."""
-    if scene.get("test_object"):
-        return _spec(scene["test_object"])
-    if kind == "cylinder":
-        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
-        return {"name": "cylinder", "shape": "cylinder", "size_m": size}
-    return {"name": "sphere", "shape": "sphere", "size_m": [float(scene["sphere_radius_m"])]}
+    or anything but ``"cylinder"``: the sphere) under the config's ``[scene]``, as the core
+    resolves it (``trial_objects``)."""
+    doc = {
+        "scene": dict(scene),
+        "trials": {"objects": ["cylinder" if kind == "cylinder" else "sphere"]},
+    }
+    return trial_objects(dump_partial(doc))[0]
 
 
 def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
@@ -425,11 +438,8 @@ def object_test(
     rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
     for spec, condition, (n_trials, res) in zip(specs, conditions, results):
         trials = range(n_trials)
-        if spec is None:
-            resolved = resolve_config_dict(condition)
-            objects = [trial_object(resolved["scene"], trial_kind(resolved, t)) for t in trials]
-        else:
-            objects = [spec] * n_trials
+        # The core's objects: the test object in every trial, or the training ones.
+        objects = trial_objects(condition)
         grasp_steps = np.asarray(res["grasp_steps"])
         for k in range(len(genomes)):
             for t, obj in zip(trials, objects):

@@ -41,9 +41,9 @@ fn run(s: &Setting, kind: ObjectKind, posture: usize) -> Run {
     let cfg = config(s);
     let mut w = World::new(&cfg);
     let p = cfg.trials.postures_deg[posture];
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let plan = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(kind));
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let n = (plan.duration_s() / cfg.physics.control_dt_s) as usize;
     let ranges: Vec<[f64; 2]> = w.body.links.iter().map(|l| l.range).collect();
     let mut r = Run {

@@ -23,14 +23,14 @@ fn main() {
         if only.is_some_and(|o| o != t) {
             continue;
         }
-        let (posture, kind) = trial_setup(&cfg, t);
-        w.reset(kind, &posture);
+        let (posture, object) = trial_setup(&cfg, t);
+        w.reset(&object, &posture);
         let plan = ScriptedGrasp::plan(
             &mut w,
             posture.map(f64::to_radians),
             &ceiling_approach(t).unwrap(),
         );
-        w.reset(kind, &posture);
+        w.reset(&object, &posture);
         let mut pre = [0.0; 7];
         let mut q = [0.0; 27];
         let (mut score, mut gs, mut first, mut err_max) = (0.0, 0, None, 0.0f64);
@@ -82,7 +82,7 @@ fn main() {
         }
         let f = score / fitness_norm(&cfg);
         total += f;
-        println!("trial {t:2} {kind:?} first {first:?} grasp {gs} F {f:.4} max arm error after 0.2 s {:.1} deg", err_max.to_degrees());
+        println!("trial {t:2} {} first {first:?} grasp {gs} F {f:.4} max arm error after 0.2 s {:.1} deg", object.name, err_max.to_degrees());
     }
     println!("F {total:.4}");
 }

@@ -35,7 +35,7 @@ fn main() {
     let mut w = World::new(&cfg);
     let p = cfg.trials.postures_deg[posture];
     let start = p.map(|d: f64| d.to_radians());
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let s = ScriptedGrasp::plan(&mut w, start, &ap);
     println!("ik error {:.4}", s.ik_error_m);
     for (t, q) in &s.keys {
@@ -44,7 +44,7 @@ fn main() {
             q.iter().map(|x| (x.to_degrees() * 10.0).round() / 10.0).collect::<Vec<_>>()
         );
     }
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let n = (s.duration_s() / 0.01) as usize;
     let mut q = [0.0; 27];
     let mut grasp_steps = 0;

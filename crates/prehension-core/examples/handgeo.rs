@@ -22,7 +22,7 @@ fn main() {
         let mut cfg = Config::from_toml(&std::env::var("CFG").unwrap_or_default()).unwrap();
         cfg.body.thumb_rest_angle_deg = rest;
         let mut w = World::new(&cfg);
-        w.reset(ObjectKind::Sphere, &[0.0; 7]);
+        w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &[0.0; 7]);
         println!("rest {rest} (palm-local mm: across, normal, along(-))");
         for th in [0.0f64, -20.0, -40.0, -60.0, -90.0] {
             let mut t = [None; 27];

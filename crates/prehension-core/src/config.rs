@@ -367,7 +367,7 @@ pub struct SceneConfig {
     pub test_object: Option<ObjectSpec>,
 }
 
-/// The shape of a test object.
+/// The shape of an object (a training object or a test object).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ShapeKind {
@@ -384,6 +384,17 @@ pub enum ShapeKind {
 }
 
 impl ShapeKind {
+    /// The shape's name in a config (`shape = "box"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ShapeKind::Sphere => "sphere",
+            ShapeKind::Cylinder => "cylinder",
+            ShapeKind::Box => "box",
+            ShapeKind::Capsule => "capsule",
+            ShapeKind::Ellipsoid => "ellipsoid",
+        }
+    }
+
     /// The sizes `size_m` holds for this shape.
     pub fn size_names(self) -> &'static [&'static str] {
         match self {
@@ -444,7 +455,7 @@ impl ObjectSpec {
         if self.size_m.len() != names.len() {
             return Err(CoreError::Config(format!(
                 "{key}.size_m: a {} needs {} sizes [{}] in metres, got {}",
-                serde_name(self.shape),
+                self.shape.name(),
                 names.len(),
                 names.join(", "),
                 self.size_m.len()
@@ -463,13 +474,27 @@ impl ObjectSpec {
     }
 }
 
-fn serde_name(k: ShapeKind) -> &'static str {
-    match k {
-        ShapeKind::Sphere => "sphere",
-        ShapeKind::Cylinder => "cylinder",
-        ShapeKind::Box => "box",
-        ShapeKind::Capsule => "capsule",
-        ShapeKind::Ellipsoid => "ellipsoid",
+impl SceneConfig {
+    /// The training object of `kind` (`trials.objects`) at the scene's sizes: the sphere of
+    /// `sphere_radius_m`, or the upright cylinder of `cylinder_radius_m` and
+    /// `cylinder_height_m`, named `"sphere"` and `"cylinder"`.
+    pub fn training_object(&self, kind: ObjectKind) -> ObjectSpec {
+        match kind {
+            ObjectKind::Sphere => {
+                ObjectSpec::new("sphere", ShapeKind::Sphere, &[self.sphere_radius_m])
+            }
+            ObjectKind::Cylinder => ObjectSpec::new(
+                "cylinder",
+                ShapeKind::Cylinder,
+                &[self.cylinder_radius_m, self.cylinder_height_m],
+            ),
+        }
+    }
+
+    /// The object a trial whose training object is `kind` uses: the scene's `test_object`
+    /// if it has one (it replaces both training objects), else [`Self::training_object`].
+    pub fn trial_object(&self, kind: ObjectKind) -> ObjectSpec {
+        self.test_object.clone().unwrap_or_else(|| self.training_object(kind))
     }
 }
 
@@ -587,7 +612,8 @@ impl Default for NetworkConfig {
     }
 }
 
-/// Which object a trial uses.
+/// Which training object a trial uses (`trials.objects`): the name of one of the scene's
+/// two training objects, whose spec is [`SceneConfig::training_object`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObjectKind {
@@ -1051,6 +1077,20 @@ mod tests {
         c.validate().unwrap();
         let back = Config::from_toml(&c.to_toml()).unwrap();
         assert_eq!(c, back);
+    }
+
+    #[test]
+    fn trials_name_the_training_objects_unless_a_test_object_replaces_them() {
+        let mut s = SceneConfig { sphere_radius_m: 0.025, ..SceneConfig::default() };
+        let sphere = ObjectSpec::new("sphere", ShapeKind::Sphere, &[0.025]);
+        let cylinder = ObjectSpec::new("cylinder", ShapeKind::Cylinder, &[0.02, 0.06]);
+        assert_eq!(s.training_object(ObjectKind::Sphere), sphere);
+        assert_eq!(s.trial_object(ObjectKind::Cylinder), cylinder);
+        let cube = ObjectSpec::new("cube", ShapeKind::Box, &[0.04; 3]);
+        s.test_object = Some(cube.clone());
+        assert_eq!(s.trial_object(ObjectKind::Sphere), cube);
+        assert_eq!(s.trial_object(ObjectKind::Cylinder), cube);
+        assert_eq!(s.training_object(ObjectKind::Cylinder), cylinder);
     }
 
     #[test]

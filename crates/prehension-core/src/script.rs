@@ -155,13 +155,16 @@ impl ScriptedGrasp {
     /// Plans the script for the world's current object from the start posture `start`
     /// (joints A..G, radians): a pre-grasp posture beside the object, the grasp posture with
     /// the object against the palm, a wait while the hand closes, and the lift. Leaves the
-    /// world in `start` with the hand open.
+    /// world in `start` with the hand open. The object's centre is held its radius
+    /// (`size_m[0]` of a sphere or cylinder) in front of the palm.
     pub fn plan(world: &mut World, start: [f64; 7], ap: &Approach) -> Self {
+        let radius = world.object().size_m[0];
+        Self::plan_at_radius(world, start, ap, radius)
+    }
+
+    /// [`Self::plan`] with the object's centre `radius_m` in front of the palm.
+    fn plan_at_radius(world: &mut World, start: [f64; 7], ap: &Approach, radius: f64) -> Self {
         let obj = world.object_position();
-        let radius = match world.object_kind() {
-            ObjectKind::Sphere => world.config().scene.sphere_radius_m,
-            ObjectKind::Cylinder => world.config().scene.cylinder_radius_m,
-        };
         let (c, s) = (ap.tilt_rad.cos(), ap.tilt_rad.sin());
         let fingers = Vector::new(c, 0.0, -s);
         let (normal, pre) = if ap.palm_down {
@@ -244,9 +247,13 @@ pub fn run_scripted_trial(
     trace: Option<&mut crate::trial::Trace>,
 ) -> crate::trial::TrialOutcome {
     let cfg = world.config().clone();
-    let (posture, kind) = crate::trial::trial_setup(&cfg, index);
-    world.reset(kind, &posture);
-    let plan = ScriptedGrasp::plan(world, posture.map(f64::to_radians), ap);
+    let (posture, object) = crate::trial::trial_setup(&cfg, index);
+    world.reset(&object, &posture);
+    // The approaches are planned for the training objects: a `scene.test_object` in their
+    // place is approached as the trial's training object would be (its radius).
+    let kind = cfg.trials.objects[index % cfg.trials.objects.len()];
+    let radius = cfg.scene.training_object(kind).size_m[0];
+    let plan = ScriptedGrasp::plan_at_radius(world, posture.map(f64::to_radians), ap, radius);
     crate::trial::run_script_trial(world, &plan, &cfg, index, trace)
 }
 

@@ -27,7 +27,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::body::N_DOFS;
-use crate::config::{Config, GraspRule, ObjectKind};
+use crate::config::{Config, GraspRule, ObjectSpec};
 use crate::network::{Network, N_MOTORS, N_SENSORS};
 use crate::script::ScriptedGrasp;
 use crate::sensors;
@@ -163,10 +163,12 @@ fn push_pose(out: &mut Vec<f64>, p: &rapier::prelude::Pose) {
     out.extend_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
 }
 
-/// The posture (degrees) and object of trial `index`: posture `index`, objects cycled.
-pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectKind) {
+/// The posture (degrees) and object of trial `index`: posture `index`, `trials.objects`
+/// cycled, each as the scene's [`trial_object`](crate::config::SceneConfig::trial_object).
+pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectSpec) {
     let t = &cfg.trials;
-    (t.postures_deg[index % t.postures_deg.len()], t.objects[index % t.objects.len()])
+    let kind = t.objects[index % t.objects.len()];
+    (t.postures_deg[index % t.postures_deg.len()], cfg.scene.trial_object(kind))
 }
 
 /// The normaliser of eq. 3: the score of a perfect evaluation (SPEC.md: 1803600 for the
@@ -276,7 +278,7 @@ fn simulate(
     let norm = fitness_norm(cfg);
     let tc = &cfg.trials;
     let (posture, object) = trial_setup(cfg, index);
-    world.reset(object, &posture);
+    world.reset(&object, &posture);
     if let Driver::Network(net) = &mut driver {
         net.reset();
     }

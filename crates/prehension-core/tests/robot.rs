@@ -2,7 +2,7 @@
 //! objects at rest, touch, compliant fingers, the scripted grasp, bitwise repeatability.
 
 use prehension_core::body::{DofRole, N_DOFS};
-use prehension_core::config::{Config, ObjectKind};
+use prehension_core::config::{Config, ObjectKind, ObjectSpec, ShapeKind};
 use prehension_core::muscle::HillMuscle;
 use prehension_core::script::{
     grasp_point_local, run_ceiling, script_config, solve_ik, Approach, HandGoal, ScriptedGrasp,
@@ -36,7 +36,7 @@ fn stiff_pd() -> Config {
 fn inactive_arm_falls_and_comes_to_rest_within_its_ranges() {
     let cfg = Config::default();
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
     let mut worst_excess: f64 = 0.0;
     for _ in 0..300 {
@@ -88,7 +88,7 @@ fn equilibrium_point_is_independent_of_the_start_posture() {
     let offset = [10.0, 15.0, 20.0, 25.0, 30.0, 15.0, 30.0];
     for sign in [1.0, -1.0] {
         let start: [f64; 7] = std::array::from_fn(|j| target[j].to_degrees() + sign * offset[j]);
-        w.reset(ObjectKind::Sphere, &start);
+        w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &start);
         for _ in 0..200 {
             w.step_control(&ArmCommand::Muscles(act), [0.0, 0.0]);
         }
@@ -107,7 +107,7 @@ fn objects_rest_on_the_table() {
     for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
         let cfg = stiff_pd();
         let mut w = World::new(&cfg);
-        w.reset(kind, &START);
+        w.reset(&w.config().scene.training_object(kind), &START);
         let p0 = w.object_position();
         for _ in 0..200 {
             let c = hold(&w);
@@ -125,7 +125,7 @@ fn objects_rest_on_the_table() {
 fn a_sphere_5_mm_above_the_table_touches_nothing() {
     let cfg = stiff_pd();
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     let r = cfg.scene.sphere_radius_m;
     let [x, y] = cfg.scene.object_xy_m;
     w.set_object_position(Vector::new(x, y, cfg.scene.table_top_z_m + r + 0.005));
@@ -141,7 +141,7 @@ fn a_sphere_5_mm_above_the_table_touches_nothing() {
 fn free_fingers_close_at_the_servo_speed() {
     let cfg = stiff_pd();
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     let pip = w.body.dof(DofRole::FingerPip(1));
     let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
     let closed = -std::f64::consts::FRAC_PI_2;
@@ -166,7 +166,7 @@ fn stiff_and_compliant_fingers_close_alike_in_free_air() {
         let mut cfg = stiff_pd();
         cfg.hand.compliant = compliant;
         let mut w = World::new(&cfg);
-        w.reset(ObjectKind::Sphere, &START);
+        w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
         let mut q = [0.0; N_DOFS];
         let mut path = Vec::new();
         for step in 0..150 {
@@ -199,7 +199,10 @@ fn open_fingers_under_gravity(compliant: bool, e_deg: f64) -> (f64, f64) {
     cfg.hand.compliant = compliant;
     cfg.hand.max_torque_nm = 2e-5;
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &[0.0, 90.0, 0.0, 0.0, e_deg, 0.0, 0.0]);
+    w.reset(
+        &w.config().scene.training_object(ObjectKind::Sphere),
+        &[0.0, 90.0, 0.0, 0.0, e_deg, 0.0, 0.0],
+    );
     let arm =
         ArmCommand::Targets([0.0, 90f64.to_radians(), 0.0, 0.0, e_deg.to_radians(), 0.0, 0.0]);
     for _ in 0..400 {
@@ -225,9 +228,9 @@ fn scripted_grasp(kind: ObjectKind, posture: usize) -> (u32, Vec<[f64; N_DOFS]>)
     let cfg = stiff_pd();
     let mut w = World::new(&cfg);
     let p = cfg.trials.postures_deg[posture];
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let s = ScriptedGrasp::plan(&mut w, p.map(f64::to_radians), &Approach::for_object(kind));
-    w.reset(kind, &p);
+    w.reset(&w.config().scene.training_object(kind), &p);
     let mut grasp = 0;
     let mut states = Vec::new();
     let n = (s.duration_s() / cfg.physics.control_dt_s) as usize;
@@ -278,6 +281,52 @@ fn the_same_scripted_trial_is_bit_identical() {
     }
 }
 
+/// Joint angles and object pose after `steps` control steps of a fixed co-activation, as
+/// bits.
+fn run_bits(w: &mut World, steps: usize) -> Vec<u64> {
+    let mut q = [0.0; N_DOFS];
+    let mut out = Vec::new();
+    for _ in 0..steps {
+        w.step_control(&ArmCommand::Muscles([0.6; 14]), [-0.8, -0.8]);
+        w.joint_angles(&mut q);
+        out.extend(q.map(f64::to_bits));
+        let p = w.object_pose();
+        out.extend([p.translation.x, p.translation.y, p.translation.z].map(f64::to_bits));
+        out.extend([p.rotation.x, p.rotation.y, p.rotation.w].map(f64::to_bits));
+    }
+    out
+}
+
+#[test]
+fn any_object_spec_resets_as_in_a_world_built_for_it() {
+    // A box no trial of the default config uses: the world builds its scene on first reset,
+    // and runs it bit for bit as a world whose trials all use it (`scene.test_object`).
+    let cfg = Config::default();
+    let posture = cfg.trials.postures_deg[3];
+    let cube = ObjectSpec { name: "cube".into(), shape: ShapeKind::Box, size_m: vec![0.04; 3] };
+    let mut w = World::new(&cfg);
+    w.reset(&cube, &posture);
+    assert_eq!(w.object(), &cube);
+    let z = w.object_position().z;
+    assert!((z - (cfg.scene.table_top_z_m + 0.02)).abs() < 1e-12, "the cube's centre at {z}");
+    let any = run_bits(&mut w, 40);
+
+    let mut boxed = cfg.clone();
+    boxed.scene.test_object = Some(cube.clone());
+    let mut built = World::new(&boxed);
+    let (p, object) = prehension_core::trial::trial_setup(&boxed, 3);
+    assert_eq!((p, &object), (posture, &cube));
+    built.reset(&object, &p);
+    assert_eq!(any, run_bits(&mut built, 40));
+
+    // Back to a training object: as in a fresh world.
+    let sphere = cfg.scene.training_object(ObjectKind::Sphere);
+    w.reset(&sphere, &posture);
+    let mut fresh = World::new(&cfg);
+    fresh.reset(&sphere, &posture);
+    assert_eq!(run_bits(&mut w, 40), run_bits(&mut fresh, 40));
+}
+
 #[test]
 fn the_18_start_postures_are_distinct_collision_free_and_above_the_table() {
     let cfg = stiff_pd();
@@ -288,7 +337,7 @@ fn the_18_start_postures_are_distinct_collision_free_and_above_the_table() {
         for q in &postures[..i] {
             assert!(p.iter().zip(q).any(|(a, b)| (a - b).abs() >= 10.0), "{p:?} ~ {q:?}");
         }
-        w.reset(ObjectKind::Sphere, p);
+        w.reset(&w.config().scene.training_object(ObjectKind::Sphere), p);
         let c = hold(&w);
         w.step_control(&c, [0.0, 0.0]);
         let c = w.contacts();
@@ -304,7 +353,7 @@ fn a_non_finite_state_stops_the_stepping_without_a_panic_until_the_next_reset() 
     let cfg = Config::default();
     let mut w = World::new(&cfg);
     let p = cfg.trials.postures_deg[0];
-    w.reset(ObjectKind::Sphere, &p);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &p);
     let mut q = [0.0; N_DOFS];
     w.joint_angles(&mut q);
     q[1] = f64::NAN;
@@ -315,7 +364,7 @@ fn a_non_finite_state_stops_the_stepping_without_a_panic_until_the_next_reset() 
     w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
     assert_eq!(w.time_s(), 0.0);
     assert!(!w.is_valid());
-    w.reset(ObjectKind::Sphere, &p);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &p);
     assert!(w.is_valid());
     w.step_control(&ArmCommand::Muscles([0.5; 14]), [-0.5, -0.5]);
     assert!(w.time_s() > 0.0 && w.is_valid());
@@ -328,7 +377,7 @@ fn flail(gated: bool, steps: usize) -> (Vec<[u64; 2 * N_DOFS]>, usize, usize) {
     let cfg = Config::default();
     let mut w = World::new(&cfg);
     w.set_limit_gating(gated);
-    w.reset(ObjectKind::Cylinder, &cfg.trials.postures_deg[8]);
+    w.reset(&w.config().scene.training_object(ObjectKind::Cylinder), &cfg.trials.postures_deg[8]);
     let (mut q, mut qd) = ([0.0; N_DOFS], [0.0; N_DOFS]);
     let (mut most, mut fewest) = (0, N_DOFS);
     let mut out = Vec::new();
@@ -379,7 +428,7 @@ fn an_object_dropped_from_up_to_1_2_m_lands_on_the_table_without_ccd() {
             let cfg = stiff_pd();
             assert!(!cfg.physics.ccd);
             let mut w = World::new(&cfg);
-            w.reset(kind, &START);
+            w.reset(&w.config().scene.training_object(kind), &START);
             // Away from the arm, which would knock the object off the table.
             let drop = Vector::new(0.45, -0.25, w.object_position().z);
             w.set_object_position(drop + Vector::new(0.0, 0.0, h));
@@ -414,7 +463,7 @@ fn fingers_pressing_on_the_table(
     cfg.physics.robot_friction = friction;
     cfg.scene.table_friction = friction;
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     w.set_object_position(Vector::new(0.0, -0.5, 0.5));
     let table = cfg.scene.table_top_z_m;
     // The palm flat 16 mm above the table, fingers straight ahead: flexing, each finger's
@@ -506,7 +555,7 @@ fn muscles_apply_exactly_the_eq1_torque_at_any_pgs_iteration_count() {
         let mut w = World::new(&cfg);
         let mut speeds = Vec::new();
         for (posture, act) in &states {
-            w.reset(ObjectKind::Sphere, posture);
+            w.reset(&w.config().scene.training_object(ObjectKind::Sphere), posture);
             w.step_control(&ArmCommand::Muscles(*act), [0.0, 0.0]);
             let mut tau = [0.0; N_DOFS];
             for j in 0..7 {
@@ -549,7 +598,7 @@ fn issue_13_a_joint_far_beyond_its_range_marks_the_trial_diverged() {
     // number in it is finite: nothing is stepped until the next reset.
     let cfg = Config::default();
     let mut w = World::new(&cfg);
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     w.step_control(&ArmCommand::Muscles([0.0; 14]), [0.0, 0.0]);
     assert!(w.is_valid(), "a posture inside the ranges is valid");
     let mut q = [0.0; N_DOFS];
@@ -563,6 +612,6 @@ fn issue_13_a_joint_far_beyond_its_range_marks_the_trial_diverged() {
     let t = w.time_s();
     w.step_control(&ArmCommand::Muscles([0.0; 14]), [0.0, 0.0]);
     assert_eq!(w.time_s(), t, "a diverged world is not stepped");
-    w.reset(ObjectKind::Sphere, &START);
+    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     assert!(w.is_valid());
 }

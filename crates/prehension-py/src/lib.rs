@@ -15,6 +15,7 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use prehension_core::body::{ArmHand, DofRole, Shape, TouchPart};
 use prehension_core::muscle::HillMuscle;
 use prehension_core::network::{Network, N_MOTORS, N_SENSORS, SENSOR_GROUPS};
+use prehension_core::trial::trial_setup;
 use prehension_core::world::TABLE_HALF_THICKNESS_M;
 use prehension_core::Config;
 use pyo3::exceptions::PyValueError;
@@ -117,7 +118,7 @@ fn shape_dict<'py>(py: Python<'py>, shape: &Shape) -> PyResult<Bound<'py, PyDict
 }
 
 /// The model as data: DOFs with ranges and kinds, segment masses, the link tree (parents,
-/// shapes), the sensor layout, the scene's geometry, and the counts.
+/// shapes), the sensor layout, the scene's geometry and each trial's object, and the counts.
 #[pyfunction]
 fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDict>> {
     let cfg = Config::from_toml(toml_text).map_err(to_py)?;
@@ -175,6 +176,18 @@ fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDi
     scene.set_item("table_centre_xy_m", cfg.scene.table_centre_xy_m.to_vec())?;
     scene.set_item("table_half_extents_m", cfg.scene.table_half_extents_m.to_vec())?;
     scene.set_item("palm_link", palm)?;
+    // Each trial's object as the core resolves it (`trials.objects` cycled, a
+    // `scene.test_object` in their place): Python draws and labels these, never re-derives them.
+    let objects = PyList::empty(py);
+    for index in 0..cfg.trials.count {
+        let (_, spec) = trial_setup(&cfg, index);
+        let object = PyDict::new(py);
+        object.set_item("name", &spec.name)?;
+        object.set_item("shape", spec.shape.name())?;
+        object.set_item("size_m", spec.size_m)?;
+        objects.append(object)?;
+    }
+    scene.set_item("trial_objects", objects)?;
     let info = PyDict::new(py);
     info.set_item("links", links)?;
     info.set_item("sensors", sensors)?;

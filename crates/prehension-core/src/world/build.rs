@@ -48,18 +48,6 @@ fn collider_for(shape: &Shape, origin: V3, mass: f64, friction: f64) -> Collider
     b.mass_properties(props).friction(friction)
 }
 
-/// The paper's sphere or cylinder as an object spec.
-fn paper_object(cfg: &Config, kind: ObjectKind) -> ObjectSpec {
-    let s = &cfg.scene;
-    let (name, shape, size_m) = match kind {
-        ObjectKind::Sphere => ("sphere", ShapeKind::Sphere, vec![s.sphere_radius_m]),
-        ObjectKind::Cylinder => {
-            ("cylinder", ShapeKind::Cylinder, vec![s.cylinder_radius_m, s.cylinder_height_m])
-        }
-    };
-    ObjectSpec { name: name.into(), shape, size_m }
-}
-
 /// An object's collider (no mass yet), the height of its centre above the table, its start
 /// orientation and its volume.
 fn object_collider(spec: &ObjectSpec) -> (ColliderBuilder, f64, Rotation, f64) {
@@ -84,7 +72,8 @@ fn object_collider(spec: &ObjectSpec) -> (ColliderBuilder, f64, Rotation, f64) {
     (shape, spec.rest_half_height(), rot, spec.volume())
 }
 
-pub(super) fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, Layout) {
+/// The scene of `cfg` with `object` on the table at `scene.object_xy_m`.
+pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets, Layout) {
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();
     let mut mbs = MultibodyJointSet::new();
@@ -240,10 +229,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: ObjectKind) -> (Sets, 
         None
     };
 
-    let (shape, half_h, rot, volume) = match &s.test_object {
-        Some(spec) => object_collider(spec),
-        None => object_collider(&paper_object(cfg, object)),
-    };
+    let (shape, half_h, rot, volume) = object_collider(object);
     let object_body = bodies.insert(
         RigidBodyBuilder::dynamic()
             .pose(Pose::from_parts(

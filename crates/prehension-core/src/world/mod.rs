@@ -1,8 +1,9 @@
 //! The Rapier world: the robot as reduced-coordinate multibodies (the arm rooted at a fixed
 //! shoulder mount; with `physics.articulation = "split"` each finger a multibody of its own
 //! whose free root is held on the palm by a fixed impulse joint), the fixed table and torso,
-//! and one free object; built once per object kind as a template, copied for every trial,
-//! stepped one control period at a time.
+//! and one free object; built once per object spec as a template (the config's trial
+//! objects up front, any other spec on its first reset), copied for every trial, stepped one
+//! control period at a time.
 //!
 //! Every 2-DOF joint is two revolute joints with a massless spacer link between them: a
 //! Rapier multibody joint with exactly two free rotations panics ("not yet implemented"),
@@ -13,7 +14,7 @@
 use rapier::prelude::*;
 
 use crate::body::{ArmHand, DofRole, Shape, TouchPart, N_DOFS, V3};
-use crate::config::{ArmActuator, Articulation, Config, ObjectKind, ObjectSpec, ShapeKind};
+use crate::config::{ArmActuator, Articulation, Config, ObjectSpec, ShapeKind};
 use crate::hand;
 use crate::muscle::HillMuscle;
 
@@ -97,13 +98,15 @@ pub struct World {
     pub body: ArmHand,
     cfg: Config,
     muscle: HillMuscle,
-    templates: Vec<(ObjectKind, Sets)>,
+    /// One scene per object spec, in the order first needed.
+    templates: Vec<(ObjectSpec, Sets)>,
     sets: Sets,
     layout: Layout,
     pipeline: PhysicsPipeline,
     params: IntegrationParameters,
     gravity: Vector,
-    object: ObjectKind,
+    /// The current trial's object: an index into `templates`.
+    object: usize,
     hand_links: Vec<usize>,
     hand_targets: [Option<f64>; N_DOFS],
     /// Stiff fingers only: the rate-limited setpoint each hand joint's position servo holds.
@@ -125,18 +128,24 @@ pub fn vec3(a: V3) -> Vector {
 }
 
 impl World {
-    /// Builds the scene templates (one per object kind) and prepares the first trial's world
-    /// with the first object in the zero posture.
+    /// Builds the scene templates (one per object of the config's trials,
+    /// [`SceneConfig::trial_object`](crate::config::SceneConfig::trial_object) of each of
+    /// `trials.objects`) and prepares the first trial's world with the first object in the
+    /// zero posture.
     pub fn new(cfg: &Config) -> Self {
         let body = ArmHand::new(cfg);
-        let mut templates = Vec::new();
+        let mut templates: Vec<(ObjectSpec, Sets)> = Vec::new();
         let mut layout = None;
-        for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
-            let (sets, lay) = build(cfg, &body, kind);
+        for &kind in &cfg.trials.objects {
+            let spec = cfg.scene.trial_object(kind);
+            if templates.iter().any(|(s, _)| *s == spec) {
+                continue;
+            }
+            let (sets, lay) = build(cfg, &body, &spec);
             layout.get_or_insert(lay);
-            templates.push((kind, sets));
+            templates.push((spec, sets));
         }
-        let layout = layout.expect("two templates were built");
+        let layout = layout.expect("a validated config has a trial object");
         let mut params = IntegrationParameters::default();
         params.dt = cfg.physics.control_dt_s / cfg.physics.steps_per_control as f64;
         params.num_solver_iterations = cfg.physics.substeps;
@@ -159,7 +168,7 @@ impl World {
             pipeline: PhysicsPipeline::new(),
             params,
             gravity: Vector::new(0.0, 0.0, -cfg.physics.gravity_m_s2),
-            object: ObjectKind::Sphere,
+            object: 0,
             hand_links,
             hand_targets: [None; N_DOFS],
             hand_setpoints: [0.0; N_DOFS],
@@ -175,11 +184,22 @@ impl World {
         &self.cfg
     }
 
-    /// Resets the world to a fresh copy of `object`'s template, with the arm at `arm_deg`
-    /// (joints A..G, degrees), the hand open and everything at rest. Independent of anything
-    /// simulated before: the result is bit-identical whatever ran first.
-    pub fn reset(&mut self, object: ObjectKind, arm_deg: &[f64; 7]) {
-        let t = &self.templates.iter().find(|(k, _)| *k == object).expect("both kinds").1;
+    /// Resets the world to a fresh copy of `object`'s template (built now if no trial of the
+    /// config has that object), with the arm at `arm_deg` (joints A..G, degrees), the hand
+    /// open and everything at rest. Independent of anything simulated before: the result is
+    /// bit-identical whatever ran first. `object` must be valid (as a validated config's
+    /// objects are: sizes as its shape needs them).
+    pub fn reset(&mut self, object: &ObjectSpec, arm_deg: &[f64; 7]) {
+        self.object = match self.templates.iter().position(|(s, _)| s == object) {
+            Some(i) => i,
+            None => {
+                // Same insertion order as every template: the layout's handles hold.
+                let (sets, _) = build(&self.cfg, &self.body, object);
+                self.templates.push((object.clone(), sets));
+                self.templates.len() - 1
+            }
+        };
+        let t = &self.templates[self.object].1;
         self.sets.islands.clone_from(&t.islands);
         self.sets.broad_phase.clone_from(&t.broad_phase);
         self.sets.narrow_phase.clone_from(&t.narrow_phase);
@@ -190,7 +210,6 @@ impl World {
         self.sets.soft_bodies.clone_from(&t.soft_bodies);
         self.sets.ccd.clone_from(&t.ccd);
         self.pipeline = PhysicsPipeline::new();
-        self.object = object;
         self.time_s = 0.0;
         self.diverged = false;
         let mut q = [0.0; N_DOFS];
@@ -246,9 +265,9 @@ impl World {
         self.time_s
     }
 
-    /// The object of the current trial.
-    pub fn object_kind(&self) -> ObjectKind {
-        self.object
+    /// The object of the current trial (before any reset: the config's first trial object).
+    pub fn object(&self) -> &ObjectSpec {
+        &self.templates[self.object].0
     }
 
     /// Joint angles (radians, DOF order) into `out`.
