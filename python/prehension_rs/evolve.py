@@ -34,16 +34,21 @@ import io
 import json
 import os
 import time
-import zipfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional, Protocol, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs import _toml
+from prehension_rs._checkpoint import (
+    CHECKPOINT_FORMAT,
+    RepState,
+    load_checkpoint,
+    resume_identity,
+    save_checkpoint,
+)
 from prehension_rs._files import (
     DirectoryLock,
     atomic_write,
@@ -56,7 +61,6 @@ from prehension_rs._history import (
     COLUMN,
     HISTORY_COLUMNS,
     INT_COLUMNS,
-    current_layout,
     read_history,
     trial_metrics,
 )
@@ -76,7 +80,7 @@ from prehension_rs.config import (
     to_dict,
 )
 from prehension_rs.errors import CheckpointError, RunDirError
-from prehension_rs.ga import GAState, TruncationGA, make_rng
+from prehension_rs.ga import TruncationGA, make_rng
 
 __all__ = [
     "BACKENDS",
@@ -90,21 +94,6 @@ __all__ = [
     "read_history",
     "resolve_run_config",
 ]
-
-#: Version of the checkpoint layout; a checkpoint of another version is refused.
-CHECKPOINT_FORMAT = 1
-
-_CHECKPOINT_KEYS = (
-    "format",
-    "config_sha256",
-    "replication",
-    "population",
-    "fitness",
-    "generation",
-    "rng_state",
-    "history",
-    "best_genomes",
-)
 
 
 def resolve_run_config(
@@ -359,24 +348,7 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
     if resume:
         if not saved_path.is_file():
             raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
-        try:
-            saved = saved_path.read_text("utf-8")
-            _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
-        except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
-            raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
-        try:
-            completed = resolve_config_dict(saved)
-        except ConfigError as exc:
-            raise ConfigError(
-                f"the config saved in {os.fspath(saved_path)!r} is not valid for this "
-                f"version: {exc}"
-            ) from None
-        difference = _first_difference(completed, resolve_config_dict(resolved))
-        if difference is not None:
-            raise ConfigError(
-                f"the config differs from the one saved in {os.fspath(saved_path)!r} "
-                f"({difference}); resume with the settings of the original run"
-            )
+        saved = resume_identity(saved_path, resolved)
         remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
         return saved
     if _holds_results(out):  # again under the lock: another process may have started
@@ -386,40 +358,7 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
     return resolved
 
 
-def _first_difference(a: Any, b: Any, path: str = "") -> Optional[str]:
-    if isinstance(a, Mapping) and isinstance(b, Mapping):
-        for key in sorted(set(a) | set(b)):
-            where = f"{path}.{key}" if path else str(key)
-            if key not in a:
-                return f"{where}: absent -> {b[key]!r}"
-            if key not in b:
-                return f"{where}: {a[key]!r} -> absent"
-            found = _first_difference(a[key], b[key], where)
-            if found is not None:
-                return found
-        return None
-    if a != b:
-        return f"{path}: saved {a!r}, now {b!r}"
-    return None
-
-
 # --- the replications -------------------------------------------------------------------
-
-
-@dataclass
-class _RepState:
-    """History and best genomes so far, kept in step with the checkpoint."""
-
-    history: list[tuple[float, ...]] = field(default_factory=list)
-    best_genomes: list[npt.NDArray[np.uint16]] = field(default_factory=list)
-
-    @property
-    def evaluations(self) -> int:
-        return int(self.history[-1][COLUMN["evaluations"]]) if self.history else 0
-
-    @property
-    def wall_s(self) -> float:
-        return float(self.history[-1][COLUMN["wall_s"]]) if self.history else 0.0
 
 
 @dataclass
@@ -429,7 +368,7 @@ class _Replication:
     index: int
     dir: Path
     ga: TruncationGA
-    state: _RepState
+    state: RepState
 
     @property
     def checkpoint(self) -> Path:
@@ -491,7 +430,13 @@ class _Run:
                     stop.requested = True
                     break
                 for rep in running:
-                    self._save_checkpoint(rep.checkpoint, rep.ga, rep.state, rep.index)
+                    save_checkpoint(
+                        rep.checkpoint,
+                        rep.ga,
+                        rep.state,
+                        config_sha256=self.config_sha256,
+                        replication=rep.index,
+                    )
                     self._write_logs(rep.dir, rep.state)
                 bars.advance(running)
                 for rep in [r for r in running if self._complete(r)]:
@@ -506,9 +451,11 @@ class _Run:
 
     def _open(self, replication: int, *, resume: bool) -> _Replication:
         rep_dir = self.out / f"rep_{replication:02d}"
-        rep = _Replication(replication, rep_dir, self.new_ga(replication), _RepState())
+        rep = _Replication(replication, rep_dir, self.new_ga(replication), RepState())
         if resume and rep.checkpoint.exists():
-            rep.state = self._load_checkpoint(rep.checkpoint, rep.ga, replication)
+            rep.state = load_checkpoint(
+                rep.checkpoint, rep.ga, config_sha256=self.config_sha256, replication=replication
+            )
             self._write_logs(rep_dir, rep.state)
         elif resume and (rep_dir / "history.csv").exists():
             raise CheckpointError(
@@ -606,82 +553,7 @@ class _Run:
                 known[i] = trial_metrics(details, row, self.scored_steps)
         return [metrics for metrics in known if metrics is not None]
 
-    def _save_checkpoint(
-        self, path: Path, ga: TruncationGA, state: _RepState, replication: int
-    ) -> None:
-        snapshot = ga.get_state()
-        arrays: dict[str, Any] = {
-            "format": np.array(CHECKPOINT_FORMAT),
-            "config_sha256": np.array(self.config_sha256),
-            "replication": np.array(replication),
-            "population": snapshot.population,
-            "fitness": snapshot.fitness,
-            "generation": np.array(snapshot.generation),
-            "rng_state": np.array(snapshot.rng_state_json),
-            "history": np.array(state.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
-            "best_genomes": np.array(state.best_genomes, dtype=np.uint16).reshape(
-                -1, self.evaluator.n_params
-            ),
-        }
-        atomic_write(path, lambda handle: np.savez(handle, **arrays))
-
-    def _load_checkpoint(self, path: Path, ga: TruncationGA, replication: int) -> _RepState:
-        where = os.fspath(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                missing = [key for key in _CHECKPOINT_KEYS if key not in data.files]
-                if missing:
-                    raise CheckpointError(f"checkpoint {where!r} lacks {', '.join(missing)}")
-                arrays = {key: data[key] for key in _CHECKPOINT_KEYS}
-        except CheckpointError:
-            raise
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            raise CheckpointError(
-                f"checkpoint {where!r} is corrupted or truncated: {exc}"
-            ) from None
-        fmt = _checkpoint_int(arrays, "format", where)
-        if fmt != CHECKPOINT_FORMAT:
-            raise CheckpointError(f"checkpoint {where!r} has format {fmt}")
-        if _checkpoint_text(arrays, "config_sha256", where) != self.config_sha256:
-            raise CheckpointError(f"checkpoint {where!r} was written with another config")
-        saved_replication = _checkpoint_int(arrays, "replication", where)
-        if saved_replication != replication:
-            raise CheckpointError(
-                f"checkpoint {where!r} belongs to replication {saved_replication}"
-            )
-        generation = _checkpoint_int(arrays, "generation", where)
-        history = arrays["history"]
-        if history.dtype == np.float64:
-            history = current_layout(history)
-        best_genomes = arrays["best_genomes"]
-        fitness = arrays["fitness"]
-        rows = generation + 1
-        if (
-            history.shape != (rows, len(HISTORY_COLUMNS))
-            or history.dtype != np.float64
-            or best_genomes.shape != (rows, ga.n_params)
-            or best_genomes.dtype != np.uint16
-            or fitness.dtype != np.float64
-            or not np.isfinite(fitness).all()
-        ):
-            raise CheckpointError(f"checkpoint {where!r} is inconsistent (generation {generation})")
-        try:
-            ga.set_state(
-                GAState(
-                    population=arrays["population"],
-                    fitness=fitness,
-                    generation=generation,
-                    rng_state_json=_checkpoint_text(arrays, "rng_state", where),
-                )
-            )
-        except (ValueError, TypeError, KeyError, AttributeError) as exc:
-            raise CheckpointError(f"checkpoint {where!r} does not fit this run: {exc}") from None
-        return _RepState(
-            history=[tuple(float(x) for x in row) for row in history],
-            best_genomes=[row.copy() for row in best_genomes],
-        )
-
-    def _write_logs(self, rep_dir: Path, state: _RepState) -> None:
+    def _write_logs(self, rep_dir: Path, state: RepState) -> None:
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(HISTORY_COLUMNS)
@@ -699,7 +571,7 @@ class _Run:
         )
 
     def _rep_summary(
-        self, replication: int, rep_dir: Path, state: _RepState, complete: bool
+        self, replication: int, rep_dir: Path, state: RepState, complete: bool
     ) -> dict[str, Any]:
         entry: dict[str, Any] = {
             "replication": replication,
@@ -728,28 +600,6 @@ class _Run:
                     None if not np.isfinite(value) else int(value) if name in INT_COLUMNS else value
                 )
         return entry
-
-
-def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:
-    """A checkpoint's scalar integer ``key``; CheckpointError if it is not one."""
-    value = arrays[key]
-    if value.shape != () or value.dtype.kind not in "iu":
-        raise CheckpointError(
-            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
-            f"{value.dtype} array of shape {value.shape}, not an integer"
-        )
-    return int(value)
-
-
-def _checkpoint_text(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> str:
-    """A checkpoint's scalar string ``key``; CheckpointError if it is not one."""
-    value = arrays[key]
-    if value.shape != () or value.dtype.kind != "U":
-        raise CheckpointError(
-            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
-            f"{value.dtype} array of shape {value.shape}, not a string"
-        )
-    return str(value)
 
 
 def np_save(path: Path, array: npt.NDArray[Any]) -> None:

@@ -1,0 +1,221 @@
+"""A replication's checkpoint (``rep_XX/checkpoint.npz``) and a run's identity on resume.
+
+The checkpoint holds the GA's state and the replication's history and best genomes after
+its last finished generation, stamped with the layout's version, the run's config digest
+and the replication's index; it is written atomically, and a checkpoint of another version,
+config or replication is refused with a CheckpointError. A resumed run is identified by the
+config saved in its directory (``resume_identity``).
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+from prehension_rs import _toml
+from prehension_rs._files import atomic_write
+from prehension_rs._history import COLUMN, HISTORY_COLUMNS, current_layout
+from prehension_rs._native import ConfigError, resolve_config_dict
+from prehension_rs.errors import CheckpointError
+from prehension_rs.ga import GAState, TruncationGA
+
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "RepState",
+    "load_checkpoint",
+    "resume_identity",
+    "save_checkpoint",
+]
+
+#: Version of the checkpoint layout; a checkpoint of another version is refused.
+CHECKPOINT_FORMAT = 1
+
+_CHECKPOINT_KEYS = (
+    "format",
+    "config_sha256",
+    "replication",
+    "population",
+    "fitness",
+    "generation",
+    "rng_state",
+    "history",
+    "best_genomes",
+)
+
+
+@dataclass
+class RepState:
+    """History and best genomes so far, kept in step with the checkpoint."""
+
+    history: list[tuple[float, ...]] = field(default_factory=list)
+    best_genomes: list[npt.NDArray[np.uint16]] = field(default_factory=list)
+
+    @property
+    def evaluations(self) -> int:
+        return int(self.history[-1][COLUMN["evaluations"]]) if self.history else 0
+
+    @property
+    def wall_s(self) -> float:
+        return float(self.history[-1][COLUMN["wall_s"]]) if self.history else 0.0
+
+
+def save_checkpoint(
+    path: Path,
+    ga: TruncationGA,
+    state: RepState,
+    *,
+    config_sha256: str,
+    replication: int,
+) -> None:
+    """Write replication ``replication``'s checkpoint (``ga``'s state, ``state``) to ``path``
+    atomically."""
+    snapshot = ga.get_state()
+    arrays: dict[str, Any] = {
+        "format": np.array(CHECKPOINT_FORMAT),
+        "config_sha256": np.array(config_sha256),
+        "replication": np.array(replication),
+        "population": snapshot.population,
+        "fitness": snapshot.fitness,
+        "generation": np.array(snapshot.generation),
+        "rng_state": np.array(snapshot.rng_state_json),
+        "history": np.array(state.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
+        "best_genomes": np.array(state.best_genomes, dtype=np.uint16).reshape(-1, ga.n_params),
+    }
+    atomic_write(path, lambda handle: np.savez(handle, **arrays))
+
+
+def load_checkpoint(
+    path: Path, ga: TruncationGA, *, config_sha256: str, replication: int
+) -> RepState:
+    """Restore ``ga`` from the checkpoint at ``path`` and return the replication's state.
+
+    CheckpointError (one line naming the file) if it is not a readable checkpoint of this
+    layout, was written with another config (``config_sha256``) or for another replication,
+    or is inconsistent; a history of an older layout is brought to the current one.
+    """
+    where = os.fspath(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [key for key in _CHECKPOINT_KEYS if key not in data.files]
+            if missing:
+                raise CheckpointError(f"checkpoint {where!r} lacks {', '.join(missing)}")
+            arrays = {key: data[key] for key in _CHECKPOINT_KEYS}
+    except CheckpointError:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise CheckpointError(f"checkpoint {where!r} is corrupted or truncated: {exc}") from None
+    fmt = _checkpoint_int(arrays, "format", where)
+    if fmt != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint {where!r} has format {fmt}")
+    if _checkpoint_text(arrays, "config_sha256", where) != config_sha256:
+        raise CheckpointError(f"checkpoint {where!r} was written with another config")
+    saved_replication = _checkpoint_int(arrays, "replication", where)
+    if saved_replication != replication:
+        raise CheckpointError(f"checkpoint {where!r} belongs to replication {saved_replication}")
+    generation = _checkpoint_int(arrays, "generation", where)
+    history = arrays["history"]
+    if history.dtype == np.float64:
+        history = current_layout(history)
+    best_genomes = arrays["best_genomes"]
+    fitness = arrays["fitness"]
+    rows = generation + 1
+    if (
+        history.shape != (rows, len(HISTORY_COLUMNS))
+        or history.dtype != np.float64
+        or best_genomes.shape != (rows, ga.n_params)
+        or best_genomes.dtype != np.uint16
+        or fitness.dtype != np.float64
+        or not np.isfinite(fitness).all()
+    ):
+        raise CheckpointError(f"checkpoint {where!r} is inconsistent (generation {generation})")
+    try:
+        ga.set_state(
+            GAState(
+                population=arrays["population"],
+                fitness=fitness,
+                generation=generation,
+                rng_state_json=_checkpoint_text(arrays, "rng_state", where),
+            )
+        )
+    except (ValueError, TypeError, KeyError, AttributeError) as exc:
+        raise CheckpointError(f"checkpoint {where!r} does not fit this run: {exc}") from None
+    return RepState(
+        history=[tuple(float(x) for x in row) for row in history],
+        best_genomes=[row.copy() for row in best_genomes],
+    )
+
+
+def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:
+    """A checkpoint's scalar integer ``key``; CheckpointError if it is not one."""
+    value = arrays[key]
+    if value.shape != () or value.dtype.kind not in "iu":
+        raise CheckpointError(
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
+            f"{value.dtype} array of shape {value.shape}, not an integer"
+        )
+    return int(value)
+
+
+def _checkpoint_text(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> str:
+    """A checkpoint's scalar string ``key``; CheckpointError if it is not one."""
+    value = arrays[key]
+    if value.shape != () or value.dtype.kind != "U":
+        raise CheckpointError(
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
+            f"{value.dtype} array of shape {value.shape}, not a string"
+        )
+    return str(value)
+
+
+def resume_identity(saved_path: Path, resolved: str) -> str:
+    """The config text that identifies a resumed run in its checkpoints: the one saved at
+    ``saved_path`` (the run directory's ``config.toml``), when it asks for what ``resolved``
+    (the config of the resume) asks for.
+
+    A config saved by an older version that lacks keys added since resumes when the current
+    schema's defaults for them (which keep the old behaviour) are what is asked for now.
+    RunDirError is the caller's (no saved config); CheckpointError if it cannot be read as
+    TOML, ConfigError if it is no longer valid or differs (naming the first difference).
+    """
+    try:
+        saved = saved_path.read_text("utf-8")
+        _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
+    except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
+        raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
+    try:
+        completed = resolve_config_dict(saved)
+    except ConfigError as exc:
+        raise ConfigError(
+            f"the config saved in {os.fspath(saved_path)!r} is not valid for this version: {exc}"
+        ) from None
+    difference = _first_difference(completed, resolve_config_dict(resolved))
+    if difference is not None:
+        raise ConfigError(
+            f"the config differs from the one saved in {os.fspath(saved_path)!r} "
+            f"({difference}); resume with the settings of the original run"
+        )
+    return saved
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> Optional[str]:
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        for key in sorted(set(a) | set(b)):
+            where = f"{path}.{key}" if path else str(key)
+            if key not in a:
+                return f"{where}: absent -> {b[key]!r}"
+            if key not in b:
+                return f"{where}: {a[key]!r} -> absent"
+            found = _first_difference(a[key], b[key], where)
+            if found is not None:
+                return found
+        return None
+    if a != b:
+        return f"{path}: saved {a!r}, now {b!r}"
+    return None
