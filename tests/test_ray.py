@@ -25,6 +25,7 @@ from prehension_rs.cli import main
 from prehension_rs.evolve import evolve, read_history, resolve_run_config
 from prehension_rs.ray_backend import (
     INSTALL_HINT,
+    ChunkWorker,
     RayBackendError,
     RayEvaluator,
     WorkerMismatchError,
@@ -212,16 +213,38 @@ def test_chunking_gives_the_local_fitness_for_any_actor_layout(ray_session: Any)
 def test_an_actor_lost_mid_generation_gives_the_identical_run(
     ray_session: Any, local_run: Path, tmp_path: Path
 ) -> None:
-    marker = tmp_path / "crashed"
+    crashed = tmp_path / "crashed"
+    marker = str(crashed)
+
+    def crash_once() -> None:
+        # The first actor to get a chunk creates the marker and kills its own process
+        # (os._exit) before evaluating it; that chunk must be re-run on a replacement actor.
+        try:
+            fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            return
+        os.close(fd)
+        os._exit(1)
+
+    # Defined here, so that Ray ships the classes by value to its worker processes.
+    class CrashingWorker(ChunkWorker):
+        def evaluate(self, genes: Any) -> Any:
+            crash_once()
+            return ChunkWorker.evaluate(self, genes)
+
+        def evaluate_trials(self, genes: Any) -> Any:
+            crash_once()
+            return ChunkWorker.evaluate_trials(self, genes)
+
+    class CrashingRayEvaluator(RayEvaluator):
+        worker = CrashingWorker
 
     def crashing(resolved: str, threads: int | None) -> RayEvaluator:
-        # The first actor to get a chunk kills its own process (os._exit) before
-        # evaluating it; that chunk must be re-run on a replacement actor.
-        return RayEvaluator(resolved, 1, crash_marker=str(marker))
+        return CrashingRayEvaluator(resolved, 1)
 
     out = tmp_path / "ray"
     evolve(tiny_config(generations=3, replications=2), out, progress=False, backend=crashing)
-    assert marker.exists(), "no actor was killed"
+    assert crashed.exists(), "no actor was killed"
     assert_same_run(local_run, out)
     # 10 + 8 + 8 evaluations: the re-run chunk is counted once.
     assert read_history(out / "rep_00" / "history.csv")[-1]["evaluations"] == 26

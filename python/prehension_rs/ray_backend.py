@@ -48,6 +48,7 @@ from prehension_rs.config import config_digest
 
 __all__ = [
     "INSTALL_HINT",
+    "ChunkWorker",
     "RayBackendError",
     "RayEvaluator",
     "WorkerMismatchError",
@@ -109,17 +110,17 @@ def check_worker_reports(
             )
 
 
-class _ChunkWorker:
+class ChunkWorker:
     """The body of a Ray actor: one native Evaluator, built once, used for every chunk.
 
-    ``crash_marker`` is a test hook: if set and the file does not exist yet, the actor
-    creates it and kills its own process on its first chunk (a worker lost mid-generation).
+    The class :class:`RayEvaluator` makes its actors of (``RayEvaluator.worker``). A subclass
+    may wrap ``evaluate`` and ``evaluate_trials`` (to log, time or fail them) and must
+    return what they return; ``report`` is how the driver checks the worker's build.
     """
 
-    def __init__(self, config_toml: str, threads: int, crash_marker: Optional[str] = None) -> None:
+    def __init__(self, config_toml: str, threads: int) -> None:
         self._evaluator = Evaluator(config_toml, threads)
         self._digest = config_digest(_resolve_config(config_toml))
-        self._crash_marker = crash_marker
 
     def report(self) -> dict[str, Any]:
         return {
@@ -132,23 +133,10 @@ class _ChunkWorker:
             "pid": os.getpid(),
         }
 
-    def _maybe_crash(self) -> None:
-        marker = self._crash_marker
-        if marker is None:
-            return
-        try:
-            fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            return
-        os.close(fd)
-        os._exit(1)
-
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
-        self._maybe_crash()
         return self._evaluator.evaluate(genes)
 
     def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
-        self._maybe_crash()
         return self._evaluator.evaluate_trials(genes)
 
 
@@ -234,7 +222,14 @@ class RayEvaluator:
     with all its CPUs. Only ``threads``: as many actors as the cluster's CPUs hold. Only
     ``actors``: the cluster's CPUs shared among them. Give both to leave room for other
     runs on the same cluster.
+
+    ``worker`` is the class of the actors' body: a subclass of RayEvaluator may name its
+    own :class:`ChunkWorker` subclass there (the tests use one whose actor dies on its
+    first chunk, to check that a lost worker changes no result).
     """
+
+    #: The body of every actor (see :class:`ChunkWorker`).
+    worker: type[ChunkWorker] = ChunkWorker
 
     def __init__(
         self,
@@ -246,7 +241,6 @@ class RayEvaluator:
         connect_timeout_s: float = 60.0,
         start_timeout_s: float = 300.0,
         max_chunk_attempts: int = 4,
-        crash_marker: Optional[str] = None,
     ) -> None:
         check_plan(threads, actors)
         self._ray = import_ray()
@@ -254,9 +248,8 @@ class RayEvaluator:
         self._digest = config_digest(self._config)
         self._start_timeout_s = start_timeout_s
         self._max_attempts = max(1, max_chunk_attempts)
-        self._crash_marker = crash_marker
         self._owns_ray = _connect(self._ray, address, connect_timeout_s)
-        self._remote = self._ray.remote(_ChunkWorker)
+        self._remote = self._ray.remote(self.worker)
         self._config_ref = self._ray.put(self._config)
         self._actors: list[Any] = []
         self._threads: list[int] = []
@@ -294,7 +287,7 @@ class RayEvaluator:
         # No automatic restarts: a lost actor is replaced by _run, which decides where the
         # chunk goes and how often it may fail.
         return self._remote.options(num_cpus=threads, max_restarts=0).remote(
-            self._config_ref, threads, self._crash_marker
+            self._config_ref, threads
         )
 
     def _ready(self, actors: Sequence[Any]) -> list[dict[str, Any]]:

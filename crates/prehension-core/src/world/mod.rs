@@ -21,6 +21,8 @@ use crate::muscle::HillMuscle;
 mod actuate;
 mod build;
 mod contacts;
+#[cfg(test)]
+mod tests;
 
 use self::build::build;
 
@@ -111,8 +113,8 @@ pub struct World {
     hand_targets: [Option<f64>; N_DOFS],
     /// Stiff fingers only: the rate-limited setpoint each hand joint's position servo holds.
     hand_setpoints: [f64; N_DOFS],
-    /// Joint limits are handed to Rapier only near or beyond them (`gate_limit`); off only
-    /// in the test that shows the gating changes nothing.
+    /// Joint limits are handed to Rapier only near or beyond them (`gate_limit`); always on
+    /// but in the unit test (`world/tests.rs`) that shows the gating changes no bit.
     gate_limits: bool,
     time_s: f64,
     /// The state stopped being finite, or (after a Rapier step) physical: a joint far
@@ -289,22 +291,6 @@ impl World {
     fn multibody_of(&self, i: usize) -> &Multibody {
         let index = self.layout.multibodies[self.layout.mb_of[i]];
         self.sets.multibody_joints.get_multibody(index).expect("robot")
-    }
-
-    /// Whether joint limits are handed to Rapier only near or beyond them (the default) or
-    /// always. The two give bit-identical motion (the test of that turns gating off).
-    pub fn set_limit_gating(&mut self, on: bool) {
-        self.gate_limits = on;
-    }
-
-    /// How many of the 27 joints had their limit handed to Rapier for the last step.
-    pub fn limits_in_solver(&self) -> usize {
-        (0..N_DOFS)
-            .filter(|&i| {
-                let link = self.multibody_of(i).link(self.layout.link_ids[i]).expect("link");
-                link.joint.data.limit_axes.contains(JointAxesMask::ANG_X)
-            })
-            .count()
     }
 
     /// Largest distance between a finger multibody's root and its place on the palm, m: how
