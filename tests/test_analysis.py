@@ -25,7 +25,7 @@ from prehension_rs.analysis import (
     position_grid,
 )
 from prehension_rs.cli import main
-from prehension_rs.gltf import OBJECT_NODE, read_glb
+from prehension_rs.viz.gltf import OBJECT_NODE, read_glb
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -96,8 +96,8 @@ def test_replay_glb_error_is_one_line(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from prehension_rs import gltf
     from prehension_rs.errors import GltfError
+    from prehension_rs.viz import gltf
 
     def refuse(*args: Any, **kwargs: Any) -> Path:
         raise GltfError("the record holds non-finite object poses (a diverged trial?)")

@@ -14,7 +14,7 @@ import pytest
 from prehension_rs import Evaluator, PrehensionError, resolve_config
 from prehension_rs._toml import dumps, loads
 from prehension_rs.errors import GltfError
-from prehension_rs.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
+from prehension_rs.viz.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
 
 STEPS = 12
 CONFIG = resolve_config(dumps({"trials": {"count": 2, "steps": STEPS, "score_from_step": 6}}))

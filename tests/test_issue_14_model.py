@@ -3,9 +3,10 @@ geometry, and the plots and the glTF export read them instead of restating them.
 
 from __future__ import annotations
 
+from typing import Any
+
 from prehension_rs import default_config_toml, model_info
-from prehension_rs.gltf import _parents
-from prehension_rs.viz._common import _sensor_group
+from prehension_rs.viz._common import _sensor_group, link_parents
 
 
 def test_the_link_tree_has_parents_before_children_and_shapes() -> None:
@@ -28,7 +29,7 @@ def test_each_digit_hangs_on_the_palm() -> None:
     info = model_info(default_config_toml())
     names = [link["name"] for link in info["links"]]
     palm = names.index(info["scene"]["palm_link"])
-    parents = _parents(names, info["links"])
+    parents = link_parents(names, info["links"])
     assert parents[: palm + 1] == [None, *range(palm)]  # the arm: one chain
     firsts = [i for i in range(palm + 1, len(names)) if parents[i] == palm]
     assert sorted(names[i].split("_")[0] for i in firsts) == sorted(
@@ -77,3 +78,43 @@ def test_each_trials_object_is_the_cores() -> None:
     assert trial_object(scene, "cylinder") == {**cylinder, "size_m": [0.02, 0.07]}
     assert trial_object(scene, None) == sphere
     assert trial_object({**scene, "test_object": cube}, "cylinder") == cube
+
+
+def test_the_skeleton_follows_the_cores_link_tree() -> None:
+    """Issue 14 item 4: the 3-D skeleton joins each link to its parent in ``model_info``'s
+    tree (no chains of names): another tree draws other segments."""
+    import numpy as np
+
+    from prehension_rs.viz.geometry import skeleton
+
+    info = model_info(default_config_toml())
+    links = [dict(link) for link in info["links"]]
+    names = [link["name"] for link in links]
+    # Spread the zero posture's origins so that no two links share one.
+    poses = np.zeros((len(names), 7))
+    poses[:, 3:] = [0.0, 0.0, 0.0, 1.0]
+    poses[:, 0] = np.arange(len(names)) * 0.01
+
+    def joins(segments: list[Any]) -> set[tuple[int, Any]]:
+        """(link, link) per segment between two origins, (link, None) per tip."""
+        out: set[tuple[int, Any]] = set()
+        for a, b, _ in segments:
+            ia, ib = a[0] / 0.01, b[0] / 0.01
+            out.add((round(ia), round(ib) if abs(ib - round(ib)) < 1e-9 else None))
+        return out
+
+    segs, palm = skeleton(names, poses)
+    joined = joins(segs)
+    parents = link_parents(names, links)
+    edges = {(p, i) for i, p in enumerate(parents) if p is not None}
+    assert edges <= joined
+    assert len(joined - edges) == 5  # the rest: one tip per digit, on its last link
+    leaves = set(range(len(names))) - {p for p in parents if p is not None}
+    assert joined - edges == {(leaf, None) for leaf in leaves}
+    assert palm is not None and palm.shape == (4, 3)
+    # Hang the index finger's PIP straight on the palm: the skeleton draws that instead.
+    pip, mp = names.index("index_pip_flexion"), names.index("index_mp_flexion")
+    wrist = names.index(info["scene"]["palm_link"])
+    links[pip]["parent"] = wrist
+    moved = joins(skeleton(names, poses, links)[0])
+    assert (wrist, pip) in moved and (mp, pip) not in moved

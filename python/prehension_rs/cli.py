@@ -842,7 +842,7 @@ def _write_replay(
 ) -> list[str]:
     """Writes a recorded trial's replay files (series, snapshots, optional GIF, glTF)."""
     from prehension_rs import plots
-    from prehension_rs.gltf import write_glb
+    from prehension_rs.viz.gltf import write_glb
 
     trials, scene = doc["trials"], doc["scene"]
     dt = float(doc["physics"]["control_dt_s"])

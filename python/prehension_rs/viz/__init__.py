@@ -1,7 +1,8 @@
 """Figures of a run, by concern: 2-D figures (:mod:`.figures`: fitness curves, Figure 5; a
 trial's time series, Figure 6; the position-test heat maps, Figure 7; the object-test bars,
-Figure 9), the 3-D geometry of a recorded trial (:mod:`.geometry`) and its snapshots and
-animation (:mod:`.animation`). The glTF export is :mod:`prehension_rs.gltf`.
+Figure 9), the 3-D geometry of a recorded trial (:mod:`.geometry`), its snapshots and
+animation (:mod:`.animation`) and its glTF export (:mod:`.gltf`); the views and the export
+share their rotations and meshes (:mod:`._mesh`) and the core's link tree (:mod:`._common`).
 
 Everything is drawn headless with matplotlib's Agg backend from arrays that Rust produced;
 no function here simulates anything.

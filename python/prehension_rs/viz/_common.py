@@ -1,12 +1,13 @@
-"""Shared by the figures: the sensor layout read from the core, saving figures."""
+"""Shared by the figures: the sensor layout and the link tree read from the core, saving
+figures."""
 
 from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import matplotlib
 import matplotlib.ticker
@@ -38,6 +39,37 @@ def _sensor_group(name: str) -> slice:
 @functools.lru_cache(maxsize=1)
 def _sensor_layout() -> tuple[dict[str, Any], ...]:
     return tuple(model_info(default_config_toml())["sensors"])
+
+
+@functools.lru_cache(maxsize=1)
+def link_tree() -> tuple[dict[str, Any], ...]:
+    """The paper's body's link tree (``model_info``'s ``links``: names, parents, touch
+    sensors, ...), parents before children."""
+    return tuple(model_info(default_config_toml())["links"])
+
+
+def link_parents(
+    names: Sequence[str], links: Optional[Sequence[Mapping[str, Any]]] = None
+) -> list[Optional[int]]:
+    """Each recorded link's parent (an index into ``names``; None: the torso), from the
+    core's link tree (``model_info(...)["links"]``); a link the model does not have (a
+    hand-made record) hangs on the link before it. ``links`` defaults to the paper's body.
+    """
+    if links is None:
+        links = link_tree()
+    index = {name: i for i, name in enumerate(names)}
+    parent_of = {
+        str(link["name"]): None if link["parent"] is None else str(links[link["parent"]]["name"])
+        for link in links
+    }
+    out: list[Optional[int]] = []
+    for i, name in enumerate(names):
+        if name not in parent_of:
+            out.append(i - 1 if i else None)
+            continue
+        parent = parent_of[name]
+        out.append(None if parent is None else index.get(parent))
+    return out
 
 
 def _save(fig: Figure, out: Path, stem: str, formats: Sequence[str]) -> list[Path]:

@@ -156,29 +156,18 @@ def _draw_frame(
         artists.append(poly)
     if obj_pose is None or not np.all((obj_pose[:3] >= lo) & (obj_pose[:3] <= hi)):
         return artists
-    surface = _object_surface(obj_pose, obj["shape"], obj["size_m"])
-    if obj["shape"] == "box":
-        box = Poly3DCollection(
-            list(surface),
-            facecolor=obj["colour"],
-            edgecolor="saddlebrown",
-            linewidth=0.4,
-            alpha=0.55 * alpha + 0.2,
-        )
-        ax.add_collection3d(box)
-        artists.append(box)
-    else:
-        artists.append(
-            ax.plot_surface(
-                surface[..., 0],
-                surface[..., 1],
-                surface[..., 2],
-                color=obj["colour"],
-                alpha=0.55 * alpha + 0.2,
-                linewidth=0,
-                shade=True,
-            )
-        )
+    polygons = _object_surface(obj_pose, obj["shape"], obj["size_m"])
+    # The box shows its edges; the round shapes are shaded, their triangles' edges unstroked.
+    look: dict[str, Any] = (
+        {"edgecolor": "saddlebrown", "linewidth": 0.4}
+        if obj["shape"] == "box"
+        else {"linewidth": 0, "shade": True}
+    )
+    surface = Poly3DCollection(
+        list(polygons), facecolors=obj["colour"], alpha=0.55 * alpha + 0.2, **look
+    )
+    ax.add_collection3d(surface)
+    artists.append(surface)
     return artists
 
 

@@ -3,7 +3,7 @@ surface, the views that frame them."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
 import matplotlib
@@ -14,61 +14,75 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs.viz._common import *  # noqa: F403
+from prehension_rs.viz._common import link_parents, link_tree
+from prehension_rs.viz._mesh import object_mesh, posed
 
 # --- Figure 6: 3-D skeleton -------------------------------------------------------------------
 
 
-def _rotate(q: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Rotate v by the unit quaternion q = (x, y, z, w)."""
-    u, w = q[:3], q[3]
-    return np.asarray(
-        2.0 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2.0 * w * np.cross(u, v)
-    )
-
-
 #: Line widths (points) of the arm's and the hand's segments in ``skeleton``.
 _ARM_WIDTH, _HAND_WIDTH = 7.0, 3.0
+#: A link closer than this to its parent's origin shares it (a spacer between two DOFs).
+_SAME_ORIGIN_M = 1e-6
+#: A digit's tip, as a fraction of the segment before it.
+_TIP_FRACTION = 0.8
+#: The palm's corners: the knuckles of the fingers with these touch sensors (index, pinky).
+_PALM_EDGE_SENSORS = (1, 4)
 
 
 def skeleton(
-    names: Sequence[str], poses: npt.NDArray[np.float64]
+    names: Sequence[str],
+    poses: npt.NDArray[np.float64],
+    links: Optional[Sequence[Mapping[str, Any]]] = None,
 ) -> tuple[list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]], Any]:
     """Segments (start, end, width) of the arm and hand at one step, and the palm polygon.
 
-    ``poses`` is (n_links, 7), the body frames of ``record["link_poses"]``; each link is drawn
-    from its parent's origin to its own, a fingertip as a short extension of the last one.
+    ``poses`` is (n_links, 7), the body frames of ``record["link_poses"]``; ``links`` the
+    core's link tree (``model_info(...)["links"]``, default the paper's body). Each link is
+    drawn from its parent's origin to its own (nothing for a spacer at its parent's origin),
+    the arm's links up to the palm thick, a digit's last link with a short tip beyond it;
+    the palm is the quadrilateral from the wrist to the index's and the pinky's knuckles.
     """
-    idx = {n: i for i, n in enumerate(names)}
-    p = poses[:, :3]
-    segs: list[tuple[Any, Any, float]] = []
-    arm = list(range(min(7, len(names))))  # the arm DOFs A..G come first
-    for a, b in zip(arm, arm[1:]):
-        if np.linalg.norm(p[b] - p[a]) > 1e-6:
-            segs.append((p[a], p[b], _ARM_WIDTH))
-    wrist = p[idx["wrist_abduction"]] if "wrist_abduction" in idx else p[arm[-1]]
-    chains = [
-        [f"{f}_{j}" for j in ("mp_abduction", "mp_flexion", "pip_flexion", "dip_flexion")]
-        for f in ("index", "middle", "ring", "pinky")
-    ]
-    chains.append(
-        ["thumb_mpa_abduction", "thumb_mpa_supination", "thumb_mpb_flexion", "thumb_pip_flexion"]
+    tree = link_tree() if links is None else tuple(links)
+    parents = link_parents(names, tree)
+    index = {n: i for i, n in enumerate(names)}
+    palm_name = next(
+        (str(tree[link["parent"]]["name"]) for link in tree if link.get("touch_sensor") == 1),
+        None,
     )
-    for chain in chains:
-        pts = [wrist] if chain[0].startswith("thumb") else []
-        for name in chain:
-            if name in idx and (not pts or np.linalg.norm(p[idx[name]] - pts[-1]) > 1e-6):
-                pts.append(p[idx[name]])
-        if len(pts) >= 2:
-            pts.append(pts[-1] + 0.8 * (pts[-1] - pts[-2]))
-        for a, b in zip(pts, pts[1:]):
-            segs.append((a, b, _HAND_WIDTH))
-    palm = None
-    knuckles = [f"{f}_mp_abduction" for f in ("index", "pinky")]
-    if all(k in idx for k in knuckles):
-        ik, pk = p[idx[knuckles[0]]], p[idx[knuckles[1]]]
+    palm = index.get(palm_name, min(6, len(names) - 1)) if palm_name else min(6, len(names) - 1)
+    p = poses[:, :3]
+
+    def moved(i: int) -> Optional[int]:
+        """The nearest ancestor of link ``i`` at another origin."""
+        up = parents[i]
+        while up is not None and np.linalg.norm(p[i] - p[up]) <= _SAME_ORIGIN_M:
+            up = parents[up]
+        return up
+
+    has_child = {q for q in parents if q is not None}
+    segs: list[tuple[Any, Any, float]] = []
+    for i, parent in enumerate(parents):
+        if parent is None or np.linalg.norm(p[i] - p[parent]) <= _SAME_ORIGIN_M:
+            continue
+        segs.append((p[parent], p[i], _ARM_WIDTH if i <= palm else _HAND_WIDTH))
+    for i in range(palm + 1, len(names)):
+        up = moved(i)
+        if i not in has_child and up is not None:
+            segs.append((p[i], p[i] + _TIP_FRACTION * (p[i] - p[up]), _HAND_WIDTH))
+    sensor = {str(link["name"]): link.get("touch_sensor") for link in tree}
+    edges = [
+        next(
+            (i for i in range(len(names)) if parents[i] == palm and sensor.get(names[i]) == s), None
+        )
+        for s in _PALM_EDGE_SENSORS
+    ]
+    palm_polygon = None
+    if None not in edges:
+        ik, pk = p[edges[0]], p[edges[1]]
         half = 0.5 * (ik - pk)
-        palm = np.array([wrist + half, ik, pk, wrist - half])
-    return segs, palm
+        palm_polygon = np.array([p[palm] + half, ik, pk, p[palm] - half])
+    return segs, palm_polygon
 
 
 def _clip(a: Any, b: Any, lo: Any, hi: Any) -> Optional[tuple[Any, Any]]:
@@ -87,63 +101,14 @@ def _clip(a: Any, b: Any, lo: Any, hi: Any) -> Optional[tuple[Any, Any]]:
     return a + t0 * d, a + t1 * d
 
 
-def _revolved(profile: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """A surface of revolution about the local y axis: ``profile`` is (n, 2) of (distance
-    from the axis, position along it); returns the (n, around, 3) grid."""
-    u = np.linspace(0, 2 * np.pi, 25)
-    rho, along = profile[:, :1], profile[:, 1:]
-    return np.stack(
-        [rho * np.cos(u), np.broadcast_to(along, (len(profile), len(u))), rho * np.sin(u)],
-        axis=-1,
-    )
-
-
-def _arc(radius: float, centre: float, a0: float, a1: float, n: int) -> npt.NDArray[np.float64]:
-    a = np.linspace(a0, a1, n)
-    return np.stack([radius * np.cos(a), centre + radius * np.sin(a)], axis=-1)
-
-
-def _object_local(shape: str, size: Sequence[float]) -> Any:
-    """The object's surface in its body's frame, as the simulation builds it: a (n, m, 3)
-    grid, or for a box a (6, 4, 3) array of faces. Cylinders and capsules lie along the
-    body's y axis, as Rapier's do (the cylinder's body starts turned 90 degrees about x, so
-    that it stands on the table; the capsule lies along the world's y)."""
-    if shape == "cylinder":
-        r, h = size[0], size[1]
-        rim = np.linspace(0.0, r, 4)
-        side = np.linspace(-h / 2, h / 2, 6)
-        profile = np.concatenate(
-            [
-                np.stack([rim, np.full_like(rim, -h / 2)], axis=-1),
-                np.stack([np.full_like(side, r), side], axis=-1),
-                np.stack([rim[::-1], np.full_like(rim, h / 2)], axis=-1),
-            ]
-        )
-        return _revolved(profile)
-    if shape == "capsule":
-        r, half = size[0], size[1] / 2 - size[0]
-        profile = np.concatenate(
-            [_arc(r, -half, -np.pi / 2, 0.0, 7), _arc(r, half, 0.0, np.pi / 2, 7)]
-        )
-        return _revolved(profile)
-    if shape == "box":
-        hx, hy, hz = (0.5 * float(v) for v in size[:3])
-        c = np.array(
-            [[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-        )
-        faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
-        return c[np.array(faces)]
-    unit = _revolved(_arc(1.0, 0.0, -np.pi / 2, np.pi / 2, 13))
-    radii = np.array(size[:3] if shape == "ellipsoid" else [size[0]] * 3, dtype=float)
-    return unit * radii
-
-
 def _object_surface(pose: npt.NDArray[np.float64], shape: str, size: Sequence[float]) -> Any:
-    """The object's surface (see _object_local) moved to ``pose`` (x y z qx qy qz qw)."""
-    local = _object_local(shape, size)
-    flat = local.reshape(-1, 3)
-    world = np.array([_rotate(pose[3:], v) for v in flat]) + pose[:3]
-    return world.reshape(local.shape)
+    """The object's surface at ``pose`` (x y z qx qy qz qw) as polygons, from the mesh the
+    glTF export draws too (``_mesh.object_mesh``): a box's six faces (6, 4, 3), any other
+    shape's triangles (m, 3, 3)."""
+    mesh = posed(object_mesh(shape, size), np.asarray(pose, dtype=np.float64))
+    if shape == "box":  # four vertices per face, in order around it
+        return mesh.positions.reshape(6, 4, 3)
+    return mesh.positions[mesh.triangles]
 
 
 #: An object is drawn, and framed, only while its centre is within this distance of the
@@ -216,7 +181,8 @@ def _object_points(
     obj_poses: npt.NDArray[np.float64], near: npt.NDArray[np.bool_], obj: dict[str, Any]
 ) -> npt.NDArray[np.float64]:
     """The corners of a box around the object at every step that it is drawn."""
-    radius = float(np.linalg.norm(_object_local(obj["shape"], obj["size_m"]), axis=-1).max())
+    local = object_mesh(obj["shape"], obj["size_m"]).positions
+    radius = float(np.linalg.norm(local, axis=-1).max())
     centres = obj_poses[near, :3]
     return np.concatenate([centres - radius, centres + radius]).reshape(-1, 3)
 

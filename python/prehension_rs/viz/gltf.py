@@ -20,7 +20,7 @@ import os
 import struct
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple, Optional, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -31,6 +31,8 @@ from prehension_rs._native import __version__, model_info
 from prehension_rs.analysis import trial_object
 from prehension_rs.config import ConfigSource, resolved_dict
 from prehension_rs.errors import GltfError
+from prehension_rs.viz._common import link_parents
+from prehension_rs.viz._mesh import Mesh, box, capsule, object_mesh, rotation_matrices
 
 __all__ = ["OBJECT_NODE", "ROOT_NODE", "TABLE_NODE", "read_glb", "write_glb"]
 
@@ -59,7 +61,6 @@ _DIGIT_RADIUS_M = 0.004
 _SAME_ORIGIN_M = 1e-3
 #: A digit's tip, as a fraction of the segment before it.
 _TIP_FRACTION = 0.75
-_AROUND, _LATITUDES = 16, 8
 
 #: Base colours, sRGB.
 _COLOURS = {
@@ -68,14 +69,6 @@ _COLOURS = {
     "object": (1.00, 0.50, 0.05),
     "table": (0.87, 0.72, 0.53),
 }
-
-
-class _Mesh(NamedTuple):
-    """A triangle mesh: positions and unit normals (n, 3), counter-clockwise triangles (m, 3)."""
-
-    positions: F64
-    normals: F64
-    triangles: npt.NDArray[np.int64]
 
 
 # --- writing --------------------------------------------------------------------------------
@@ -107,7 +100,7 @@ def write_glb(
     info = model_info(_toml.dumps(doc))
     palm_name = info["scene"]["palm_link"]
     palm = names.index(palm_name) if palm_name in names else len(names) - 1
-    meshes = _link_meshes(names, poses[0], doc["body"], palm, _parents(names, info["links"]))
+    meshes = _link_meshes(names, poses[0], doc["body"], palm, link_parents(names, info["links"]))
     nodes: list[int] = []
     for i, (name, mesh) in enumerate(zip(names, meshes)):
         part = "hand" if i >= palm else "arm"
@@ -218,7 +211,7 @@ class _Builder:
         }
         return self._add("materials", {"name": name, "pbrMetallicRoughness": pbr})
 
-    def mesh(self, name: str, mesh: _Mesh, material: int) -> int:
+    def mesh(self, name: str, mesh: Mesh, material: int) -> int:
         """A one-primitive triangle mesh."""
         primitive = {
             "attributes": {
@@ -330,47 +323,15 @@ def read_glb(path: PathLike) -> tuple[dict[str, Any], bytes]:
 # --- geometry -------------------------------------------------------------------------------
 
 
-def _matrices(q: F64) -> F64:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) x y z w."""
-    x, y, z, w = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
-def _parents(names: Sequence[str], links: Sequence[Mapping[str, Any]]) -> list[Optional[int]]:
-    """Each recorded link's parent (an index into ``names``; None: the torso), from the
-    core's link tree (``model_info(...)["links"]``); a link the model does not have (a
-    hand-made record) hangs on the link before it."""
-    index = {name: i for i, name in enumerate(names)}
-    parent_of = {
-        str(link["name"]): None if link["parent"] is None else str(links[link["parent"]]["name"])
-        for link in links
-    }
-    out: list[Optional[int]] = []
-    for i, name in enumerate(names):
-        if name not in parent_of:
-            out.append(i - 1 if i else None)
-            continue
-        parent = parent_of[name]
-        out.append(None if parent is None else index.get(parent))
-    return out
-
-
 def _link_meshes(
     names: Sequence[str],
     poses: F64,
     body: Mapping[str, Any],
     palm: int,
     parents: Sequence[Optional[int]],
-) -> list[_Mesh]:
+) -> list[Mesh]:
     """Each link's mesh in its own frame, from where its relatives are at one step."""
-    rot = _matrices(poses[:, 3:])
+    rot = rotation_matrices(poses[:, 3:])
     origin = poses[:, :3]
 
     def local(i: int, j: int) -> F64:
@@ -384,10 +345,10 @@ def _link_meshes(
         if len(kids) > 1:
             points = np.vstack([np.zeros(3), *kids])
             lo, hi = points.min(axis=0), points.max(axis=0)
-            meshes.append(_box((lo + hi) / 2, (hi - lo) / 2 + _DIGIT_RADIUS_M))
+            meshes.append(box((lo + hi) / 2, (hi - lo) / 2 + _DIGIT_RADIUS_M))
             continue
         if kids and np.linalg.norm(kids[0]) > _SAME_ORIGIN_M:
-            meshes.append(_capsule(kids[0], r))
+            meshes.append(capsule(kids[0], r))
             # The first arm segment is the upper arm; every later one is forearm-thick.
             radius = float(body["forearm_radius_m"])
             continue
@@ -395,139 +356,28 @@ def _link_meshes(
         while up is not None and np.linalg.norm(origin[i] - origin[up]) <= _SAME_ORIGIN_M:
             up = parents[up]
         if kids or up is None:
-            meshes.append(_capsule(np.zeros(3), r))
+            meshes.append(capsule(np.zeros(3), r))
         else:
-            meshes.append(_capsule(-_TIP_FRACTION * local(i, up), r))
+            meshes.append(capsule(-_TIP_FRACTION * local(i, up), r))
     return meshes
 
 
-def _sphere_rings(radius: float, length: float) -> _Mesh:
-    """A capsule along +z from z = 0 to z = ``length`` (a sphere if 0): latitude rings of a
-    lower and an upper hemisphere, their equators joined by a cylinder, and the two poles."""
-    half = _LATITUDES // 2
-    lat = (np.arange(1, _LATITUDES) / _LATITUDES - 0.5) * np.pi
-    rings = [(a, 0.0) for i, a in enumerate(lat, 1) if i <= half]
-    rings += [(a, length) for i, a in enumerate(lat, 1) if i > half or (i == half and length > 0)]
-    lon = np.linspace(0, 2 * np.pi, _AROUND, endpoint=False)
-    normals = [np.array([[0.0, 0.0, -1.0]])]
-    centres = [np.zeros((1, 3))]
-    for a, z in rings:
-        ring = np.stack(
-            [np.cos(a) * np.cos(lon), np.cos(a) * np.sin(lon), np.full(_AROUND, np.sin(a))], 1
-        )
-        normals.append(ring)
-        centres.append(np.tile([0.0, 0.0, z], (_AROUND, 1)))
-    normals.append(np.array([[0.0, 0.0, 1.0]]))
-    centres.append(np.array([[0.0, 0.0, length]]))
-    n = np.vstack(normals)
-    j = np.arange(_AROUND)
-    k = (j + 1) % _AROUND
-    north = 1 + len(rings) * _AROUND
-    tris = [np.stack([np.zeros(_AROUND, np.int64), 1 + k, 1 + j], 1)]
-    for r in range(len(rings) - 1):
-        a, b = 1 + r * _AROUND, 1 + (r + 1) * _AROUND
-        tris += [np.stack([a + j, a + k, b + k], 1), np.stack([a + j, b + k, b + j], 1)]
-    top = north - _AROUND
-    tris.append(np.stack([np.full(_AROUND, north), top + j, top + k], 1))
-    return _Mesh(np.vstack(centres) + radius * n, n, np.vstack(tris).astype(np.int64))
-
-
-def _turned(mesh: _Mesh, matrix: F64, offset: Optional[F64] = None) -> _Mesh:
-    """``mesh`` rotated by ``matrix`` and moved by ``offset``."""
-    moved = mesh.positions @ matrix.T + (0.0 if offset is None else offset)
-    return _Mesh(moved, mesh.normals @ matrix.T, mesh.triangles)
-
-
-def _capsule(end: F64, radius: float) -> _Mesh:
-    """A capsule of ``radius`` from the origin to ``end`` (a ball if ``end`` is 0)."""
-    length = float(np.linalg.norm(end))
-    if length == 0:
-        return _sphere_rings(radius, 0.0)
-    axis = end / length
-    helper = np.eye(3)[0] if abs(axis[0]) < 0.9 else np.eye(3)[1]
-    e1 = np.cross(helper, axis)
-    e1 /= np.linalg.norm(e1)
-    frame = np.column_stack([e1, np.cross(axis, e1), axis])
-    return _turned(_sphere_rings(radius, length), frame)
-
-
-def _box(centre: F64, half: F64) -> _Mesh:
-    """An axis-aligned box: four vertices per face so that each face has its own normal."""
-    positions: list[F64] = []
-    normals: list[F64] = []
-    tris: list[list[int]] = []
-    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
-    for k in range(3):
-        for sign in (1.0, -1.0):
-            n = sign * np.eye(3)[k]
-            u, v = np.eye(3)[(k + 1) % 3], np.eye(3)[(k + 2) % 3]
-            if sign < 0:
-                u, v = v, u  # keep u x v = n: counter-clockwise seen from outside
-            face = n + corners[:, :1] * u + corners[:, 1:] * v
-            base = 4 * len(positions)
-            positions.append(centre + half * face)
-            normals.append(np.tile(n, (4, 1)))
-            tris += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
-    return _Mesh(np.vstack(positions), np.vstack(normals), np.array(tris, dtype=np.int64))
-
-
-def _cylinder(radius: float, height: float) -> _Mesh:
-    """A closed cylinder along +z centred on the origin, with flat caps."""
-    lon = np.linspace(0, 2 * np.pi, 2 * _AROUND, endpoint=False)
-    m = len(lon)
-    rim = np.stack([np.cos(lon), np.sin(lon), np.zeros(m)], 1)
-    up = np.array([0.0, 0.0, 1.0])
-    h = height / 2
-    positions = [radius * rim - h * up, radius * rim + h * up]
-    normals = [rim, rim]
-    j = np.arange(m)
-    k = (j + 1) % m
-    tris = [np.stack([j, k, m + k], 1), np.stack([j, m + k, m + j], 1)]
-    for sign in (-1.0, 1.0):
-        base = sum(len(p) for p in positions)
-        positions += [np.array([sign * h * up]), radius * rim + sign * h * up]
-        normals += [np.tile(sign * up, (m + 1, 1))]
-        a, b = (base + 1 + j, base + 1 + k) if sign > 0 else (base + 1 + k, base + 1 + j)
-        tris.append(np.stack([np.full(m, base), a, b], 1))
-    return _Mesh(np.vstack(positions), np.vstack(normals), np.vstack(tris).astype(np.int64))
-
-
-#: Rapier's cylinders and capsules lie along their body's y axis: +z -> +y.
-_Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-
-
-def _object_mesh(kind: Optional[str], scene: Mapping[str, Any]) -> _Mesh:
+def _object_mesh(kind: Optional[str], scene: Mapping[str, Any]) -> Mesh:
     """The object in its body's frame: the scene's test object if any, else ``kind``."""
     if not scene.get("test_object") and kind not in (None, "sphere", "cylinder"):
         raise GltfError(f"unknown object kind {kind!r}; allowed: sphere, cylinder")
     obj = trial_object(scene, kind)
-    shape, size = obj["shape"], obj["size_m"]
-    if shape == "sphere":
-        return _capsule(np.zeros(3), size[0])
-    if shape == "cylinder":
-        return _turned(_cylinder(size[0], size[1]), _Z_TO_Y)
-    if shape == "box":
-        return _box(np.zeros(3), np.asarray(size) / 2)
-    if shape == "capsule":
-        straight = size[1] - 2 * size[0]
-        return _turned(
-            _sphere_rings(size[0], straight), _Z_TO_Y, np.array([0.0, -straight / 2, 0.0])
-        )
-    if shape == "ellipsoid":
-        unit = _sphere_rings(1.0, 0.0)
-        radii = np.asarray(size)
-        n = unit.normals / radii
-        return _Mesh(
-            unit.positions * radii, n / np.linalg.norm(n, axis=1, keepdims=True), unit.triangles
-        )
-    raise GltfError(f"unknown test object shape {shape!r}")
+    try:
+        return object_mesh(obj["shape"], obj["size_m"])
+    except ValueError:
+        raise GltfError(f"unknown test object shape {obj['shape']!r}") from None
 
 
-def _table(scene: Mapping[str, Any], half_thickness_m: float) -> tuple[_Mesh, F64]:
+def _table(scene: Mapping[str, Any], half_thickness_m: float) -> tuple[Mesh, F64]:
     """The table slab, centred on its node, and the node's pose."""
     hx, hy = (float(v) for v in scene["table_half_extents_m"])
     cx, cy = (float(v) for v in scene["table_centre_xy_m"])
     half = np.array([hx, hy, half_thickness_m])
     top = float(scene["table_top_z_m"])
     pose = np.array([cx, cy, top - half_thickness_m, 0.0, 0.0, 0.0, 1.0])
-    return _box(np.zeros(3), half), pose
+    return box(np.zeros(3), half), pose
