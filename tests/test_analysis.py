@@ -19,10 +19,13 @@ from prehension_rs._toml import dumps, loads
 from prehension_rs.analysis import (
     OBJECT_COLUMNS,
     POSITION_COLUMNS,
+    best_replication,
     object_specs,
     object_test,
     open_run,
     position_grid,
+    replay_trial,
+    trial_objects,
 )
 from prehension_rs.cli import main
 from prehension_rs.viz.gltf import OBJECT_NODE, read_glb
@@ -62,6 +65,28 @@ def test_plot_defaults_to_run_dir_figs(run_dir: Path) -> None:
 
 
 # --- replay ---------------------------------------------------------------------------------
+
+
+def test_replay_trial_records_the_best_replications_genome(run_dir: Path, tmp_path: Path) -> None:
+    """Issue 14 item 5: the analysis behind ``replay`` (which genome, which object, the
+    recording) is ``analysis.replay_trial``; the CLI only prints and draws it."""
+    run = open_run(run_dir)
+    best = best_replication(run)
+    finals = [float(run.history(r)["best"][-1]) for r in run.replications]
+    assert finals[best] == max(finals)
+    replay = replay_trial(run, 1)
+    assert (replay.label, replay.trial, replay.object_kind) == (f"r{best:02d}", 1, "cylinder")
+    assert replay.object == trial_objects(run.config)[1]
+    direct = Evaluator(run.config, 1).record(run.best_genome(best), 1)
+    assert np.asarray(replay.record["joint_angles"]).tobytes() == (
+        np.asarray(direct["joint_angles"]).tobytes()
+    )
+    other = 1 - best
+    assert replay_trial(run, 0, replication=other).label == f"r{other:02d}"
+    np.save(tmp_path / "mine.npy", run.best_genome(other))
+    from_file = replay_trial(run, 0, genome_file=tmp_path / "mine.npy")
+    assert from_file.label == "mine"
+    assert from_file.record["outcome"] == replay_trial(run, 0, replication=other).record["outcome"]
 
 
 def test_replay_writes_series_snapshots_gif_and_glb(run_dir: Path, tmp_path: Path) -> None:

@@ -38,12 +38,15 @@ __all__ = [
     "OBJECT_COLUMNS",
     "POSITION_COLUMNS",
     "RunData",
+    "TrialReplay",
+    "best_replication",
     "load_genome",
     "object_specs",
     "object_test",
     "open_run",
     "position_grid",
     "position_test",
+    "replay_trial",
     "trial_kind",
     "trial_object",
     "trial_objects",
@@ -117,6 +120,8 @@ class RunData:
     replications: tuple[int, ...]
     #: Genes per genome under :attr:`config`.
     n_params: int
+    #: Trials of an evaluation under :attr:`config`.
+    n_trials: int
 
     def rep_dir(self, replication: int) -> Path:
         """The directory of one replication."""
@@ -197,8 +202,81 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
         for entry in path.iterdir()
         if entry.is_dir() and (m := _REP_DIR.match(entry.name))
     )
-    n_params = Evaluator(config, 1).n_params
-    return RunData(path=path, config=config, replications=tuple(reps), n_params=n_params)
+    evaluator = Evaluator(config, 1)
+    return RunData(
+        path=path,
+        config=config,
+        replications=tuple(reps),
+        n_params=evaluator.n_params,
+        n_trials=evaluator.n_trials,
+    )
+
+
+def best_replication(run: RunData) -> int:
+    """The replication whose last saved best genome has the highest fitness (the first of
+    equals); RunDirError if no replication has a best genome yet."""
+    best, which = -np.inf, None
+    for rep in run.replications:
+        if (run.rep_dir(rep) / "best_genomes.npy").is_file():
+            h = run.history(rep)
+            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
+            if which is None or score > best:
+                best, which = score, rep
+    if which is None:
+        raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
+    return int(which)
+
+
+@dataclass(frozen=True)
+class TrialReplay:
+    """One trial of one of a run's genomes, recorded step by step (:func:`replay_trial`)."""
+
+    #: ``Evaluator.record`` of the trial: its steps and its ``outcome``.
+    record: dict[str, Any]
+    #: The genome: its file's stem, or ``rXX`` for replication XX's best genome.
+    label: str
+    #: The trial's index.
+    trial: int
+    #: The trial's training object (``trials.objects``: ``"sphere"`` or ``"cylinder"``).
+    object_kind: str
+    #: The object the trial simulated (name, shape, size_m; a ``scene.test_object`` in
+    #: place of the training object).
+    object: dict[str, Any]
+    #: The run's resolved config, as a dict.
+    config: dict[str, Any]
+
+
+def replay_trial(
+    run: RunData,
+    trial: int,
+    *,
+    genome_file: Optional[Union[str, os.PathLike[str]]] = None,
+    replication: Optional[int] = None,
+    threads: Optional[int] = None,
+) -> TrialReplay:
+    """Record trial ``trial`` of a genome of ``run``: the one in ``genome_file`` if given,
+    else the best genome of ``replication`` (default: :func:`best_replication`).
+
+    RunDirError for a missing or unfit genome; GenomeError if ``trial`` is not one of the
+    config's trials (``run.n_trials``).
+    """
+    if genome_file is not None:
+        genome = run.genome_file(genome_file)
+        label = Path(genome_file).stem
+    else:
+        rep = replication if replication is not None else best_replication(run)
+        genome = run.best_genome(rep)
+        label = f"r{rep:02d}"
+    record = Evaluator(run.config, threads).record(genome, trial)
+    doc = resolve_config_dict(run.config)
+    return TrialReplay(
+        record=record,
+        label=label,
+        trial=trial,
+        object_kind=trial_kind(doc, trial),
+        object=trial_objects(run.config)[trial],
+        config=doc,
+    )
 
 
 def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -784,50 +783,29 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _best_replication(run: RunData) -> int:
-    best, which = -np.inf, None
-    for rep in run.replications:
-        if (run.rep_dir(rep) / "best_genomes.npy").is_file():
-            h = run.history(rep)
-            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
-            if which is None or score > best:
-                best, which = score, rep
-    if which is None:
-        raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
-    return int(which)
-
-
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from prehension_rs.analysis import open_run, trial_kind, trial_object
+    from prehension_rs.analysis import open_run, replay_trial
 
     run = open_run(args.run_dir, args.overrides)
-    if args.genome is not None:
-        genome = run.genome_file(args.genome)
-        label = Path(args.genome).stem
-    else:
-        rep = args.replication if args.replication is not None else _best_replication(run)
-        genome = run.best_genome(rep)
-        label = f"r{rep:02d}"
-    evaluator = Evaluator(run.config, args.threads)
-    if args.trial >= evaluator.n_trials:
+    if args.trial >= run.n_trials:
         return _fail(
-            f"--trial {args.trial} is out of range: "
-            f"the config has trials 0..{evaluator.n_trials - 1}"
+            f"--trial {args.trial} is out of range: the config has trials 0..{run.n_trials - 1}"
         )
-    doc = resolve_config_dict(run.config)
-    scene = doc["scene"]
-    obj = trial_kind(doc, args.trial)
-    record = evaluator.record(genome, args.trial)
-    outcome = record["outcome"]
-    fitness = float(outcome["fitness"])
-    out = _figs_dir(args)
-    stem = out / f"replay_{label}_t{args.trial:02d}"
-    shown = trial_object(scene, obj)["name"]
-    title = (
-        f"{Path(args.run_dir).name} {label}, trial {args.trial} ({shown}), "
-        f"trial fitness {fitness:.4g}; {_hold_text(outcome)}"
+    replay = replay_trial(
+        run,
+        args.trial,
+        genome_file=args.genome,
+        replication=args.replication,
+        threads=args.threads,
     )
-    for path in _write_replay(args, record, stem, title, doc, obj):
+    outcome = replay.record["outcome"]
+    title = (
+        f"{Path(args.run_dir).name} {replay.label}, trial {args.trial} "
+        f"({replay.object['name']}), trial fitness {float(outcome['fitness']):.4g}; "
+        f"{_hold_text(outcome)}"
+    )
+    stem = _figs_dir(args) / f"replay_{replay.label}_t{args.trial:02d}"
+    for path in _write_replay(args, replay.record, stem, title, replay.config, replay.object_kind):
         print(f"wrote {path}")
     return 0
 

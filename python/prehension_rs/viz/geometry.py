@@ -45,12 +45,11 @@ def skeleton(
     """
     tree = link_tree() if links is None else tuple(links)
     parents = link_parents(names, tree)
-    index = {n: i for i, n in enumerate(names)}
-    palm_name = next(
-        (str(tree[link["parent"]]["name"]) for link in tree if link.get("touch_sensor") == 1),
-        None,
-    )
-    palm = index.get(palm_name, min(6, len(names) - 1)) if palm_name else min(6, len(names) - 1)
+    sensor = {str(link["name"]): link.get("touch_sensor") for link in tree}
+    # The palm: the link the index finger (touch sensor 1) hangs on; the arm ends there.
+    first_index = next((i for i, n in enumerate(names) if sensor.get(n) == 1), None)
+    found = None if first_index is None else parents[first_index]
+    palm = len(names) - 1 if found is None else found
     p = poses[:, :3]
 
     def moved(i: int) -> Optional[int]:
@@ -70,7 +69,6 @@ def skeleton(
         up = moved(i)
         if i not in has_child and up is not None:
             segs.append((p[i], p[i] + _TIP_FRACTION * (p[i] - p[up]), _HAND_WIDTH))
-    sensor = {str(link["name"]): link.get("touch_sensor") for link in tree}
     edges = [
         next(
             (i for i in range(len(names)) if parents[i] == palm and sensor.get(names[i]) == s), None
