@@ -23,7 +23,13 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._files import naming
-from prehension_rs._native import ConfigError, Evaluator, resolve_config, resolve_config_dict
+from prehension_rs._native import (
+    ConfigError,
+    Evaluator,
+    model_info,
+    resolve_config,
+    resolve_config_dict,
+)
 from prehension_rs.config import apply_overrides, dump_partial, merge
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
@@ -32,14 +38,18 @@ __all__ = [
     "OBJECT_COLUMNS",
     "POSITION_COLUMNS",
     "RunData",
+    "TrialReplay",
+    "best_replication",
     "load_genome",
     "object_specs",
     "object_test",
     "open_run",
     "position_grid",
     "position_test",
+    "replay_trial",
     "trial_kind",
     "trial_object",
+    "trial_objects",
     "write_objects_csv",
     "write_positions_csv",
 ]
@@ -110,6 +120,8 @@ class RunData:
     replications: tuple[int, ...]
     #: Genes per genome under :attr:`config`.
     n_params: int
+    #: Trials of an evaluation under :attr:`config`.
+    n_trials: int
 
     def rep_dir(self, replication: int) -> Path:
         """The directory of one replication."""
@@ -190,8 +202,81 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
         for entry in path.iterdir()
         if entry.is_dir() and (m := _REP_DIR.match(entry.name))
     )
-    n_params = Evaluator(config, 1).n_params
-    return RunData(path=path, config=config, replications=tuple(reps), n_params=n_params)
+    evaluator = Evaluator(config, 1)
+    return RunData(
+        path=path,
+        config=config,
+        replications=tuple(reps),
+        n_params=evaluator.n_params,
+        n_trials=evaluator.n_trials,
+    )
+
+
+def best_replication(run: RunData) -> int:
+    """The replication whose last saved best genome has the highest fitness (the first of
+    equals); RunDirError if no replication has a best genome yet."""
+    best, which = -np.inf, None
+    for rep in run.replications:
+        if (run.rep_dir(rep) / "best_genomes.npy").is_file():
+            h = run.history(rep)
+            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
+            if which is None or score > best:
+                best, which = score, rep
+    if which is None:
+        raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
+    return int(which)
+
+
+@dataclass(frozen=True)
+class TrialReplay:
+    """One trial of one of a run's genomes, recorded step by step (:func:`replay_trial`)."""
+
+    #: ``Evaluator.record`` of the trial: its steps and its ``outcome``.
+    record: dict[str, Any]
+    #: The genome: its file's stem, or ``rXX`` for replication XX's best genome.
+    label: str
+    #: The trial's index.
+    trial: int
+    #: The trial's training object (``trials.objects``: ``"sphere"`` or ``"cylinder"``).
+    object_kind: str
+    #: The object the trial simulated (name, shape, size_m; a ``scene.test_object`` in
+    #: place of the training object).
+    object: dict[str, Any]
+    #: The run's resolved config, as a dict.
+    config: dict[str, Any]
+
+
+def replay_trial(
+    run: RunData,
+    trial: int,
+    *,
+    genome_file: Optional[Union[str, os.PathLike[str]]] = None,
+    replication: Optional[int] = None,
+    threads: Optional[int] = None,
+) -> TrialReplay:
+    """Record trial ``trial`` of a genome of ``run``: the one in ``genome_file`` if given,
+    else the best genome of ``replication`` (default: :func:`best_replication`).
+
+    RunDirError for a missing or unfit genome; GenomeError if ``trial`` is not one of the
+    config's trials (``run.n_trials``).
+    """
+    if genome_file is not None:
+        genome = run.genome_file(genome_file)
+        label = Path(genome_file).stem
+    else:
+        rep = replication if replication is not None else best_replication(run)
+        genome = run.best_genome(rep)
+        label = f"r{rep:02d}"
+    record = Evaluator(run.config, threads).record(genome, trial)
+    doc = resolve_config_dict(run.config)
+    return TrialReplay(
+        record=record,
+        label=label,
+        trial=trial,
+        object_kind=trial_kind(doc, trial),
+        object=trial_objects(run.config)[trial],
+        config=doc,
+    )
 
 
 def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
@@ -365,17 +450,23 @@ def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
+def trial_objects(config: str) -> list[dict[str, Any]]:
+    """Each trial's object (a dict of name, shape, size_m) under ``config`` (TOML text), as
+    the core simulates it (``model_info``'s ``scene.trial_objects``): the scene's
+    ``test_object`` in every trial if it has one, else the training sphere or cylinder of
+    ``trials.objects`` at the scene's sizes."""
+    return [_spec(o) for o in model_info(config)["scene"]["trial_objects"]]
+
+
 def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any]:
     """The object (name, shape, size_m) of a trial whose own object is ``kind`` (``None``
-    or anything but ``"cylinder"``: the sphere) under the config's ``[scene]``: the scene's
-    ``test_object`` if it has one (it replaces the sphere and cylinder in every trial, as in
-    the simulation), else the paper's sphere or cylinder at the scene's sizes."""
-    if scene.get("test_object"):
-        return _spec(scene["test_object"])
-    if kind == "cylinder":
-        size = [float(scene["cylinder_radius_m"]), float(scene["cylinder_height_m"])]
-        return {"name": "cylinder", "shape": "cylinder", "size_m": size}
-    return {"name": "sphere", "shape": "sphere", "size_m": [float(scene["sphere_radius_m"])]}
+    or anything but ``"cylinder"``: the sphere) under the config's ``[scene]``, as the core
+    resolves it (``trial_objects``)."""
+    doc = {
+        "scene": dict(scene),
+        "trials": {"objects": ["cylinder" if kind == "cylinder" else "sphere"]},
+    }
+    return trial_objects(dump_partial(doc))[0]
 
 
 def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
@@ -425,11 +516,8 @@ def object_test(
     rows: list[list[dict[str, Any]]] = [[] for _ in range(len(genomes))]
     for spec, condition, (n_trials, res) in zip(specs, conditions, results):
         trials = range(n_trials)
-        if spec is None:
-            resolved = resolve_config_dict(condition)
-            objects = [trial_object(resolved["scene"], trial_kind(resolved, t)) for t in trials]
-        else:
-            objects = [spec] * n_trials
+        # The core's objects: the test object in every trial, or the training ones.
+        objects = trial_objects(condition)
         grasp_steps = np.asarray(res["grasp_steps"])
         for k in range(len(genomes)):
             for t, obj in zip(trials, objects):
