@@ -178,64 +178,97 @@ fn main() {
     );
     let split_reference: Setting = (
         "split 4x2x32",
-        "articulation = \"split\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true",
+        "articulation = \"split\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true\nfinger_root_armature = 0.0",
     );
     let mut settings: Vec<Setting> = vec![
-        ("one 4x1x4 (default)", ""),
-        ("one 1x1x8 (previous default)", "steps_per_control = 1\npgs_iterations = 8"),
-        ("one 1x1x8, CCD", "steps_per_control = 1\npgs_iterations = 8\nccd = true"),
+        ("one 4x1x4 (previous default)", "articulation = \"one\"\npgs_iterations = 4"),
+        ("one 1x1x8 (default before issue 12)", "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8"),
+        ("one 1x1x8, CCD", "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8\nccd = true"),
         (
             "one 1x1x8, contacts 30 Hz",
-            "steps_per_control = 1\npgs_iterations = 8\ncontact_natural_frequency = 30.0",
+            "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8\ncontact_natural_frequency = 30.0",
         ),
-        ("one 1x1x16", "steps_per_control = 1\npgs_iterations = 16"),
-        ("one 1x2x8", "steps_per_control = 1\nsubsteps = 2\npgs_iterations = 8"),
-        ("one 1x3x8", "steps_per_control = 1\nsubsteps = 3\npgs_iterations = 8"),
-        ("one 1x4x4", "steps_per_control = 1\nsubsteps = 4"),
-        ("one 2x1x8", "steps_per_control = 2\npgs_iterations = 8"),
-        ("one 3x1x8", "steps_per_control = 3\npgs_iterations = 8"),
-        ("one 4x1x8", "pgs_iterations = 8"),
-        ("one 4x1x4, contacts 30 Hz", "contact_natural_frequency = 30.0"),
-        ("one 1x4x1 (first default)", "steps_per_control = 1\nsubsteps = 4\npgs_iterations = 1"),
+        ("one 1x1x16", "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 16"),
+        ("one 1x2x8", "articulation = \"one\"\nsteps_per_control = 1\nsubsteps = 2\npgs_iterations = 8"),
+        ("one 1x3x8", "articulation = \"one\"\nsteps_per_control = 1\nsubsteps = 3\npgs_iterations = 8"),
+        ("one 1x4x4", "articulation = \"one\"\nsteps_per_control = 1\nsubsteps = 4\npgs_iterations = 4"),
+        ("one 2x1x8", "articulation = \"one\"\nsteps_per_control = 2\npgs_iterations = 8"),
+        ("one 3x1x8", "articulation = \"one\"\nsteps_per_control = 3\npgs_iterations = 8"),
+        ("one 4x1x8", "articulation = \"one\"\npgs_iterations = 8"),
+        ("one 4x1x4, contacts 30 Hz", "articulation = \"one\"\ncontact_natural_frequency = 30.0\npgs_iterations = 4"),
+        ("one 1x4x1 (first default)", "articulation = \"one\"\nsteps_per_control = 1\nsubsteps = 4\npgs_iterations = 1"),
         (
             "split 1x1x16, CCD",
-            "articulation = \"split\"\nsteps_per_control = 1\nccd = true\npgs_iterations = 16",
+            "articulation = \"split\"\nsteps_per_control = 1\nccd = true\npgs_iterations = 16\nfinger_root_armature = 0.0",
         ),
-        ("split 1x1x8", "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8"),
-        ("split 4x1x4", "articulation = \"split\""),
-        ("split 4x2x4", "articulation = \"split\"\nsubsteps = 2"),
+        ("split 1x1x8", "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8\nfinger_root_armature = 0.0"),
+        ("split 4x1x4", "articulation = \"split\"\nfinger_root_armature = 0.0\npgs_iterations = 4"),
+        ("split 4x2x4", "articulation = \"split\"\nsubsteps = 2\nfinger_root_armature = 0.0\npgs_iterations = 4"),
         // Issue 15's levers for the split articulation: a heavier finger root, extra solver
         // substeps for the robot's island.
         (
+            "split 4x1x4, root armature 3e-5",
+            "articulation = \"split\"\nfinger_root_armature = 0.00003\npgs_iterations = 4",
+        ),
+        (
+            "split 4x1x4, root armature 5e-5",
+            "articulation = \"split\"\nfinger_root_armature = 0.00005\npgs_iterations = 4",
+        ),
+        (
+            "split 4x1x4, root armature 2e-4",
+            "articulation = \"split\"\nfinger_root_armature = 0.0002\npgs_iterations = 4",
+        ),
+        (
             "split 4x1x4, root armature 1e-4",
-            "articulation = \"split\"\nfinger_root_armature = 0.0001",
+            "articulation = \"split\"\nfinger_root_armature = 0.0001\npgs_iterations = 4",
+        ),
+        (
+            "split 4x1x8, root armature 1e-4 (default)",
+            "articulation = \"split\"\npgs_iterations = 8\nfinger_root_armature = 0.0001",
+        ),
+        (
+            "split 4x1x6, root armature 1e-4",
+            "articulation = \"split\"\npgs_iterations = 6\nfinger_root_armature = 0.0001",
         ),
         (
             "split 4x1x4, root armature 1e-3",
-            "articulation = \"split\"\nfinger_root_armature = 0.001",
+            "articulation = \"split\"\nfinger_root_armature = 0.001\npgs_iterations = 4",
         ),
         (
             "split 4x1x4, root armature 1e-2",
-            "articulation = \"split\"\nfinger_root_armature = 0.01",
+            "articulation = \"split\"\nfinger_root_armature = 0.01\npgs_iterations = 4",
+        ),
+        (
+            "split 4x1x4, root armature 3e-4",
+            "articulation = \"split\"\nfinger_root_armature = 0.0003\npgs_iterations = 4",
+        ),
+        (
+            "split 3x1x4, root armature 1e-4",
+            "articulation = \"split\"\nsteps_per_control = 3\nfinger_root_armature = 0.0001\npgs_iterations = 4",
+        ),
+        (
+            "split 2x1x8, root armature 1e-4",
+            "articulation = \"split\"\nsteps_per_control = 2\npgs_iterations = 8\nfinger_root_armature = 0.0001",
         ),
         (
             "split 4x1x4, +1 solver iteration",
-            "articulation = \"split\"\nadditional_solver_iterations = 1",
+            "articulation = \"split\"\nadditional_solver_iterations = 1\nfinger_root_armature = 0.0\npgs_iterations = 4",
         ),
         (
             "split 4x1x4, +3 solver iterations",
-            "articulation = \"split\"\nadditional_solver_iterations = 3",
+            "articulation = \"split\"\nadditional_solver_iterations = 3\nfinger_root_armature = 0.0\npgs_iterations = 4",
         ),
         (
             "split 4x1x4, root armature 1e-3, +1 solver iteration",
-            "articulation = \"split\"\nfinger_root_armature = 0.001\nadditional_solver_iterations = 1",
+            "articulation = \"split\"\nfinger_root_armature = 0.001\nadditional_solver_iterations = 1\npgs_iterations = 4",
         ),
     ];
-    // `--only TEXT`: just the settings whose label contains TEXT (and the references).
+    // `--only TEXT`: just the settings whose label contains TEXT, or one of `A|B|..` (and the
+    // references).
     let args: Vec<String> = std::env::args().collect();
     if let Some(i) = args.iter().position(|a| a == "--only") {
         let text = args.get(i + 1).expect("--only TEXT");
-        settings.retain(|s| s.0.contains(text.as_str()));
+        settings.retain(|s| text.split('|').any(|t| s.0.contains(t)));
     }
     let postures: &[usize] = if quick { &[4] } else { &[0, 4, 8, 13, 17] };
     let cases: Vec<(ObjectKind, usize)> = [ObjectKind::Sphere, ObjectKind::Cylinder]

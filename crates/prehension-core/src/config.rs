@@ -59,8 +59,12 @@ pub struct PhysicsConfig {
     /// cross a limit unseen: whole Rapier steps keep both exact.
     pub substeps: usize,
     /// Projected Gauss-Seidel iterations inside each substep
-    /// (`IntegrationParameters::num_internal_pgs_iterations`): 4 (at 4 steps of 2.5 ms,
-    /// 2147 of the reference's 2149 grasp steps; 8 iterations 2145 at 5% more cost).
+    /// (`IntegrationParameters::num_internal_pgs_iterations`): 8 (decision, issue 15). With
+    /// the split articulation, 4 or 6 iterations left a finger blocked by the table pressing
+    /// with 2-96% of its torque cap (the fixed joints on the palm converge with the
+    /// contacts); 8 to 32 press with the cap, within 1%. (The single multibody holds its cap
+    /// from 4: at 4 steps of 2.5 ms, 2147 of the reference's 2149 grasp steps with 4, 2145
+    /// with 8.)
     pub pgs_iterations: usize,
     /// Gravitational acceleration, m/s^2, pointing to -z.
     pub gravity_m_s2: f64,
@@ -78,7 +82,8 @@ pub struct PhysicsConfig {
     /// A manifold point counts as a real contact when its signed distance is at most this, m
     /// (SPEC.md section 4: never count speculative contacts).
     pub contact_distance_m: f64,
-    /// How the robot's joints are grouped into Rapier multibodies: `one` (default) or `split`.
+    /// How the robot's joints are grouped into Rapier multibodies: `split` (default; decision,
+    /// issue 15) or `one`.
     pub articulation: Articulation,
     /// Rapier's continuous collision detection: bodies that move more than half their
     /// thinnest extent in a step are swept against the table and torso
@@ -91,8 +96,11 @@ pub struct PhysicsConfig {
     pub ccd: bool,
     /// With `articulation = "split"`: armature (Rapier's per-DoF reflected inertia, added to
     /// the mass matrix's diagonal) on each finger root's 6 free DOFs, kg for the translations
-    /// and kg m^2 for the rotations. 0 (the default): none. A lever of issue 15 (can a
-    /// heavier root hold the finger's orientation on the palm?); docs/accuracy.md.
+    /// and kg m^2 for the rotations; 0: none. Decision (issue 15, docs/accuracy.md): 1e-4.
+    /// Without it the fixed joints that hold the roots on the palm let the fingers twist by
+    /// up to 26 degrees in a sustained grasp (at 4 x 1 x 4); with it, under 0.05 degrees,
+    /// the grasps and hand paths of the single multibody at half its cost. 3e-5 leaves 0.1
+    /// degree and loses grasp steps; 3e-4 and more make random genomes' trials diverge.
     pub finger_root_armature: f64,
     /// Rapier's `additional_solver_iterations` on every robot body: extra solver substeps for
     /// the island that holds the robot (the whole robot, its object and the table share one
@@ -101,21 +109,23 @@ pub struct PhysicsConfig {
 }
 
 /// How the robot's 27 joints are grouped into Rapier multibodies. Both keep every joint a
-/// reduced-coordinate multibody joint (exact limits, implicit motors); they differ in how the
-/// fingers hang on the palm.
+/// reduced-coordinate multibody joint (exact limits, implicit springs); they differ in how the
+/// fingers hang on the palm. Decision (issue 15, docs/accuracy.md): `split`, with
+/// `physics.finger_root_armature` = 1e-4, twice as fast as `one` with the same accuracy
+/// against the fine-step reference.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Articulation {
     /// The whole arm and hand as one 27-DOF multibody: one dense 27 x 27 mass matrix
-    /// assembled and factorised every substep, and every constraint on a finger couples
-    /// through all 27 DOFs.
+    /// assembled and factorised every substep (two thirds of the step's time), and every
+    /// constraint on a finger couples through all 27 DOFs. The default until issue 15.
     One,
     /// The arm and palm as one 7-DOF multibody; each finger and the thumb a 4-DOF multibody
     /// whose free root sits on the palm, held there by a fixed impulse joint. Five 10 x 10
-    /// mass matrices and one 7 x 7 instead of one 27 x 27: 1.6 times faster, but the fixed
-    /// joints do not hold the fingers' orientation under a sustained grasp, where the
-    /// fingers twist by 5 to 14 degrees and the thumb by up to 20 on the palm (2 degrees
-    /// even at the fine step; docs/accuracy.md). Not the default for that reason.
+    /// mass matrices and one 7 x 7 instead of one 27 x 27: about twice as fast. On their own
+    /// the fixed joints do not hold the fingers' orientation under a sustained grasp (the
+    /// fingers twist by 5 to 14 degrees and the thumb by up to 26 on the palm); with
+    /// `physics.finger_root_armature` they do (docs/accuracy.md).
     Split,
 }
 
@@ -125,16 +135,16 @@ impl Default for PhysicsConfig {
             control_dt_s: 0.01,
             steps_per_control: 4,
             substeps: 1,
-            pgs_iterations: 4,
+            pgs_iterations: 8,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
             contact_natural_frequency: 300.0,
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
-            articulation: Articulation::One,
+            articulation: Articulation::Split,
             ccd: false,
-            finger_root_armature: 0.0,
+            finger_root_armature: 1e-4,
             additional_solver_iterations: 0,
         }
     }

@@ -161,6 +161,7 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
     cfg.physics.substeps = 2;
     cfg.physics.pgs_iterations = 4;
     cfg.physics.contact_natural_frequency = 30.0;
+    cfg.physics.finger_root_armature = 0.0;
     let ev = Evaluator::new(cfg.clone(), Some(2)).unwrap();
     let genes = random_genes(3, ev.n_params(), 7);
     let out = ev.evaluate_genes(&genes, 3).unwrap();
