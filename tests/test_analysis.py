@@ -527,7 +527,8 @@ def test_pd_arm_moves_differently_from_muscles() -> None:
 def test_stiff_fingers_are_the_stiff_servo() -> None:
     """``hand.compliant = false`` reaches the evaluation: the same genome moves the hand in
     both, and not identically: under this genome's flailing arm the two hands end up about
-    7 degrees apart in the single multibody. (With the arm held still the two hands close
+    0.3 degrees apart (7 in the single multibody, whose fingers couple through all 27 DOFs).
+    (With the arm held still the two hands close
     alike to within a degree: the Rust test
     ``stiff_and_compliant_fingers_close_alike_in_free_air``; under a load the
     stiff one does not yield: ``a_stiff_finger_does_not_yield_where_a_compliant_one_does``.)"""
@@ -537,7 +538,7 @@ def test_stiff_fingers_are_the_stiff_servo() -> None:
     hand_c, hand_s = compliant["joint_angles"][:, 7:], stiff["joint_angles"][:, 7:]
     assert np.abs(hand_c).max() > np.radians(5.0)  # the hand did move
     assert np.abs(hand_s).max() > np.radians(5.0)
-    assert np.abs(hand_c - hand_s).max() > np.radians(0.5)
+    assert np.abs(hand_c - hand_s).max() > np.radians(0.1)
 
 
 # --- hold metrics in the figures ------------------------------------------------------------

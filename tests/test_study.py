@@ -15,9 +15,11 @@ from prehension_rs.cli import main
 from prehension_rs.config import dump_partial, merge
 from prehension_rs.study import COLUMNS, load_study
 
-#: The best genome of generation 5 of the campaign (results/paper, rep 0): it tips the
-#: objects of trials 1 and 7 up against the hand for 11 and 17 grasp steps (no hold).
+#: The best genome of generation 5 of the first campaign (results/paper_one, rep 0): under
+#: that campaign's single-multibody physics (FLICK_PHYSICS) it tips the objects of trials 1
+#: and 7 up against the hand for 11 and 17 grasp steps (no hold).
 FLICK = TESTS_DIR / "data" / "flick_genome.npy"
+FLICK_PHYSICS = ('physics.articulation="one"', "physics.pgs_iterations=4")
 
 
 def _rule(rule: str, slip: float = 0.1, *extra: str) -> str:
@@ -29,7 +31,7 @@ def _rule(rule: str, slip: float = 0.1, *extra: str) -> str:
 def test_the_rule_only_scores_differently_and_with_hand_is_a_subset_of_contact() -> None:
     genome = np.load(FLICK)
     got = {
-        rule: Evaluator(_rule(rule), 2).evaluate_trials(genome[None, :])
+        rule: Evaluator(_rule(rule, 0.1, *FLICK_PHYSICS), 2).evaluate_trials(genome[None, :])
         for rule in ("contact", "with_hand")
     }
     c, w = got["contact"], got["with_hand"]
@@ -42,7 +44,7 @@ def test_the_rule_only_scores_differently_and_with_hand_is_a_subset_of_contact()
     assert c["grasp_steps"].sum() >= 20
     assert w["grasp_steps"].sum() <= c["grasp_steps"].sum() // 2
     # A huge allowed slip is the paper's rule again, bit for bit.
-    loose = Evaluator(_rule("with_hand", 1e9), 2).evaluate_trials(genome[None, :])
+    loose = Evaluator(_rule("with_hand", 1e9, *FLICK_PHYSICS), 2).evaluate_trials(genome[None, :])
     for key in ("fitness", "grasp_steps", "longest_grasp_run", "held", "total"):
         assert np.array_equal(loose[key], c[key]), key
 
@@ -96,11 +98,17 @@ def test_a_study_runs_every_condition_measures_them_and_resumes(
         ("with_hand", "1"),
     ]
     assert (out / "study.png").is_file() and (out / "study.md").is_file()
-    # Both conditions start from the same seeds: same generation-0 population.
+    # Both conditions run from the same seeds: a replication's generator has drawn the same
+    # numbers in both (breeding draws as many whichever parents are chosen), and the two
+    # replications of a condition have different ones.
+    states = {}
+    for cond in ("paper", "with_hand"):
+        for rep in (0, 1):
+            with np.load(out / cond / f"rep_{rep:02d}" / "checkpoint.npz") as data:
+                states[cond, rep] = (int(data["generation"]), str(data["rng_state"]))
     for rep in (0, 1):
-        a = (out / "paper" / f"rep_{rep:02d}" / "history.csv").read_text().splitlines()[1]
-        b = (out / "with_hand" / f"rep_{rep:02d}" / "history.csv").read_text().splitlines()[1]
-        assert a.split(",")[0] == b.split(",")[0] == "0"
+        assert states["paper", rep] == states["with_hand", rep]
+    assert states["paper", 0] != states["paper", 1]
     # The measured fitness is the best genome's F under the condition's config + measure.
     study = load_study(spec)
     cond = study.conditions[1]
