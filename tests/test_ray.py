@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import TESTS_DIR, tiny_config
-from prehension_rs import Evaluator
+from prehension_rs import Evaluator, GenomeError
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
 from prehension_rs.evolve import evolve, read_history, resolve_run_config
@@ -329,3 +329,40 @@ def test_an_address_that_accepts_but_never_answers_fails_in_bounded_time() -> No
 def test_a_malformed_address_is_refused() -> None:
     with pytest.raises(RayBackendError, match="expected auto or HOST:PORT"):
         _probe("headnode", 1.0)
+
+
+@pytest.mark.slow
+def test_early_termination_on_ray_gives_the_local_run(ray_session: Any, tmp_path: Path) -> None:
+    # evolution.early_stop on the actors: each chunk's genomes with their own bounds give the
+    # local run bit for bit (history, best genomes, final population and fitness).
+    config = tiny_config(generations=3, replications=2, early_stop=True)
+    local = tmp_path / "local"
+    evolve(config, local, progress=False, threads=2)
+    out = tmp_path / "ray"
+    summary = evolve(config, out, progress=False, threads=1, backend="ray", concurrent=2)
+    assert summary["complete"]
+    assert_same_run(local, out)
+    wait_for_free_cpus(ray_session)
+
+
+@pytest.mark.slow
+def test_bounded_chunks_on_ray_give_the_local_fitness_and_stops(ray_session: Any) -> None:
+    config = resolve_run_config(tiny_config())
+    local = Evaluator(config, 2)
+    genes = np.random.default_rng(9).integers(0, 1 << 16, size=(5, local.n_params), dtype=np.uint16)
+    plain = local.evaluate(genes)
+    # Some genomes below their bound (stopped), some at it (never stopped).
+    bounds = [float(plain[0]) + 0.01, float(plain[1]), float("-inf"), float(plain[3]) + 0.5, 0.0]
+    want_f, want_s = local.evaluate_bounded(genes, bounds)
+    want_trials = local.evaluate_trials(genes, bounds=bounds)
+    assert want_s.any() and not want_s.all()
+    with RayEvaluator(config, 1, actors=2) as remote:
+        got_f, got_s = remote.evaluate_bounded(genes, bounds)
+        assert got_f.tobytes() == want_f.tobytes() and got_s.tolist() == want_s.tolist()
+        got = remote.evaluate_trials(genes, bounds=bounds)
+        assert set(got) == set(want_trials)
+        for key, value in want_trials.items():
+            assert np.asarray(got[key]).tobytes() == np.asarray(value).tobytes(), key
+        with pytest.raises(GenomeError, match="bounds must be a sequence of 5 floats"):
+            remote.evaluate_bounded(genes, bounds[:2])
+    wait_for_free_cpus(ray_session)

@@ -179,8 +179,8 @@ def evolve(
             stack.callback(close)
         if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
             raise ConfigError(
-                "evolution.early_stop = true needs the local backend (this backend has no "
-                "evaluate_bounded); set it to false or use backend 'local'"
+                "evolution.early_stop = true needs a backend with evaluate_bounded ('local' "
+                "or 'ray'); set it to false or use one of those"
             )
         if not resume and _holds_results(out):  # before the lock: nothing is created
             _refuse_results(out)

@@ -42,7 +42,13 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs._native import ConfigError, Evaluator, PrehensionError, __version__
+from prehension_rs._native import (
+    ConfigError,
+    Evaluator,
+    GenomeError,
+    PrehensionError,
+    __version__,
+)
 from prehension_rs._native import resolve_config as _resolve_config
 from prehension_rs.config import config_digest
 
@@ -136,8 +142,15 @@ class ChunkWorker:
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
         return self._evaluator.evaluate(genes)
 
-    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
-        return self._evaluator.evaluate_trials(genes)
+    def evaluate_trials(
+        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+    ) -> dict[str, npt.NDArray[Any]]:
+        return self._evaluator.evaluate_trials(genes, bounds=bounds)
+
+    def evaluate_bounded(
+        self, genes: npt.NDArray[Any], bounds: Sequence[float]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        return self._evaluator.evaluate_bounded(genes, bounds)
 
 
 def import_ray() -> Any:
@@ -328,19 +341,53 @@ class RayEvaluator:
         parts = self._run("evaluate", genes)
         return np.concatenate(parts) if parts else np.empty(0, dtype=np.float64)
 
-    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]:
+    def evaluate_bounded(
+        self, genes: npt.NDArray[Any], bounds: Sequence[float]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        """Exact early termination (``evolution.early_stop``) on the actors, chunked like
+        :meth:`evaluate`, each genome with its own bound: the local ``evaluate_bounded``'s
+        fitness and stopped flags, bit for bit (a genome's evaluation never depends on the
+        chunk it is in)."""
+        parts = self._run("evaluate_bounded", genes, self._bounds(genes, bounds))
+        if not parts:
+            return np.empty(0, dtype=np.float64), np.empty(0, dtype=np.bool_)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    def evaluate_trials(
+        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+    ) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details of ``genes``, chunked like :meth:`evaluate` (the best genomes of
         concurrent replications spread over the actors); the same arrays as the local
-        ``Evaluator``'s."""
-        parts = self._run("evaluate_trials", genes)
+        ``Evaluator``'s, with ``bounds`` its early termination too."""
+        checked = None if bounds is None else self._bounds(genes, bounds)
+        parts = self._run("evaluate_trials", genes, checked)
         if len(parts) == 1:
             first: dict[str, npt.NDArray[Any]] = parts[0]
             return first
         return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
-    def _run(self, method: str, genes: npt.NDArray[Any]) -> list[Any]:
+    @staticmethod
+    def _bounds(genes: npt.NDArray[Any], bounds: Sequence[float]) -> list[float]:
+        """``bounds`` as floats, one per genome (checked here, so that a bad one fails before
+        any chunk is sent and with the local evaluator's message)."""
+        try:
+            values = [float(b) for b in bounds]
+        except (TypeError, ValueError):
+            values = []
+        if len(values) != len(genes):
+            raise GenomeError(
+                f"bounds must be a sequence of {len(genes)} floats, one per genome, got {bounds!r}"[
+                    :200
+                ]
+            )
+        return values
+
+    def _run(
+        self, method: str, genes: npt.NDArray[Any], stop_at: Optional[list[float]] = None
+    ) -> list[Any]:
         """Run ``method`` on one contiguous chunk of ``genes`` per actor, sized in proportion
-        to its threads; returns the results of the non-empty chunks, in order."""
+        to its threads (with the chunk's share of ``stop_at``, one early-termination bound per
+        genome, when given); returns the results of the non-empty chunks, in order."""
         ray = self._ray
         genes = np.ascontiguousarray(genes)
         bounds = chunk_bounds(len(genes), self._threads)
@@ -351,7 +398,11 @@ class RayEvaluator:
         def submit(i: int) -> None:
             start, stop = bounds[i]
             attempts[i] += 1
-            in_flight[getattr(self._actors[i], method).remote(genes[start:stop])] = i
+            call = getattr(self._actors[i], method)
+            if stop_at is None:
+                in_flight[call.remote(genes[start:stop])] = i
+            else:
+                in_flight[call.remote(genes[start:stop], stop_at[start:stop])] = i
 
         for i, (start, stop) in enumerate(bounds):
             if stop > start:
