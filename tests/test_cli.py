@@ -141,6 +141,14 @@ def test_evolve_with_the_quick_preset_resolves(
         (["evolve", "--threads", "0", "--out", "{tmp}/x"], "--threads"),
         (["bench", "--genomes", "0"], "--genomes"),
         (["info", "--set", "physics.substeps=0"], "substeps"),
+        (
+            ["info", "--set", "physics.finger_root_armature=-1"],
+            "physics.finger_root_armature",
+        ),
+        (
+            ["info", "--set", "physics.additional_solver_iterations=99"],
+            "physics.additional_solver_iterations",
+        ),
         (["info", "--bogus"], "unrecognized arguments"),
     ],
 )
