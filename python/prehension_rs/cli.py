@@ -74,7 +74,7 @@ _nonempty.__name__ = "path"
 
 def _int_within(lowest: int, highest: int) -> Any:
     def parse(text: str) -> int:
-        value = _int_at_least(lowest)(text)
+        value: int = _int_at_least(lowest)(text)
         if value > highest:
             raise argparse.ArgumentTypeError(f"must be <= {highest}, got {value}")
         return value

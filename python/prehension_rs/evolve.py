@@ -543,7 +543,7 @@ class _Run:
             state = rep.state
             previous = state.history[-1][first:last] if state.history else None
             same = bool(state.best_genomes) and np.array_equal(state.best_genomes[-1], genome)
-            if metrics is None and same and not np.isnan(previous).any():
+            if metrics is None and same and previous is not None and not np.isnan(previous).any():
                 metrics = previous
             known.append(metrics)
         new = [i for i, metrics in enumerate(known) if metrics is None]
