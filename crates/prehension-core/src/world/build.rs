@@ -1,6 +1,7 @@
 //! Building the Rapier sets of one scene: the robot, the table, the torso and the object.
 
 use super::*;
+use crate::config::SceneConfig;
 
 fn ellipsoid_points(radii: V3, centre: Vector) -> Vec<Vector> {
     let (n_lat, n_lon) = (6, 10);
@@ -73,13 +74,71 @@ fn object_collider(spec: &ObjectSpec) -> (ColliderBuilder, f64, Rotation, f64) {
 }
 
 /// The scene of `cfg` with `object` on the table at `scene.object_xy_m`.
+///
+/// The order of insertions into Rapier's sets is part of the model: handles, and so the
+/// solver's order of work, follow it. The mount, the robot's links and their colliders, the
+/// finger roots, the table, the torso, then the object.
 pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets, Layout) {
     let mut bodies = RigidBodySet::new();
     let mut colliders = ColliderSet::new();
-    let mut mbs = MultibodyJointSet::new();
-    let friction = cfg.physics.robot_friction;
 
     let mount = bodies.insert(RigidBodyBuilder::fixed().can_sleep(false));
+    let (links, touch_of_collider) =
+        robot_links(body, cfg.physics.robot_friction, &mut bodies, &mut colliders);
+    let palm = body.dof(DofRole::Arm(6));
+    let split = cfg.physics.articulation == Articulation::Split;
+    let joints = robot_joints(body, mount, &links, palm, split, &mut bodies);
+    let mut mbs = joints.multibody_joints;
+    let ids = robot_dof_indices(&links, &joints.finger_roots, &mut mbs, &bodies);
+    set_robot_inertia_and_damping(cfg, body, &ids, &mut mbs);
+    let extra = cfg.physics.additional_solver_iterations;
+    if extra > 0 {
+        for &h in links.iter().chain(&joints.finger_roots) {
+            bodies.get_mut(h).expect("robot body").set_additional_solver_iterations(extra);
+        }
+    }
+    let (table, torso) = table_and_torso(&cfg.scene, &mut bodies, &mut colliders);
+    let (object_body, object_collider) =
+        place_object(&cfg.scene, object, &mut bodies, &mut colliders);
+
+    let sets = Sets {
+        islands: IslandManager::new(),
+        broad_phase: BroadPhaseBvh::new(),
+        narrow_phase: NarrowPhase::new(),
+        bodies,
+        colliders,
+        impulse_joints: joints.impulse_joints,
+        multibody_joints: mbs,
+        soft_bodies: SoftBodySet::new(),
+        ccd: CCDSolver::new(),
+    };
+    let layout = Layout {
+        mount,
+        links,
+        multibodies: ids.multibodies,
+        mb_of: ids.mb_of,
+        link_ids: ids.link_ids,
+        dof_index: ids.dof_index,
+        finger_root_offsets: joints.finger_root_offsets,
+        palm,
+        table,
+        torso,
+        object_body,
+        object_collider,
+        touch_of_collider,
+    };
+    (sets, layout)
+}
+
+/// Inserts one dynamic body per link of `body` and its colliders (mass shared among a link's
+/// shapes by volume); returns the link bodies and the touch sensor of each collider slot
+/// (`NOT_ROBOT` for arm colliders and for slots that are not the robot's).
+fn robot_links(
+    body: &ArmHand,
+    friction: f64,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> (Vec<RigidBodyHandle>, Vec<u8>) {
     // The robot never collides with itself: with the fingers in multibodies of their own,
     // Multibody::set_self_contacts_enabled no longer covers finger-palm and thumb-finger pairs.
     let robot_groups =
@@ -102,7 +161,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
             let h = colliders.insert_with_parent(
                 collider_for(s, link.anchor, mass, friction).collision_groups(robot_groups),
                 rb,
-                &mut bodies,
+                bodies,
             );
             let t = match link.touch {
                 TouchPart::Sensor(k) => k as u8,
@@ -119,9 +178,29 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
             *t = NOT_ROBOT;
         }
     }
+    (links, touch_of_collider)
+}
 
-    let palm = body.dof(DofRole::Arm(6));
-    let split = cfg.physics.articulation == Articulation::Split;
+/// The robot's joints: the revolute multibody joints, and when `split` the fingers' roots with
+/// the fixed impulse joints that hold them on the palm.
+struct RobotJoints {
+    multibody_joints: MultibodyJointSet,
+    impulse_joints: ImpulseJointSet,
+    finger_roots: Vec<RigidBodyHandle>,
+    finger_root_offsets: Vec<Vector>,
+}
+
+/// Joins every link to its parent (the fixed `mount` for the root) with a revolute joint; when
+/// `split`, each child of the `palm` link gets a multibody of its own on a free root body.
+fn robot_joints(
+    body: &ArmHand,
+    mount: RigidBodyHandle,
+    links: &[RigidBodyHandle],
+    palm: usize,
+    split: bool,
+    bodies: &mut RigidBodySet,
+) -> RobotJoints {
+    let mut mbs = MultibodyJointSet::new();
     let mut impulse_joints = ImpulseJointSet::new();
     let mut finger_roots = Vec::new();
     let mut finger_root_offsets = Vec::new();
@@ -157,7 +236,26 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
         // (`apply_actuators`).
         mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
     }
+    RobotJoints { multibody_joints: mbs, impulse_joints, finger_roots, finger_root_offsets }
+}
 
+/// Where each DOF lives in Rapier's multibodies (the fields of [`Layout`] of the same names).
+struct DofIndices {
+    multibodies: Vec<MultibodyIndex>,
+    mb_of: Vec<usize>,
+    link_ids: Vec<usize>,
+    dof_index: Vec<usize>,
+}
+
+/// Finds the robot's multibodies (the arm's first, then one per finger root), turns their
+/// self-contacts off, resolves their roots and returns each DOF's multibody, link id and
+/// generalized index.
+fn robot_dof_indices(
+    links: &[RigidBodyHandle],
+    finger_roots: &[RigidBodyHandle],
+    mbs: &mut MultibodyJointSet,
+    bodies: &RigidBodySet,
+) -> DofIndices {
     let multibodies: Vec<MultibodyIndex> = std::iter::once(links[0])
         .chain(finger_roots.iter().copied())
         .map(|h| mbs.rigid_body_link(h).expect("robot link").multibody)
@@ -175,7 +273,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
         let mb = mbs.get_multibody_mut(index).expect("robot");
         mb.set_self_contacts_enabled(false);
         // Resolves the root (fixed mount, or a finger's free root) and so the DOF indices.
-        mb.forward_kinematics(&bodies, true);
+        mb.forward_kinematics(bodies, true);
     }
     let dof_index: Vec<usize> = (0..N_DOFS)
         .map(|i| {
@@ -183,7 +281,18 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
             mb.link(link_ids[i]).expect("link").assembly_id()
         })
         .collect();
-    for (m, &index) in multibodies.iter().enumerate() {
+    DofIndices { multibodies, mb_of, link_ids, dof_index }
+}
+
+/// The finger roots' armature and undamped free DOFs, and every joint's damping: the arm's
+/// from `arm.joint_damping_nms`, the hand's its servo's.
+fn set_robot_inertia_and_damping(
+    cfg: &Config,
+    body: &ArmHand,
+    ids: &DofIndices,
+    mbs: &mut MultibodyJointSet,
+) {
+    for (m, &index) in ids.multibodies.iter().enumerate() {
         let mb = mbs.get_multibody_mut(index).expect("robot");
         if m > 0 {
             // physics.finger_root_armature: extra inertia on the free root (0: none).
@@ -197,25 +306,24 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
             damping.as_mut_slice()[..6].fill(0.0);
         }
         for (i, link) in body.links.iter().enumerate() {
-            if mb_of[i] != m {
+            if ids.mb_of[i] != m {
                 continue;
             }
-            damping[dof_index[i]] = match link.role {
+            damping[ids.dof_index[i]] = match link.role {
                 DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
                 _ => hand::servo_gains(&cfg.hand).1,
             };
         }
     }
+}
 
-    let extra = cfg.physics.additional_solver_iterations;
-    if extra > 0 {
-        for &h in links.iter().chain(&finger_roots) {
-            bodies.get_mut(h).expect("robot body").set_additional_solver_iterations(extra);
-        }
-    }
-
-    // Table: a fixed slab whose top is at table_top_z_m.
-    let s = &cfg.scene;
+/// The table, a fixed slab whose top is at `table_top_z_m`, and the torso if the scene has
+/// one; returns their colliders.
+fn table_and_torso(
+    s: &SceneConfig,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> (ColliderHandle, Option<ColliderHandle>) {
     let thick = TABLE_HALF_THICKNESS_M;
     let table_body = bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
         s.table_centre_xy_m[0],
@@ -226,7 +334,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
         ColliderBuilder::cuboid(s.table_half_extents_m[0], s.table_half_extents_m[1], thick)
             .friction(s.table_friction),
         table_body,
-        &mut bodies,
+        bodies,
     );
     let torso = if s.torso {
         let tb =
@@ -234,12 +342,21 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
         Some(colliders.insert_with_parent(
             ColliderBuilder::cuboid(0.08, 0.14, 0.28).friction(0.5),
             tb,
-            &mut bodies,
+            bodies,
         ))
     } else {
         None
     };
+    (table, torso)
+}
 
+/// The object resting on the table at `object_xy_m`; returns its body and collider.
+fn place_object(
+    s: &SceneConfig,
+    object: &ObjectSpec,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> (RigidBodyHandle, ColliderHandle) {
     let (shape, half_h, rot, volume) = object_collider(object);
     let object_body = bodies.insert(
         RigidBodyBuilder::dynamic()
@@ -252,34 +369,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
     let object_collider = colliders.insert_with_parent(
         shape.mass(volume * s.object_density_kg_m3).friction(s.object_friction),
         object_body,
-        &mut bodies,
-    );
-
-    let sets = Sets {
-        islands: IslandManager::new(),
-        broad_phase: BroadPhaseBvh::new(),
-        narrow_phase: NarrowPhase::new(),
         bodies,
-        colliders,
-        impulse_joints,
-        multibody_joints: mbs,
-        soft_bodies: SoftBodySet::new(),
-        ccd: CCDSolver::new(),
-    };
-    let layout = Layout {
-        mount,
-        links,
-        multibodies,
-        mb_of,
-        link_ids,
-        dof_index,
-        finger_root_offsets,
-        palm,
-        table,
-        torso,
-        object_body,
-        object_collider,
-        touch_of_collider,
-    };
-    (sets, layout)
+    );
+    (object_body, object_collider)
 }
