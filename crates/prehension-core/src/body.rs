@@ -13,7 +13,7 @@
 
 use std::f64::consts::PI;
 
-use crate::config::Config;
+use crate::config::{BodyConfig, Config};
 
 /// A 3-vector in metres, world frame, zero posture.
 pub type V3 = [f64; 3];
@@ -185,243 +185,76 @@ fn dist(a: V3, b: V3) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// A link under construction: its joint first, then what hangs on it. Defaults: child of the
+/// fixed torso, no shapes, an arm part (no touch sensor, not in the hand), no mass yet.
+impl Link {
+    fn joint(
+        name: impl Into<String>,
+        role: DofRole,
+        anchor: V3,
+        axis: V3,
+        range: [f64; 2],
+    ) -> Self {
+        Link {
+            name: name.into(),
+            parent: None,
+            anchor,
+            axis,
+            range,
+            role,
+            shapes: Vec::new(),
+            touch: TouchPart::Arm,
+            in_hand: false,
+            mass_kg: 0.0,
+        }
+    }
+    fn child_of(mut self, parent: usize) -> Self {
+        self.parent = Some(parent);
+        self
+    }
+    fn shapes(mut self, shapes: Vec<Shape>) -> Self {
+        self.shapes = shapes;
+        self
+    }
+    /// Feeds touch sensor `k`; `in_hand` says whether it counts for the hand barycentre.
+    fn sensor(mut self, k: usize, in_hand: bool) -> Self {
+        self.touch = TouchPart::Sensor(k);
+        self.in_hand = in_hand;
+        self
+    }
+}
+
+/// Appends `link` and returns its index.
+fn push(links: &mut Vec<Link>, link: Link) -> usize {
+    links.push(link);
+    links.len() - 1
+}
+
+/// Degrees to radians, both ends of a range.
+fn rad(r: [f64; 2]) -> [f64; 2] {
+    [r[0].to_radians(), r[1].to_radians()]
+}
+
+/// Where the hand's parts attach, from the arm's last link.
+struct PalmFrame {
+    /// Index of the palm link (arm joint G).
+    palm: usize,
+    /// Height of the palm's distal edge, m.
+    palm_bottom: f64,
+    /// Centre of the thenar ellipsoid.
+    thenar_centre: V3,
+}
+
 impl ArmHand {
     /// Builds the robot from the config's ranges, radii and total mass.
     pub fn new(cfg: &Config) -> Self {
         let b = &cfg.body;
-        let rad = |r: [f64; 2]| [r[0].to_radians(), r[1].to_radians()];
         let mut links: Vec<Link> = Vec::with_capacity(N_DOFS);
-        let push = |links: &mut Vec<Link>,
-                    name: String,
-                    parent: Option<usize>,
-                    anchor: V3,
-                    axis: V3,
-                    range: [f64; 2],
-                    role: DofRole,
-                    shapes: Vec<Shape>,
-                    touch: TouchPart,
-                    in_hand: bool|
-         -> usize {
-            links.push(Link {
-                name,
-                parent,
-                anchor,
-                axis,
-                range,
-                role,
-                shapes,
-                touch,
-                in_hand,
-                mass_kg: 0.0,
-            });
-            links.len() - 1
-        };
-
-        let shoulder: V3 = [0.0, 0.0, 0.0];
-        let elbow: V3 = [0.0, 0.0, -UPPER_ARM_LENGTH];
-        let wrist: V3 = [0.0, 0.0, -UPPER_ARM_LENGTH - FOREARM_LENGTH];
-        let ar = |i: usize| rad(b.arm_ranges_deg[i]);
-        let n = |i: usize| ARM_JOINT_NAMES[i].to_string();
-
-        // A: abduction about +x; negative angles raise the arm sideways (to -y).
-        let a = push(
-            &mut links,
-            n(0),
-            None,
-            shoulder,
-            [1.0, 0.0, 0.0],
-            ar(0),
-            DofRole::Arm(0),
-            vec![Shape::Ball { centre: shoulder, radius: SHOULDER_RADIUS }],
-            TouchPart::Arm,
-            false,
-        );
-        // B: flexion about -y; positive angles swing the arm forward (+x).
-        let bb = push(
-            &mut links,
-            n(1),
-            Some(a),
-            shoulder,
-            [0.0, -1.0, 0.0],
-            ar(1),
-            DofRole::Arm(1),
-            vec![],
-            TouchPart::Arm,
-            false,
-        );
-        // C: rotation about the upper arm's long axis.
-        let c = push(
-            &mut links,
-            n(2),
-            Some(bb),
-            shoulder,
-            [0.0, 0.0, 1.0],
-            ar(2),
-            DofRole::Arm(2),
-            vec![Shape::Capsule {
-                a: [0.0, 0.0, -b.upper_arm_radius_m],
-                b: [0.0, 0.0, -UPPER_ARM_LENGTH + b.upper_arm_radius_m],
-                radius: b.upper_arm_radius_m,
-            }],
-            TouchPart::Arm,
-            false,
-        );
-        // D: elbow about +y; negative angles (flexion) bring the forearm forward.
-        let d = push(
-            &mut links,
-            n(3),
-            Some(c),
-            elbow,
-            [0.0, 1.0, 0.0],
-            ar(3),
-            DofRole::Arm(3),
-            vec![],
-            TouchPart::Arm,
-            false,
-        );
-        // E: forearm twist about its long axis.
-        let e = push(
-            &mut links,
-            n(4),
-            Some(d),
-            elbow,
-            [0.0, 0.0, 1.0],
-            ar(4),
-            DofRole::Arm(4),
-            vec![Shape::Capsule {
-                a: [0.0, 0.0, elbow[2] - b.forearm_radius_m * 0.5],
-                b: [0.0, 0.0, wrist[2] + b.forearm_radius_m],
-                radius: b.forearm_radius_m,
-            }],
-            TouchPart::Arm,
-            false,
-        );
-        // F: wrist flexion about +x; positive angles bend the hand towards the palm (+y).
-        let f = push(
-            &mut links,
-            n(5),
-            Some(e),
-            wrist,
-            [1.0, 0.0, 0.0],
-            ar(5),
-            DofRole::Arm(5),
-            vec![Shape::Ellipsoid { centre: wrist, radii: WRIST_RADII }],
-            TouchPart::Sensor(5),
-            false,
-        );
-        // G: wrist abduction about the palm normal (+y).
-        let palm_top = wrist[2] - WRIST_RADII[2];
-        let palm_centre: V3 = [0.0, 0.0, palm_top - PALM[2] / 2.0];
-        let palm_bottom = palm_top - PALM[2];
-        let thenar_centre: V3 = [PALM[0] / 2.0 - 0.006, PALM[1] / 2.0, palm_top - 0.010];
-        let g = push(
-            &mut links,
-            n(6),
-            Some(f),
-            wrist,
-            [0.0, 1.0, 0.0],
-            ar(6),
-            DofRole::Arm(6),
-            vec![
-                Shape::Cuboid { centre: palm_centre, half: scale(PALM, 0.5), rot_y: 0.0 },
-                Shape::Ellipsoid { centre: thenar_centre, radii: THENAR_RADII },
-            ],
-            TouchPart::Sensor(5),
-            true,
-        );
-
-        // Fingers: knuckle (abduction about +y), then MP, PIP, DIP flexion about -x
-        // (negative angles curl the finger towards the palm side, +y).
-        let pitch = (PALM[0] - PHALANX_SECTIONS[0]) / 3.0;
-        for (fi, fname) in FINGER_NAMES.iter().enumerate() {
-            let x = PALM[0] / 2.0 - PHALANX_SECTIONS[0] / 2.0 - pitch * fi as f64;
-            let knuckle: V3 = [x, 0.0, palm_bottom - 0.002];
-            let kn = push(
-                &mut links,
-                format!("{fname}_mp_abduction"),
-                Some(g),
-                knuckle,
-                [0.0, 1.0, 0.0],
-                rad(b.mp_abduction_deg[fi]),
-                DofRole::FingerAbduction(fi),
-                vec![Shape::Ellipsoid { centre: knuckle, radii: KNUCKLE_RADII }],
-                TouchPart::Sensor(1 + fi),
-                true,
-            );
-            let lens = [PHALANX1_LENGTHS[fi], PHALANX23_LENGTHS[0], PHALANX23_LENGTHS[1]];
-            let roles = [DofRole::FingerMp(fi), DofRole::FingerPip(fi), DofRole::FingerDip(fi)];
-            let names = ["mp_flexion", "pip_flexion", "dip_flexion"];
-            let ranges = [b.mp_flexion_deg, b.ip_flexion_deg, b.ip_flexion_deg];
-            let mut parent = kn;
-            let mut joint = knuckle;
-            for k in 0..3 {
-                let half_len = lens[k] / 2.0;
-                let s = PHALANX_SECTIONS[k] / 2.0;
-                let centre = [x, 0.0, joint[2] - half_len];
-                parent = push(
-                    &mut links,
-                    format!("{fname}_{}", names[k]),
-                    Some(parent),
-                    joint,
-                    [-1.0, 0.0, 0.0],
-                    rad(ranges[k]),
-                    roles[k],
-                    vec![Shape::Cuboid { centre, half: [s, s, half_len], rot_y: 0.0 }],
-                    TouchPart::Sensor(1 + fi),
-                    true,
-                );
-                joint = [x, 0.0, joint[2] - lens[k]];
-            }
-        }
-
-        // Thumb: MP-A abduction (a massless spacer), MP-A supination about the thumb's long
-        // axis, MP-B and PIP flexion. Open, the thumb lies in the palm plane at
-        // `thumb_rest_angle_deg` from the fingers, on the radial (+x) side.
-        let phi = b.thumb_rest_angle_deg.to_radians();
-        let dir: V3 = [phi.sin(), 0.0, -phi.cos()];
-        let normal: V3 = [0.0, 1.0, 0.0];
-        // Abduction: positive angles lift the thumb out of the palm plane towards +y.
-        let abd_axis = cross(dir, normal);
-        // Flexion: negative angles curl the thumb towards +y when not pronated.
-        let flex_axis = scale(abd_axis, -1.0);
-        let base = add(thenar_centre, [THENAR_RADII[0] * 0.8, 0.0, 0.0]);
-        // The box's length follows `dir`: rotation about +y taking +x onto dir.
-        let rot_y = (-dir[2]).atan2(dir[0]);
-        let sp = push(
-            &mut links,
-            "thumb_mpa_abduction".into(),
-            Some(g),
-            base,
-            abd_axis,
-            rad(b.thumb_abduction_deg),
-            DofRole::ThumbAbduction,
-            vec![],
-            TouchPart::Sensor(0),
-            true,
-        );
-        let mut joint = base;
-        let mut parent = sp;
-        let roles = [DofRole::ThumbSupination, DofRole::ThumbMpb, DofRole::ThumbPip];
-        let names = ["thumb_mpa_supination", "thumb_mpb_flexion", "thumb_pip_flexion"];
-        let ranges = [b.thumb_supination_deg, b.thumb_flexion_deg, b.thumb_flexion_deg];
-        for k in 0..3 {
-            let [len, th, w] = THUMB_BOXES[k];
-            let centre = add(joint, scale(dir, len / 2.0));
-            let axis = if k == 0 { dir } else { flex_axis };
-            parent = push(
-                &mut links,
-                names[k].into(),
-                Some(parent),
-                joint,
-                axis,
-                rad(ranges[k]),
-                roles[k],
-                vec![Shape::Cuboid { centre, half: [len / 2.0, th / 2.0, w / 2.0], rot_y }],
-                TouchPart::Sensor(0),
-                true,
-            );
-            joint = add(joint, scale(dir, len));
-        }
+        let upper = shoulder_links(b, &mut links);
+        let forearm = forearm_links(b, &mut links, upper);
+        let frame = wrist_and_palm_links(b, &mut links, forearm);
+        finger_links(b, &mut links, &frame);
+        thumb_links(b, &mut links, &frame);
         debug_assert_eq!(links.len(), N_DOFS);
 
         let volume: f64 = links.iter().flat_map(|l| &l.shapes).map(Shape::volume).sum();
@@ -440,6 +273,160 @@ impl ArmHand {
     /// Index of the link whose role is `role`.
     pub fn dof(&self, role: DofRole) -> usize {
         self.links.iter().position(|l| l.role == role).expect("every role exists")
+    }
+}
+
+const ELBOW: V3 = [0.0, 0.0, -UPPER_ARM_LENGTH];
+const WRIST: V3 = [0.0, 0.0, -UPPER_ARM_LENGTH - FOREARM_LENGTH];
+
+/// Arm joint `i` (A..G), its name and range from the config.
+fn arm_joint(i: usize, b: &BodyConfig, anchor: V3, axis: V3) -> Link {
+    Link::joint(ARM_JOINT_NAMES[i], DofRole::Arm(i), anchor, axis, rad(b.arm_ranges_deg[i]))
+}
+
+/// Arm joints A, B, C at the shoulder (the shoulder ball, then the upper arm); returns C.
+fn shoulder_links(b: &BodyConfig, links: &mut Vec<Link>) -> usize {
+    let shoulder: V3 = [0.0, 0.0, 0.0];
+    // A: abduction about +x; negative angles raise the arm sideways (to -y).
+    let ball = Shape::Ball { centre: shoulder, radius: SHOULDER_RADIUS };
+    let a = push(links, arm_joint(0, b, shoulder, [1.0, 0.0, 0.0]).shapes(vec![ball]));
+    // B: flexion about -y; positive angles swing the arm forward (+x).
+    let bb = push(links, arm_joint(1, b, shoulder, [0.0, -1.0, 0.0]).child_of(a));
+    // C: rotation about the upper arm's long axis.
+    let upper_arm = Shape::Capsule {
+        a: [0.0, 0.0, -b.upper_arm_radius_m],
+        b: [0.0, 0.0, -UPPER_ARM_LENGTH + b.upper_arm_radius_m],
+        radius: b.upper_arm_radius_m,
+    };
+    push(links, arm_joint(2, b, shoulder, [0.0, 0.0, 1.0]).child_of(bb).shapes(vec![upper_arm]))
+}
+
+/// Arm joints D and E at the elbow (the forearm), on `upper` (joint C); returns E.
+fn forearm_links(b: &BodyConfig, links: &mut Vec<Link>, upper: usize) -> usize {
+    let (elbow, wrist) = (ELBOW, WRIST);
+    // D: elbow about +y; negative angles (flexion) bring the forearm forward.
+    let d = push(links, arm_joint(3, b, elbow, [0.0, 1.0, 0.0]).child_of(upper));
+    // E: forearm twist about its long axis.
+    let forearm = Shape::Capsule {
+        a: [0.0, 0.0, elbow[2] - b.forearm_radius_m * 0.5],
+        b: [0.0, 0.0, wrist[2] + b.forearm_radius_m],
+        radius: b.forearm_radius_m,
+    };
+    push(links, arm_joint(4, b, elbow, [0.0, 0.0, 1.0]).child_of(d).shapes(vec![forearm]))
+}
+
+/// Arm joints F and G at the wrist (the wrist ellipsoid, then the palm with its thenar), on
+/// `forearm` (joint E).
+fn wrist_and_palm_links(b: &BodyConfig, links: &mut Vec<Link>, forearm: usize) -> PalmFrame {
+    let wrist = WRIST;
+    // F: wrist flexion about +x; positive angles bend the hand towards the palm (+y).
+    let f = push(
+        links,
+        arm_joint(5, b, wrist, [1.0, 0.0, 0.0])
+            .child_of(forearm)
+            .shapes(vec![Shape::Ellipsoid { centre: wrist, radii: WRIST_RADII }])
+            .sensor(5, false),
+    );
+    // G: wrist abduction about the palm normal (+y).
+    let palm_top = wrist[2] - WRIST_RADII[2];
+    let palm_centre: V3 = [0.0, 0.0, palm_top - PALM[2] / 2.0];
+    let palm_bottom = palm_top - PALM[2];
+    let thenar_centre: V3 = [PALM[0] / 2.0 - 0.006, PALM[1] / 2.0, palm_top - 0.010];
+    let palm = push(
+        links,
+        arm_joint(6, b, wrist, [0.0, 1.0, 0.0])
+            .child_of(f)
+            .shapes(vec![
+                Shape::Cuboid { centre: palm_centre, half: scale(PALM, 0.5), rot_y: 0.0 },
+                Shape::Ellipsoid { centre: thenar_centre, radii: THENAR_RADII },
+            ])
+            .sensor(5, true),
+    );
+    PalmFrame { palm, palm_bottom, thenar_centre }
+}
+
+/// The four fingers on the palm: knuckle (abduction about +y), then MP, PIP, DIP flexion about
+/// -x (negative angles curl the finger towards the palm side, +y).
+fn finger_links(b: &BodyConfig, links: &mut Vec<Link>, frame: &PalmFrame) {
+    let pitch = (PALM[0] - PHALANX_SECTIONS[0]) / 3.0;
+    for (fi, fname) in FINGER_NAMES.iter().enumerate() {
+        let x = PALM[0] / 2.0 - PHALANX_SECTIONS[0] / 2.0 - pitch * fi as f64;
+        let knuckle: V3 = [x, 0.0, frame.palm_bottom - 0.002];
+        let kn = push(
+            links,
+            Link::joint(
+                format!("{fname}_mp_abduction"),
+                DofRole::FingerAbduction(fi),
+                knuckle,
+                [0.0, 1.0, 0.0],
+                rad(b.mp_abduction_deg[fi]),
+            )
+            .child_of(frame.palm)
+            .shapes(vec![Shape::Ellipsoid { centre: knuckle, radii: KNUCKLE_RADII }])
+            .sensor(1 + fi, true),
+        );
+        let lens = [PHALANX1_LENGTHS[fi], PHALANX23_LENGTHS[0], PHALANX23_LENGTHS[1]];
+        let roles = [DofRole::FingerMp(fi), DofRole::FingerPip(fi), DofRole::FingerDip(fi)];
+        let names = ["mp_flexion", "pip_flexion", "dip_flexion"];
+        let ranges = [b.mp_flexion_deg, b.ip_flexion_deg, b.ip_flexion_deg];
+        let mut parent = kn;
+        let mut joint = knuckle;
+        for k in 0..3 {
+            let half_len = lens[k] / 2.0;
+            let s = PHALANX_SECTIONS[k] / 2.0;
+            let centre = [x, 0.0, joint[2] - half_len];
+            let name = format!("{fname}_{}", names[k]);
+            parent = push(
+                links,
+                Link::joint(name, roles[k], joint, [-1.0, 0.0, 0.0], rad(ranges[k]))
+                    .child_of(parent)
+                    .shapes(vec![Shape::Cuboid { centre, half: [s, s, half_len], rot_y: 0.0 }])
+                    .sensor(1 + fi, true),
+            );
+            joint = [x, 0.0, joint[2] - lens[k]];
+        }
+    }
+}
+
+/// The thumb on the palm: MP-A abduction (a massless spacer), MP-A supination about the
+/// thumb's long axis, MP-B and PIP flexion. Open, the thumb lies in the palm plane at
+/// `thumb_rest_angle_deg` from the fingers, on the radial (+x) side.
+fn thumb_links(b: &BodyConfig, links: &mut Vec<Link>, frame: &PalmFrame) {
+    let phi = b.thumb_rest_angle_deg.to_radians();
+    let dir: V3 = [phi.sin(), 0.0, -phi.cos()];
+    let normal: V3 = [0.0, 1.0, 0.0];
+    // Abduction: positive angles lift the thumb out of the palm plane towards +y.
+    let abd_axis = cross(dir, normal);
+    // Flexion: negative angles curl the thumb towards +y when not pronated.
+    let flex_axis = scale(abd_axis, -1.0);
+    let base = add(frame.thenar_centre, [THENAR_RADII[0] * 0.8, 0.0, 0.0]);
+    // The box's length follows `dir`: rotation about +y taking +x onto dir.
+    let rot_y = (-dir[2]).atan2(dir[0]);
+    let abduction = rad(b.thumb_abduction_deg);
+    let sp = push(
+        links,
+        Link::joint("thumb_mpa_abduction", DofRole::ThumbAbduction, base, abd_axis, abduction)
+            .child_of(frame.palm)
+            .sensor(0, true),
+    );
+    let mut joint = base;
+    let mut parent = sp;
+    let roles = [DofRole::ThumbSupination, DofRole::ThumbMpb, DofRole::ThumbPip];
+    let names = ["thumb_mpa_supination", "thumb_mpb_flexion", "thumb_pip_flexion"];
+    let ranges = [b.thumb_supination_deg, b.thumb_flexion_deg, b.thumb_flexion_deg];
+    for k in 0..3 {
+        let [len, th, w] = THUMB_BOXES[k];
+        let centre = add(joint, scale(dir, len / 2.0));
+        let axis = if k == 0 { dir } else { flex_axis };
+        let half = [len / 2.0, th / 2.0, w / 2.0];
+        parent = push(
+            links,
+            Link::joint(names[k], roles[k], joint, axis, rad(ranges[k]))
+                .child_of(parent)
+                .shapes(vec![Shape::Cuboid { centre, half, rot_y }])
+                .sensor(0, true),
+        );
+        joint = add(joint, scale(dir, len));
     }
 }
 
