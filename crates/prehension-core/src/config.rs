@@ -889,201 +889,249 @@ impl Config {
         toml::to_string(self).expect("a validated config always serialises")
     }
 
-    /// Checks every value against its allowed range; the error names the key.
+    /// Checks every value against its allowed range; the error names the key. The sections
+    /// are checked in this order (the first error found is the one reported).
     pub fn validate(&self) -> Result<()> {
-        let p = &self.physics;
-        // The accuracy study (docs/accuracy.md) covers Rapier steps of 2.5 to 10 ms; at a
-        // 30 ms control period the object fell through the table, at 150 ms the joints left
-        // their ranges by radians.
-        within("physics.control_dt_s", p.control_dt_s, 0.001, 0.02)?;
-        int_within("physics.steps_per_control", p.steps_per_control, 1, 20)?;
-        let step = p.control_dt_s / p.steps_per_control as f64;
-        if !(0.0005..=0.01).contains(&step) {
-            return Err(config_err(
-                "physics.control_dt_s / physics.steps_per_control",
-                step,
-                "the Rapier step must be in [0.0005, 0.01] s",
-            ));
-        }
-        int_within("physics.substeps", p.substeps, 1, 16)?;
-        int_within("physics.pgs_iterations", p.pgs_iterations, 1, 256)?;
-        non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
-        non_negative("physics.robot_friction", p.robot_friction)?;
-        positive("physics.contact_natural_frequency", p.contact_natural_frequency)?;
-        positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
-        non_negative("physics.prediction_distance_m", p.prediction_distance_m)?;
-        non_negative("physics.contact_distance_m", p.contact_distance_m)?;
-        within("physics.finger_root_armature", p.finger_root_armature, 0.0, 10.0)?;
-        int_within("physics.additional_solver_iterations", p.additional_solver_iterations, 0, 16)?;
-
-        let b = &self.body;
-        positive("body.total_mass_kg", b.total_mass_kg)?;
-        within("body.upper_arm_radius_m", b.upper_arm_radius_m, 0.005, 0.05)?;
-        within("body.forearm_radius_m", b.forearm_radius_m, 0.005, 0.05)?;
-        for (i, r) in b.arm_ranges_deg.iter().enumerate() {
-            range(&format!("body.arm_ranges_deg[{i}]"), *r)?;
-        }
-        range("body.mp_flexion_deg", b.mp_flexion_deg)?;
-        for (i, r) in b.mp_abduction_deg.iter().enumerate() {
-            range(&format!("body.mp_abduction_deg[{i}]"), *r)?;
-        }
-        range("body.ip_flexion_deg", b.ip_flexion_deg)?;
-        range("body.thumb_supination_deg", b.thumb_supination_deg)?;
-        range("body.thumb_abduction_deg", b.thumb_abduction_deg)?;
-        range("body.thumb_flexion_deg", b.thumb_flexion_deg)?;
-        within("body.thumb_rest_angle_deg", b.thumb_rest_angle_deg, 0.0, 90.0)?;
-
-        let m = &self.muscle;
-        positive("muscle.k_sh", m.k_sh)?;
-        positive("muscle.rest_length", m.rest_length)?;
-        positive("muscle.min_length", m.min_length)?;
-        finite("muscle.max_length", m.max_length)?;
-        if !(m.min_length < m.rest_length && m.rest_length < m.max_length) {
-            return Err(config_err(
-                "muscle.max_length",
-                m.max_length,
-                "must satisfy min_length < rest_length < max_length",
-            ));
-        }
-        non_negative("muscle.viscosity", m.viscosity)?;
-        for (i, t) in m.t_max.iter().enumerate() {
-            positive(&format!("muscle.t_max[{i}]"), *t)?;
-        }
-
-        let a = &self.arm;
-        for i in 0..7 {
-            positive(&format!("arm.torque_scale_nm[{i}]"), a.torque_scale_nm[i])?;
-            non_negative(&format!("arm.joint_damping_nms[{i}]"), a.joint_damping_nms[i])?;
-            non_negative(&format!("arm.pd_stiffness_nm_rad[{i}]"), a.pd_stiffness_nm_rad[i])?;
-            non_negative(&format!("arm.pd_damping_nms[{i}]"), a.pd_damping_nms[i])?;
-        }
-
-        let h = &self.hand;
-        positive("hand.max_velocity_rad_s", h.max_velocity_rad_s)?;
-        positive("hand.gain_per_s", h.gain_per_s)?;
-        positive("hand.max_torque_nm", h.max_torque_nm)?;
-        positive("hand.abduction_max_torque_nm", h.abduction_max_torque_nm)?;
-        positive("hand.servo_stiffness_nm_rad", h.servo_stiffness_nm_rad)?;
-        non_negative("hand.servo_damping_nms", h.servo_damping_nms)?;
-        positive("hand.stiff_stiffness_nm_rad", h.stiff_stiffness_nm_rad)?;
-        within("hand.distal_ratio", h.distal_ratio, -2.0, 2.0)?;
-        within("hand.thumb_abduction_ratio", h.thumb_abduction_ratio, -2.0, 2.0)?;
-        within("hand.thumb_supination_ratio", h.thumb_supination_ratio, -2.0, 2.0)?;
-
-        let s = &self.scene;
-        within("scene.table_top_z_m", s.table_top_z_m, -1.0, 0.5)?;
-        finite("scene.table_centre_xy_m", s.table_centre_xy_m[0])?;
-        finite("scene.table_centre_xy_m", s.table_centre_xy_m[1])?;
-        positive("scene.table_half_extents_m", s.table_half_extents_m[0])?;
-        positive("scene.table_half_extents_m", s.table_half_extents_m[1])?;
-        non_negative("scene.table_friction", s.table_friction)?;
-        finite("scene.object_xy_m", s.object_xy_m[0])?;
-        finite("scene.object_xy_m", s.object_xy_m[1])?;
-        within("scene.sphere_radius_m", s.sphere_radius_m, 0.003, 0.2)?;
-        within("scene.cylinder_radius_m", s.cylinder_radius_m, 0.003, 0.2)?;
-        within("scene.cylinder_height_m", s.cylinder_height_m, 0.006, 0.5)?;
-        positive("scene.object_density_kg_m3", s.object_density_kg_m3)?;
-        non_negative("scene.object_friction", s.object_friction)?;
-        if let Some(o) = &s.test_object {
-            o.validate("scene.test_object")?;
-        }
-
-        positive("sensors.touch_slope", self.sensors.touch_slope)?;
-        positive("sensors.vision_range_m", self.sensors.vision_range_m)?;
-
-        let n = &self.network;
-        // Sizes are bounded so that no config asks for more memory than a machine has
-        // (1000 internal neurons: a million recurrent weights).
-        int_within("network.internal", n.internal, 0, 1000)?;
-        positive("network.internal_slope", n.internal_slope)?;
-        positive("network.motor_slope", n.motor_slope)?;
-        positive("network.weight_range", n.weight_range)?;
-        for (i, blk) in n.blocks.iter().enumerate() {
-            if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
-                return Err(config_err(
-                    &format!("network.blocks[{i}].to"),
-                    format!("{:?}", blk.to),
-                    "must be one of internal, arm_motors, hand_motors",
-                ));
-            }
-            if n.blocks[..i].contains(blk) {
-                return Err(config_err(
-                    &format!("network.blocks[{i}]"),
-                    format!("{:?} -> {:?}", blk.from, blk.to),
-                    "each block may appear only once",
-                ));
-            }
-        }
-
-        let t = &self.trials;
-        // 100,000 steps = 1000 s of the paper's 4-s trials; a recorded trial keeps every step.
-        int_within("trials.steps", t.steps, 1, 100_000)?;
-        if t.score_from_step >= t.steps {
-            return Err(config_err(
-                "trials.score_from_step",
-                t.score_from_step,
-                &format!("must be < trials.steps ({})", t.steps),
-            ));
-        }
-        at_least("trials.count", t.count, 1)?;
-        if t.count > t.postures_deg.len() {
-            return Err(config_err(
-                "trials.count",
-                t.count,
-                &format!("must be <= the number of postures ({})", t.postures_deg.len()),
-            ));
-        }
-        for (i, pst) in t.postures_deg.iter().enumerate() {
-            for (j, v) in pst.iter().enumerate() {
-                let [lo, hi] = b.arm_ranges_deg[j];
-                within(&format!("trials.postures_deg[{i}][{j}]"), *v, lo, hi)?;
-            }
-        }
-        if t.objects.is_empty() {
-            return Err(config_err(
-                "trials.objects",
-                "[]",
-                "must list at least one of sphere, cylinder",
-            ));
-        }
-        non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
-        positive("trials.grasp_max_slip_m_s", t.grasp_max_slip_m_s)?;
-        // Eq. 3's coefficients (0.25, 500) within a factor of over 1000: a weight near the
-        // largest float overflows the sum of a trial's terms, and every fitness became 0.
-        within("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm, 0.0, 1e6)?;
-        within("trials.grasp_weight", t.grasp_weight, 0.0, 1e6)?;
-
-        let e = &self.evolution;
-        // 100,000 genomes of 381 genes are 76 MB per generation (the paper: 100).
-        int_within("evolution.population", e.population, 1, 100_000)?;
-        at_least("evolution.parents", e.parents, 1)?;
-        at_least("evolution.copies_per_parent", e.copies_per_parent, 1)?;
-        // Checked: a product that wraps around (parents = 2**62 + 1, copies = 4 gives 4)
-        // must not pass for the population.
-        if e.parents.checked_mul(e.copies_per_parent) != Some(e.population) {
-            return Err(config_err(
-                "evolution.population",
-                e.population,
-                &format!(
-                    "must equal parents * copies_per_parent ({} * {})",
-                    e.parents, e.copies_per_parent
-                ),
-            ));
-        }
-        within("evolution.mutation_rate", e.mutation_rate, 0.0, 1.0)?;
-        at_least("evolution.generations", e.generations, 1)?;
-        int_within("evolution.replications", e.replications, 1, 10_000)?;
-
-        let an = &self.analysis;
-        int_within("analysis.position_grid[0]", an.position_grid[0], 1, 1000)?;
-        int_within("analysis.position_grid[1]", an.position_grid[1], 1, 1000)?;
-        range("analysis.position_x_m", an.position_x_m)?;
-        range("analysis.position_y_m", an.position_y_m)?;
-        for (i, o) in an.test_objects.iter().enumerate() {
-            o.validate(&format!("analysis.test_objects[{i}]"))?;
-        }
+        validate_physics(&self.physics)?;
+        validate_body(&self.body)?;
+        validate_muscle(&self.muscle)?;
+        validate_arm(&self.arm)?;
+        validate_hand(&self.hand)?;
+        validate_scene(&self.scene)?;
+        validate_sensors(&self.sensors)?;
+        validate_network(&self.network)?;
+        validate_trials(&self.trials, &self.body.arm_ranges_deg)?;
+        validate_evolution(&self.evolution)?;
+        validate_analysis(&self.analysis)?;
         Ok(())
     }
+}
+
+/// Checks of the `[physics]` section.
+fn validate_physics(p: &PhysicsConfig) -> Result<()> {
+    // The accuracy study (docs/accuracy.md) covers Rapier steps of 2.5 to 10 ms; at a
+    // 30 ms control period the object fell through the table, at 150 ms the joints left
+    // their ranges by radians.
+    within("physics.control_dt_s", p.control_dt_s, 0.001, 0.02)?;
+    int_within("physics.steps_per_control", p.steps_per_control, 1, 20)?;
+    let step = p.control_dt_s / p.steps_per_control as f64;
+    if !(0.0005..=0.01).contains(&step) {
+        return Err(config_err(
+            "physics.control_dt_s / physics.steps_per_control",
+            step,
+            "the Rapier step must be in [0.0005, 0.01] s",
+        ));
+    }
+    int_within("physics.substeps", p.substeps, 1, 16)?;
+    int_within("physics.pgs_iterations", p.pgs_iterations, 1, 256)?;
+    non_negative("physics.gravity_m_s2", p.gravity_m_s2)?;
+    non_negative("physics.robot_friction", p.robot_friction)?;
+    positive("physics.contact_natural_frequency", p.contact_natural_frequency)?;
+    positive("physics.contact_damping_ratio", p.contact_damping_ratio)?;
+    non_negative("physics.prediction_distance_m", p.prediction_distance_m)?;
+    non_negative("physics.contact_distance_m", p.contact_distance_m)?;
+    within("physics.finger_root_armature", p.finger_root_armature, 0.0, 10.0)?;
+    int_within("physics.additional_solver_iterations", p.additional_solver_iterations, 0, 16)?;
+    Ok(())
+}
+
+/// Checks of the `[body]` section.
+fn validate_body(b: &BodyConfig) -> Result<()> {
+    positive("body.total_mass_kg", b.total_mass_kg)?;
+    within("body.upper_arm_radius_m", b.upper_arm_radius_m, 0.005, 0.05)?;
+    within("body.forearm_radius_m", b.forearm_radius_m, 0.005, 0.05)?;
+    for (i, r) in b.arm_ranges_deg.iter().enumerate() {
+        range(&format!("body.arm_ranges_deg[{i}]"), *r)?;
+    }
+    range("body.mp_flexion_deg", b.mp_flexion_deg)?;
+    for (i, r) in b.mp_abduction_deg.iter().enumerate() {
+        range(&format!("body.mp_abduction_deg[{i}]"), *r)?;
+    }
+    range("body.ip_flexion_deg", b.ip_flexion_deg)?;
+    range("body.thumb_supination_deg", b.thumb_supination_deg)?;
+    range("body.thumb_abduction_deg", b.thumb_abduction_deg)?;
+    range("body.thumb_flexion_deg", b.thumb_flexion_deg)?;
+    within("body.thumb_rest_angle_deg", b.thumb_rest_angle_deg, 0.0, 90.0)?;
+    Ok(())
+}
+
+/// Checks of the `[muscle]` section.
+fn validate_muscle(m: &MuscleConfig) -> Result<()> {
+    positive("muscle.k_sh", m.k_sh)?;
+    positive("muscle.rest_length", m.rest_length)?;
+    positive("muscle.min_length", m.min_length)?;
+    finite("muscle.max_length", m.max_length)?;
+    if !(m.min_length < m.rest_length && m.rest_length < m.max_length) {
+        return Err(config_err(
+            "muscle.max_length",
+            m.max_length,
+            "must satisfy min_length < rest_length < max_length",
+        ));
+    }
+    non_negative("muscle.viscosity", m.viscosity)?;
+    for (i, t) in m.t_max.iter().enumerate() {
+        positive(&format!("muscle.t_max[{i}]"), *t)?;
+    }
+    Ok(())
+}
+
+/// Checks of the `[arm]` section.
+fn validate_arm(a: &ArmConfig) -> Result<()> {
+    for i in 0..7 {
+        positive(&format!("arm.torque_scale_nm[{i}]"), a.torque_scale_nm[i])?;
+        non_negative(&format!("arm.joint_damping_nms[{i}]"), a.joint_damping_nms[i])?;
+        non_negative(&format!("arm.pd_stiffness_nm_rad[{i}]"), a.pd_stiffness_nm_rad[i])?;
+        non_negative(&format!("arm.pd_damping_nms[{i}]"), a.pd_damping_nms[i])?;
+    }
+    Ok(())
+}
+
+/// Checks of the `[hand]` section.
+fn validate_hand(h: &HandConfig) -> Result<()> {
+    positive("hand.max_velocity_rad_s", h.max_velocity_rad_s)?;
+    positive("hand.gain_per_s", h.gain_per_s)?;
+    positive("hand.max_torque_nm", h.max_torque_nm)?;
+    positive("hand.abduction_max_torque_nm", h.abduction_max_torque_nm)?;
+    positive("hand.servo_stiffness_nm_rad", h.servo_stiffness_nm_rad)?;
+    non_negative("hand.servo_damping_nms", h.servo_damping_nms)?;
+    positive("hand.stiff_stiffness_nm_rad", h.stiff_stiffness_nm_rad)?;
+    within("hand.distal_ratio", h.distal_ratio, -2.0, 2.0)?;
+    within("hand.thumb_abduction_ratio", h.thumb_abduction_ratio, -2.0, 2.0)?;
+    within("hand.thumb_supination_ratio", h.thumb_supination_ratio, -2.0, 2.0)?;
+    Ok(())
+}
+
+/// Checks of the `[scene]` section.
+fn validate_scene(s: &SceneConfig) -> Result<()> {
+    within("scene.table_top_z_m", s.table_top_z_m, -1.0, 0.5)?;
+    finite("scene.table_centre_xy_m", s.table_centre_xy_m[0])?;
+    finite("scene.table_centre_xy_m", s.table_centre_xy_m[1])?;
+    positive("scene.table_half_extents_m", s.table_half_extents_m[0])?;
+    positive("scene.table_half_extents_m", s.table_half_extents_m[1])?;
+    non_negative("scene.table_friction", s.table_friction)?;
+    finite("scene.object_xy_m", s.object_xy_m[0])?;
+    finite("scene.object_xy_m", s.object_xy_m[1])?;
+    within("scene.sphere_radius_m", s.sphere_radius_m, 0.003, 0.2)?;
+    within("scene.cylinder_radius_m", s.cylinder_radius_m, 0.003, 0.2)?;
+    within("scene.cylinder_height_m", s.cylinder_height_m, 0.006, 0.5)?;
+    positive("scene.object_density_kg_m3", s.object_density_kg_m3)?;
+    non_negative("scene.object_friction", s.object_friction)?;
+    if let Some(o) = &s.test_object {
+        o.validate("scene.test_object")?;
+    }
+    Ok(())
+}
+
+/// Checks of the `[sensors]` section.
+fn validate_sensors(sensors: &SensorConfig) -> Result<()> {
+    positive("sensors.touch_slope", sensors.touch_slope)?;
+    positive("sensors.vision_range_m", sensors.vision_range_m)?;
+    Ok(())
+}
+
+/// Checks of the `[network]` section.
+fn validate_network(n: &NetworkConfig) -> Result<()> {
+    // Sizes are bounded so that no config asks for more memory than a machine has
+    // (1000 internal neurons: a million recurrent weights).
+    int_within("network.internal", n.internal, 0, 1000)?;
+    positive("network.internal_slope", n.internal_slope)?;
+    positive("network.motor_slope", n.motor_slope)?;
+    positive("network.weight_range", n.weight_range)?;
+    for (i, blk) in n.blocks.iter().enumerate() {
+        if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
+            return Err(config_err(
+                &format!("network.blocks[{i}].to"),
+                format!("{:?}", blk.to),
+                "must be one of internal, arm_motors, hand_motors",
+            ));
+        }
+        if n.blocks[..i].contains(blk) {
+            return Err(config_err(
+                &format!("network.blocks[{i}]"),
+                format!("{:?} -> {:?}", blk.from, blk.to),
+                "each block may appear only once",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks of the `[trials]` section.
+fn validate_trials(t: &TrialConfig, arm_ranges_deg: &[[f64; 2]; 7]) -> Result<()> {
+    // 100,000 steps = 1000 s of the paper's 4-s trials; a recorded trial keeps every step.
+    int_within("trials.steps", t.steps, 1, 100_000)?;
+    if t.score_from_step >= t.steps {
+        return Err(config_err(
+            "trials.score_from_step",
+            t.score_from_step,
+            &format!("must be < trials.steps ({})", t.steps),
+        ));
+    }
+    at_least("trials.count", t.count, 1)?;
+    if t.count > t.postures_deg.len() {
+        return Err(config_err(
+            "trials.count",
+            t.count,
+            &format!("must be <= the number of postures ({})", t.postures_deg.len()),
+        ));
+    }
+    for (i, pst) in t.postures_deg.iter().enumerate() {
+        for (j, v) in pst.iter().enumerate() {
+            let [lo, hi] = arm_ranges_deg[j];
+            within(&format!("trials.postures_deg[{i}][{j}]"), *v, lo, hi)?;
+        }
+    }
+    if t.objects.is_empty() {
+        return Err(config_err(
+            "trials.objects",
+            "[]",
+            "must list at least one of sphere, cylinder",
+        ));
+    }
+    non_negative("trials.grasp_min_height_m", t.grasp_min_height_m)?;
+    positive("trials.grasp_max_slip_m_s", t.grasp_max_slip_m_s)?;
+    // Eq. 3's coefficients (0.25, 500) within a factor of over 1000: a weight near the
+    // largest float overflows the sum of a trial's terms, and every fitness became 0.
+    within("trials.reach_coefficient_per_cm", t.reach_coefficient_per_cm, 0.0, 1e6)?;
+    within("trials.grasp_weight", t.grasp_weight, 0.0, 1e6)?;
+    Ok(())
+}
+
+/// Checks of the `[evolution]` section.
+fn validate_evolution(e: &EvolutionConfig) -> Result<()> {
+    // 100,000 genomes of 381 genes are 76 MB per generation (the paper: 100).
+    int_within("evolution.population", e.population, 1, 100_000)?;
+    at_least("evolution.parents", e.parents, 1)?;
+    at_least("evolution.copies_per_parent", e.copies_per_parent, 1)?;
+    // Checked: a product that wraps around (parents = 2**62 + 1, copies = 4 gives 4)
+    // must not pass for the population.
+    if e.parents.checked_mul(e.copies_per_parent) != Some(e.population) {
+        return Err(config_err(
+            "evolution.population",
+            e.population,
+            &format!(
+                "must equal parents * copies_per_parent ({} * {})",
+                e.parents, e.copies_per_parent
+            ),
+        ));
+    }
+    within("evolution.mutation_rate", e.mutation_rate, 0.0, 1.0)?;
+    at_least("evolution.generations", e.generations, 1)?;
+    int_within("evolution.replications", e.replications, 1, 10_000)?;
+    Ok(())
+}
+
+/// Checks of the `[analysis]` section.
+fn validate_analysis(an: &AnalysisConfig) -> Result<()> {
+    int_within("analysis.position_grid[0]", an.position_grid[0], 1, 1000)?;
+    int_within("analysis.position_grid[1]", an.position_grid[1], 1, 1000)?;
+    range("analysis.position_x_m", an.position_x_m)?;
+    range("analysis.position_y_m", an.position_y_m)?;
+    for (i, o) in an.test_objects.iter().enumerate() {
+        o.validate(&format!("analysis.test_objects[{i}]"))?;
+    }
+
+    Ok(())
 }
 
 fn one_line(s: &str) -> String {
