@@ -126,31 +126,68 @@ def plot_time_series(
     what it did near the table (down to 16 cm below the table top). The hand speed is that
     of the mean position of the hand's links."""
     t = np.asarray(record["time_s"])
-    q = np.degrees(np.asarray(record["joint_angles"]))
     names = list(record["link_names"])
     sensors = np.asarray(record["sensors"])
-    hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
-    speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
     fig, axes = plt.subplots(6, 1, figsize=(9.0, 12.0), dpi=120, sharex=True)
-    cmap = plt.get_cmap("tab10")
+    _arm_joints_panel(axes[0], t, record, names)
+    note, left_s, height = _object_off_table(record, t, table_top_z_m)
+    _distance_panel(axes[1], t, record, note, height)
+    _hand_speed_panel(axes[2], t, record, names)
+    finger_flexion = sensors[:, _sensor_group("hand_proprio")]
+    _sensor_panel(axes[3], t, finger_flexion, FINGERS, "finger flexion\n(0 open, 1 closed)")
+    _sensor_panel(axes[4], t, sensors[:, _sensor_group("touch")], TOUCH_NAMES, "touch sensor")
+    _grasp_panel(axes[5], t, record, note, height)
 
-    ax = axes[0]
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if score_from_s is not None:
+            ax.axvspan(score_from_s, t[-1], color="0.92", zorder=-1)
+    if left_s is not None:
+        for ax in (axes[1], axes[5]):
+            ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
+    axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
+    fig.tight_layout()
+    return _save_file(fig, out_file)
+
+
+def _arm_joints_panel(
+    ax: Any, t: npt.NDArray[np.float64], record: dict[str, Any], names: list[str]
+) -> None:
+    """The arm's joint angles A..G in degrees."""
+    q = np.degrees(np.asarray(record["joint_angles"]))
+    cmap = plt.get_cmap("tab10")
     # The record's first seven links are the arm DOFs A..G, in joint-angle order.
     for j, name in enumerate(names[:7]):
         ax.plot(t, q[:, j], color=cmap(j), label=name.replace("_", " "))
     ax.set_ylabel("arm joint (deg)")
     ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
+
+def _object_off_table(
+    record: dict[str, Any], t: npt.NDArray[np.float64], table_top_z_m: Optional[float]
+) -> tuple[Optional[str], Optional[float], Optional[npt.NDArray[np.float64]]]:
+    """The note on an object that left the table (None if it stayed near it), when it left
+    (s) and the object centre's height above the table (cm); all None without a table."""
     # An object knocked off the table falls without end (there is no floor): its distance
     # and height would set the scales, so they stop at what the object did near the table.
-    note, left_s, height = None, None, None
-    if table_top_z_m is not None:
-        height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
-        near = object_near(record, table_top_z_m)
-        note = _object_note(record, near, short=True)
-        left_s = float(t[np.flatnonzero(~near)[0]]) if note is not None else None
+    if table_top_z_m is None:
+        return None, None, None
+    height = 100.0 * (np.asarray(record["object_pose"])[:, 2] - table_top_z_m)
+    near = object_near(record, table_top_z_m)
+    note = _object_note(record, near, short=True)
+    left_s = float(t[np.flatnonzero(~near)[0]]) if note is not None else None
+    return note, left_s, height
 
-    ax = axes[1]
+
+def _distance_panel(
+    ax: Any,
+    t: npt.NDArray[np.float64],
+    record: dict[str, Any],
+    note: Optional[str],
+    height: Optional[npt.NDArray[np.float64]],
+) -> None:
+    """The hand-object distance in cm; scaled to the object's time near the table (with
+    ``note``) if it left it."""
     distance = 100.0 * np.asarray(record["distance_m"])
     ax.plot(t, distance, color="tab:blue")
     ax.set_ylabel("hand-object\ndistance (cm)")
@@ -170,26 +207,43 @@ def plot_time_series(
             bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
         )
 
-    ax = axes[2]
+
+def _hand_speed_panel(
+    ax: Any, t: npt.NDArray[np.float64], record: dict[str, Any], names: list[str]
+) -> None:
+    """The speed of the mean position of the hand's links, m/s."""
+    hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
+    speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
     ax.plot(t, speed, color="tab:red")
     ax.set_ylabel("hand speed (m/s)")
     ax.set_ylim(bottom=0)
 
-    ax = axes[3]
-    for j, name in enumerate(FINGERS):
-        ax.plot(t, sensors[:, _sensor_group("hand_proprio")][:, j], color=cmap(j), label=name)
-    ax.set_ylabel("finger flexion\n(0 open, 1 closed)")
+
+def _sensor_panel(
+    ax: Any,
+    t: npt.NDArray[np.float64],
+    values: npt.NDArray[np.float64],
+    labels: Sequence[str],
+    ylabel: str,
+) -> None:
+    """One line per column of ``values`` (sensor readings in [0, 1]), labelled ``labels``."""
+    cmap = plt.get_cmap("tab10")
+    for j, name in enumerate(labels):
+        ax.plot(t, values[:, j], color=cmap(j), label=name)
+    ax.set_ylabel(ylabel)
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
-    ax = axes[4]
-    for j, name in enumerate(TOUCH_NAMES):
-        ax.plot(t, sensors[:, _sensor_group("touch")][:, j], color=cmap(j), label=name)
-    ax.set_ylabel("touch sensor")
-    ax.set_ylim(-0.05, 1.05)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
-    ax = axes[5]
+def _grasp_panel(
+    ax: Any,
+    t: npt.NDArray[np.float64],
+    record: dict[str, Any],
+    note: Optional[str],
+    height: Optional[npt.NDArray[np.float64]],
+) -> None:
+    """Whether the object is grasped (green), with the object's height above the table on a
+    second axis when known; the time axis of the whole figure."""
     grasp = np.asarray(record["grasp"], dtype=float)
     ax.fill_between(t, 0, grasp, step="post", color="tab:green", alpha=0.35, label="grasped")
     ax.set_ylim(-0.05, 1.05)
@@ -207,17 +261,6 @@ def plot_time_series(
     ax.set_ylabel("grasp (green)")
     ax.set_xlabel("time (s)")
     ax.set_xlim(t[0], t[-1])
-
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        if score_from_s is not None:
-            ax.axvspan(score_from_s, t[-1], color="0.92", zorder=-1)
-    if left_s is not None:
-        for ax in (axes[1], axes[5]):
-            ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
-    axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
-    fig.tight_layout()
-    return _save_file(fig, out_file)
 
 
 # --- Figure 7 -------------------------------------------------------------------------------
