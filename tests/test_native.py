@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -69,6 +70,22 @@ def test_hill_muscle_force_broadcasts() -> None:
     assert got.shape == (2, 7)
     assert got.dtype == np.float64
     assert got[1, 3] == pytest.approx(eq1(1.0, lengths[3], 0.0, 3000.0))
+
+
+def test_hill_muscle_force_broadcasts_like_numpy() -> None:
+    """Shapes of different ranks broadcast as numpy's do, element for element; shapes that
+    do not broadcast are a one-line ValueError naming all four."""
+    activation = np.linspace(0.0, 1.0, 15).reshape(3, 1, 5)
+    lengths = np.array([[1.3], [2.0], [2.5], [3.7]])
+    got = hill_muscle_force(activation, lengths, np.float64(0.2), 300.0)
+    assert got.shape == (3, 4, 5)
+    a, x = np.broadcast_arrays(activation, lengths)
+    for i in np.ndindex(got.shape):
+        assert got[i] == pytest.approx(eq1(a[i], x[i], 0.2, 300.0), rel=1e-12)
+    assert hill_muscle_force(np.zeros(0), 2.5, 0.0, np.ones(1)).shape == (0,)
+    message = "operands could not be broadcast together with shapes (2, 1) (3, 3) () ()"
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+        hill_muscle_force(np.zeros((2, 1)), np.zeros((3, 3)), 0.0, 300.0)
 
 
 def test_model_info_counts() -> None:

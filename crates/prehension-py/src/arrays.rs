@@ -1,11 +1,12 @@
-//! numpy to Rust values: genome arrays copied out by dtype, and numpy-style broadcasting.
+//! numpy to Rust values: genome arrays copied out by dtype, and numpy's broadcast shapes.
 //!
 //! Everything here copies out of the numpy buffers, so that the GIL can be released while
 //! the core works on plain `Vec`s that no Python thread can touch.
 
-use numpy::ndarray::{ArrayD, Zip};
 use numpy::{Element, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use crate::args::check_size;
 use crate::errors::GenomeError;
@@ -95,36 +96,24 @@ fn copy_out<T: Element + Copy>(array: &Bound<'_, PyArrayDyn<T>>) -> PyResult<Vec
     })
 }
 
-/// The shape that numpy broadcasting gives `shapes`, or `None` if they are incompatible.
-pub fn broadcast_shape(shapes: &[&[usize]]) -> Option<Vec<usize>> {
-    let ndim = shapes.iter().map(|s| s.len()).max().unwrap_or(0);
-    let mut out = vec![1; ndim];
-    for shape in shapes {
-        for (o, &d) in out[ndim - shape.len()..].iter_mut().zip(shape.iter()) {
-            if *o == 1 {
-                *o = d;
-            } else if d != 1 && d != *o {
-                return None;
-            }
-        }
-    }
-    Some(out)
-}
-
-/// `f` applied element-wise over four broadcast arrays; `Err` names incompatible shapes.
-pub fn broadcast_map4(
-    inputs: &[ArrayD<f64>; 4],
-    f: impl Fn(f64, f64, f64, f64) -> f64,
-) -> Result<ArrayD<f64>, String> {
-    let shapes: Vec<&[usize]> = inputs.iter().map(ArrayD::shape).collect();
-    let shape = broadcast_shape(&shapes).ok_or_else(|| {
-        let all: Vec<String> = shapes.iter().map(|s| shape_str(s)).collect();
-        format!("operands could not be broadcast together with shapes {}", all.join(" "))
-    })?;
-    let [a, b, c, d] = inputs.each_ref().map(|x| {
-        x.broadcast(shape.as_slice()).expect("every input broadcasts to the common shape")
-    });
-    Ok(Zip::from(&a).and(&b).and(&c).and(&d).map_collect(|&a, &b, &c, &d| f(a, b, c, d)))
+/// The shape that numpy broadcasting gives arrays of `shapes` (numpy's own
+/// `broadcast_shapes`); shapes that do not broadcast are a one-line `ValueError` naming them.
+pub fn broadcast_shape(py: Python<'_>, shapes: &[&[usize]]) -> PyResult<Vec<usize>> {
+    let tuples = shapes.iter().map(|s| PyTuple::new(py, s.iter())).collect::<PyResult<Vec<_>>>()?;
+    let shape =
+        py.import("numpy")?.getattr("broadcast_shapes")?.call1(PyTuple::new(py, tuples)?).map_err(
+            |e| {
+                if !e.is_instance_of::<PyValueError>(py) {
+                    return e;
+                }
+                let all: Vec<String> = shapes.iter().map(|s| shape_str(s)).collect();
+                PyValueError::new_err(format!(
+                    "operands could not be broadcast together with shapes {}",
+                    all.join(" ")
+                ))
+            },
+        )?;
+    shape.extract()
 }
 
 #[cfg(test)]
@@ -132,35 +121,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn broadcast_follows_numpy() {
-        let s = |v: &[&[usize]]| broadcast_shape(v);
-        assert_eq!(s(&[&[], &[]]), Some(vec![]));
-        assert_eq!(s(&[&[2, 1], &[7], &[]]), Some(vec![2, 7]));
-        assert_eq!(s(&[&[3, 1, 5], &[4, 1]]), Some(vec![3, 4, 5]));
-        assert_eq!(s(&[&[0], &[1]]), Some(vec![0]));
-        assert_eq!(s(&[&[2], &[3]]), None);
-        assert_eq!(s(&[&[0], &[2]]), None);
-    }
-
-    #[test]
     fn shapes_print_like_python() {
         assert_eq!(shape_str(&[]), "()");
         assert_eq!(shape_str(&[3]), "(3,)");
         assert_eq!(shape_str(&[2, 381]), "(2, 381)");
-    }
-
-    #[test]
-    fn map4_broadcasts_and_names_bad_shapes() {
-        let a = ArrayD::from_shape_vec(vec![2, 1], vec![1.0, 2.0]).unwrap();
-        let b = ArrayD::from_shape_vec(vec![3], vec![10.0, 20.0, 30.0]).unwrap();
-        let one = ArrayD::from_elem(vec![], 1.0);
-        let out =
-            broadcast_map4(&[a.clone(), b, one.clone(), one.clone()], |a, b, c, d| a * b + c + d)
-                .unwrap();
-        assert_eq!(out.shape(), &[2, 3]);
-        assert_eq!(out[[1, 2]], 62.0);
-        let bad = ArrayD::from_elem(vec![3, 3], 0.0);
-        let err = broadcast_map4(&[a, bad, one.clone(), one], |a, _, _, _| a).unwrap_err();
-        assert!(err.contains("(2, 1) (3, 3) () ()"), "{err}");
     }
 }

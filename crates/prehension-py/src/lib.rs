@@ -10,7 +10,7 @@ mod errors;
 mod evaluator;
 mod script;
 
-use numpy::ndarray::ArrayD;
+use numpy::ndarray::{ArrayD, Zip};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use prehension_core::body::{ArmHand, DofRole, Shape, TouchPart};
 use prehension_core::muscle::HillMuscle;
@@ -18,7 +18,6 @@ use prehension_core::network::{Network, N_MOTORS, N_SENSORS, SENSOR_GROUPS};
 use prehension_core::trial::trial_setup;
 use prehension_core::world::TABLE_HALF_THICKNESS_M;
 use prehension_core::Config;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -225,15 +224,19 @@ fn hill_muscle_force<'py>(
         args::check_size(Some(a.len()), 8, &what).map_err(GenomeError::new_err)?;
     }
     let shapes: Vec<&[usize]> = views.iter().map(|a| a.shape()).collect();
-    if let Some(shape) = arrays::broadcast_shape(&shapes) {
-        let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
-        let what = format!("the broadcast result of shape {}", arrays::shape_str(&shape));
-        args::check_size(count, 8, &what).map_err(GenomeError::new_err)?;
-    }
+    let shape = arrays::broadcast_shape(py, &shapes)?;
+    let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+    let what = format!("the broadcast result of shape {}", arrays::shape_str(&shape));
+    args::check_size(count, 8, &what).map_err(GenomeError::new_err)?;
     let inputs: [ArrayD<f64>; 4] = views.map(|a| a.to_owned());
-    let force = py
-        .detach(move || arrays::broadcast_map4(&inputs, |a, x, v, t| muscle.force(a, t, x, v)))
-        .map_err(PyValueError::new_err)?;
+    let force = py.detach(move || {
+        // ndarray's views of the inputs at the common shape (no copies).
+        let [a, x, v, t] = inputs.each_ref().map(|i| {
+            i.broadcast(shape.as_slice()).expect("numpy's shape is a broadcast of every input")
+        });
+        let force = |&a: &f64, &x: &f64, &v: &f64, &t: &f64| muscle.force(a, t, x, v);
+        Zip::from(&a).and(&x).and(&v).and(&t).map_collect(force)
+    });
     Ok(force.into_pyarray(py))
 }
 
