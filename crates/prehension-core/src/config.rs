@@ -99,7 +99,7 @@ pub struct PhysicsConfig {
     /// and kg m^2 for the rotations; 0: none. Decision (issue 15, docs/accuracy.md): 1e-4.
     /// Without it the fixed joints that hold the roots on the palm let the fingers twist by
     /// up to 26 degrees in a sustained grasp (at 4 x 1 x 4); with it, under 0.05 degrees,
-    /// the grasps and hand paths of the single multibody at half its cost. 3e-5 leaves 0.1
+    /// the grasps and hand paths of the single multibody at 55-60% of its cost. 3e-5 leaves 0.1
     /// degree and loses grasp steps; 3e-4 and more make random genomes' trials diverge.
     pub finger_root_armature: f64,
     /// Rapier's `additional_solver_iterations` on every robot body: extra solver substeps for
@@ -111,7 +111,8 @@ pub struct PhysicsConfig {
 /// How the robot's 27 joints are grouped into Rapier multibodies. Both keep every joint a
 /// reduced-coordinate multibody joint (exact limits, implicit springs); they differ in how the
 /// fingers hang on the palm. Decision (issue 15, docs/accuracy.md): `split`, with
-/// `physics.finger_root_armature` = 1e-4, twice as fast as `one` with the same accuracy
+/// `physics.finger_root_armature` = 1e-4 and 8 PGS iterations, 1.7-1.8 times as fast as
+/// `one` with about the same accuracy
 /// against the fine-step reference.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -122,7 +123,7 @@ pub enum Articulation {
     One,
     /// The arm and palm as one 7-DOF multibody; each finger and the thumb a 4-DOF multibody
     /// whose free root sits on the palm, held there by a fixed impulse joint. Five 10 x 10
-    /// mass matrices and one 7 x 7 instead of one 27 x 27: about twice as fast. On their own
+    /// mass matrices and one 7 x 7 instead of one 27 x 27: 1.7-1.8 times as fast. On their own
     /// the fixed joints do not hold the fingers' orientation under a sustained grasp (the
     /// fingers twist by 5 to 14 degrees and the thumb by up to 26 on the palm); with
     /// `physics.finger_root_armature` they do (docs/accuracy.md).
