@@ -30,32 +30,32 @@ from typing import Any
 import numpy as np
 
 from prehension_rs import Evaluator
-from prehension_rs.config import load_config, resolve_config_dict
-from prehension_rs.ga import GAState, TruncationGA, rank
+from prehension_rs._checkpoint import load_checkpoint, resume_identity
+from prehension_rs.config import EvolutionSettings, config_digest, load_config
+from prehension_rs.ga import TruncationGA, make_rng, rank
 
 
-def _generation(run: Path, replication: int, evaluator: Evaluator, evolution: dict[str, Any]):
-    path = run / f"rep_{replication:02d}" / "checkpoint.npz"
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {key: data[key] for key in data.files}
+def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str) -> TruncationGA:
+    """The run's GA restored from its checkpoint as ``evolve --resume`` restores it (the same
+    identity check, reader and settings), with the next generation bred."""
+    settings = EvolutionSettings.from_toml(resolved)
     ga = TruncationGA(
         evaluator.n_params,
-        population=int(evolution["population"]),
-        parents=int(evolution["parents"]),
-        copies_per_parent=int(evolution["copies_per_parent"]),
-        mutation_rate=float(evolution["mutation_rate"]),
-        rng=np.random.default_rng(0),  # replaced by the checkpoint's state
+        population=settings.population,
+        parents=settings.parents,
+        copies_per_parent=settings.copies_per_parent,
+        mutation_rate=settings.mutation_rate,
+        rng=make_rng(settings.seed, replication),
     )
-    ga.set_state(
-        GAState(
-            population=arrays["population"],
-            fitness=arrays["fitness"],
-            generation=int(arrays["generation"]),
-            rng_state_json=str(arrays["rng_state"]),
-        )
+    identity = resume_identity(run / "config.toml", resolved)
+    load_checkpoint(
+        run / f"rep_{replication:02d}" / "checkpoint.npz",
+        ga,
+        config_sha256=config_digest(identity),
+        replication=replication,
     )
-    children = ga.ask()  # breeds the next generation
-    return ga, children
+    ga.ask()  # breeds the next generation: its new genomes are ``ga.pending``
+    return ga
 
 
 def _started(trial_fitness: np.ndarray, orders: np.ndarray, bound: float) -> int:
@@ -91,11 +91,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {config} does not exist (give a run directory)", file=sys.stderr)
         return 2
     resolved = load_config("paper", config)
-    evolution = resolve_config_dict(resolved)["evolution"]
     evaluator = Evaluator(resolved, args.threads)
-    ga, children = _generation(args.run, args.replication, evaluator, evolution)
+    ga = _generation(args.run, args.replication, evaluator, resolved)
     pending = ga.pending
-    copies = int(evolution["copies_per_parent"])
+    children = ga.population[pending]
+    copies = ga.copies_per_parent
     bound = ga.stop_bound()
     # The parents' intact copies (every copies-th row) and their per-trial outcomes.
     intact = np.arange(0, ga.population_size, copies)
