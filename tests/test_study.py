@@ -19,7 +19,12 @@ from prehension_rs.study import COLUMNS, load_study
 #: that campaign's single-multibody physics (FLICK_PHYSICS) it tips the objects of trials 1
 #: and 7 up against the hand for 11 and 17 grasp steps (no hold).
 FLICK = TESTS_DIR / "data" / "flick_genome.npy"
-FLICK_PHYSICS = ('physics.articulation="one"', "physics.pgs_iterations=4")
+FLICK_PHYSICS = (
+    'physics.articulation="one"',
+    "physics.pgs_iterations=4",
+    "physics.steps_per_control=4",
+    "physics.friction_in_bias_pass=false",
+)
 
 
 def _rule(rule: str, slip: float = 0.1, *extra: str) -> str:

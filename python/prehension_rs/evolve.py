@@ -341,8 +341,7 @@ def _prepare_out_dir(out: Path, resolved: str, *, resume: bool) -> str:
 
     Returns the config text that identifies the run in its checkpoints: the saved
     ``config.toml`` on a resume, ``resolved`` (then saved) on a fresh start. A config saved
-    by an older version that lacks keys added since resumes when the current schema's
-    defaults for them (which keep the old behaviour) are what is asked for now.
+    by an older version that lacks keys added since resumes as ``resume_identity`` says.
     """
     saved_path = out / "config.toml"
     if resume:

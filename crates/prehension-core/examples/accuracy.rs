@@ -29,8 +29,20 @@ struct Run {
     secs_per_step: f64,
 }
 
+/// What a row keeps of the physics unless its keys say otherwise: issue 12's 4 Rapier steps
+/// per control step, with friction in the relax pass alone (the defaults before issue 15's
+/// second round), so that every row keeps its meaning when the defaults change.
+const BASE: [(&str, &str); 2] = [("steps_per_control", "4"), ("friction_in_bias_pass", "false")];
+
 fn config(s: &Setting) -> Config {
-    let mut cfg = Config::from_toml(&format!("[physics]\n{}", s.1)).expect("a valid setting");
+    let mut text = String::from("[physics]\n");
+    for (key, value) in BASE {
+        if !s.1.lines().any(|l| l.trim_start().starts_with(key)) {
+            text += &format!("{key} = {value}\n");
+        }
+    }
+    text += s.1;
+    let mut cfg = Config::from_toml(&text).expect("a valid setting");
     // The scripted grasp drives the arm with stiff PD servos (as tests/robot.rs does).
     cfg.arm.pd_stiffness_nm_rad = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
     cfg.arm.pd_damping_nms = [5.0, 8.0, 2.0, 2.0, 0.5, 0.2, 0.2];
@@ -181,7 +193,7 @@ fn main() {
         "articulation = \"split\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true\nfinger_root_armature = 0.0",
     );
     let mut settings: Vec<Setting> = vec![
-        ("one 4x1x4 (previous default)", "articulation = \"one\"\npgs_iterations = 4"),
+        ("one 4x1x4 (default before issue 15)", "articulation = \"one\"\npgs_iterations = 4"),
         ("one 1x1x8 (default before issue 12)", "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8"),
         ("one 1x1x8, CCD", "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8\nccd = true"),
         (
@@ -223,7 +235,7 @@ fn main() {
             "articulation = \"split\"\nfinger_root_armature = 0.0001\npgs_iterations = 4",
         ),
         (
-            "split 4x1x8, root armature 1e-4 (default)",
+            "split 4x1x8, root armature 1e-4 (previous default)",
             "articulation = \"split\"\npgs_iterations = 8\nfinger_root_armature = 0.0001",
         ),
         (
@@ -261,6 +273,59 @@ fn main() {
         (
             "split 4x1x4, root armature 1e-3, +1 solver iteration",
             "articulation = \"split\"\nfinger_root_armature = 0.001\nadditional_solver_iterations = 1\npgs_iterations = 4",
+        ),
+        // Issue 15, second round: friction in the biased pass too, at fewer Rapier steps.
+        (
+            "split 4x1x8, root armature 1e-4, bias friction",
+            "articulation = \"split\"\npgs_iterations = 8\nfinger_root_armature = 0.0001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 2x1x8, root armature 1e-4, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 2\npgs_iterations = 8\nfinger_root_armature = 0.0001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x8, root armature 1e-4, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8\nfinger_root_armature = 0.0001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x16, root armature 1e-4, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 16\nfinger_root_armature = 0.0001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x4, root armature 1e-4, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 4\nfinger_root_armature = 0.0001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x8, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8\nfinger_root_armature = 0.0\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x8, root armature 1e-3, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 8\nfinger_root_armature = 0.001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "split 1x1x32, root armature 1e-3, bias friction",
+            "articulation = \"split\"\nsteps_per_control = 1\npgs_iterations = 32\nfinger_root_armature = 0.001\nfriction_in_bias_pass = true",
+        ),
+        (
+            "one 1x1x4, bias friction",
+            "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 4\nfriction_in_bias_pass = true",
+        ),
+        (
+            "one 1x1x16, bias friction (default)",
+            "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 16\nfriction_in_bias_pass = true",
+        ),
+        (
+            "one 2x1x8, bias friction",
+            "articulation = \"one\"\nsteps_per_control = 2\npgs_iterations = 8\nfriction_in_bias_pass = true",
+        ),
+        (
+            "one 1x1x8, bias friction",
+            "articulation = \"one\"\nsteps_per_control = 1\npgs_iterations = 8\nfriction_in_bias_pass = true",
+        ),
+        (
+            "one 4x2x32, bias friction",
+            "articulation = \"one\"\nsteps_per_control = 4\nsubsteps = 2\npgs_iterations = 32\nccd = true\nfriction_in_bias_pass = true",
         ),
     ];
     // `--only TEXT`: just the settings whose label contains TEXT, or one of `A|B|..` (and the

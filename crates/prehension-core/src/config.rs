@@ -46,11 +46,12 @@ pub struct PhysicsConfig {
     /// (paper: 10 ms).
     pub control_dt_s: f64,
     /// Rapier steps per control period; every actuator (muscle linearisation, finger servo
-    /// rest point, joint-limit gating) is recomputed before each one. Decision (issue 12,
-    /// docs/accuracy.md): 4, a 2.5 ms Rapier step. With the actuators as exact implicit
-    /// springs, one 10 ms step lost every sustained scripted grasp that the fine-step
-    /// reference (4 steps x 2 substeps x 32 iterations) holds (0 of 2149 grasp steps); 3
-    /// steps kept 1854, 4 keep 2147, at 4.8 times the cost of one.
+    /// rest point, joint-limit gating) is recomputed before each one. Decision (issue 15,
+    /// second round, docs/accuracy.md): 1, a 10 ms Rapier step, with
+    /// `friction_in_bias_pass`. Issue 12 had needed 4 (2.5 ms): with friction solved in the
+    /// relax pass alone, one 10 ms step let every sustained scripted grasp slip out (0 of the
+    /// fine-step reference's 2149 grasp steps); with friction in both passes one step keeps
+    /// them (2143 of 2169 at 16 PGS iterations) at a quarter of the cost.
     pub steps_per_control: usize,
     /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`): 1. Substeps
     /// also bring the grasps back (4 substeps keep 2146), but the finger servo's rest point
@@ -59,12 +60,12 @@ pub struct PhysicsConfig {
     /// cross a limit unseen: whole Rapier steps keep both exact.
     pub substeps: usize,
     /// Projected Gauss-Seidel iterations inside each substep
-    /// (`IntegrationParameters::num_internal_pgs_iterations`): 8 (decision, issue 15). With
-    /// the split articulation, 4 or 6 iterations left a finger blocked by the table pressing
-    /// with 2-96% of its torque cap (the fixed joints on the palm converge with the
-    /// contacts); 8 to 32 press with the cap, within 1%. (The single multibody holds its cap
-    /// from 4: at 4 steps of 2.5 ms, 2147 of the reference's 2149 grasp steps with 4, 2145
-    /// with 8.)
+    /// (`IntegrationParameters::num_internal_pgs_iterations`): 16 (decision, issue 15, second
+    /// round). At one 10 ms step the single multibody keeps 1191 of the reference's 2169
+    /// grasp steps with 4, 2134 of 2149 with 8 (3.1 mm deepest penetration) and 2143 with 16
+    /// (1.4 mm), for 5% more time than 8. (With the split articulation at 2.5 ms steps, 4 or 6
+    /// iterations left a finger blocked by the table pressing with 2-96% of its torque cap:
+    /// its fixed joints on the palm converge with the contacts.)
     pub pgs_iterations: usize,
     /// Gravitational acceleration, m/s^2, pointing to -z.
     pub gravity_m_s2: f64,
@@ -82,8 +83,8 @@ pub struct PhysicsConfig {
     /// A manifold point counts as a real contact when its signed distance is at most this, m
     /// (SPEC.md section 4: never count speculative contacts).
     pub contact_distance_m: f64,
-    /// How the robot's joints are grouped into Rapier multibodies: `split` (default; decision,
-    /// issue 15) or `one`.
+    /// How the robot's joints are grouped into Rapier multibodies: `one` (the default;
+    /// decision, issue 15, second round) or `split`.
     pub articulation: Articulation,
     /// Rapier's continuous collision detection: bodies that move more than half their
     /// thinnest extent in a step are swept against the table and torso
@@ -96,7 +97,7 @@ pub struct PhysicsConfig {
     pub ccd: bool,
     /// With `articulation = "split"`: armature (Rapier's per-DoF reflected inertia, added to
     /// the mass matrix's diagonal) on each finger root's 6 free DOFs, kg for the translations
-    /// and kg m^2 for the rotations; 0: none. Decision (issue 15, docs/accuracy.md): 1e-4.
+    /// and kg m^2 for the rotations; 0: none. 1e-4 (issue 15, first round, docs/accuracy.md).
     /// Without it the fixed joints that hold the roots on the palm let the fingers twist by
     /// up to 26 degrees in a sustained grasp (at 4 x 1 x 4); with it, under 0.05 degrees,
     /// the grasps and hand paths of the single multibody at 55-60% of its cost. 3e-5 leaves 0.1
@@ -106,27 +107,39 @@ pub struct PhysicsConfig {
     /// the island that holds the robot (the whole robot, its object and the table share one
     /// island when they touch). 0 (the default): none. A lever of issue 15; docs/accuracy.md.
     pub additional_solver_iterations: usize,
+    /// Rapier's `friction_in_bias_pass`: friction is solved in both passes of each substep,
+    /// the position-correcting (biased) one and the relax one, instead of the relax pass
+    /// alone (Rapier's default, false). Decision (issue 15, second round, docs/accuracy.md):
+    /// true. It is what lets a 10 ms step hold a grasp: with the relax pass alone the
+    /// object slid out of the closed hand as the arm lifted (0 grasp steps); in both passes
+    /// the scripted grasps keep 2143 of the reference's 2169 steps. At the fine-step
+    /// reference it changes nothing that matters (2169 grasp steps against 2149).
+    pub friction_in_bias_pass: bool,
 }
 
 /// How the robot's 27 joints are grouped into Rapier multibodies. Both keep every joint a
 /// reduced-coordinate multibody joint (exact limits, implicit springs); they differ in how the
-/// fingers hang on the palm. Decision (issue 15, docs/accuracy.md): `split`, with
-/// `physics.finger_root_armature` = 1e-4 and 8 PGS iterations, 1.7-1.8 times as fast as
-/// `one` with about the same accuracy
-/// against the fine-step reference.
+/// fingers hang on the palm. Decision (issue 15, second round, docs/accuracy.md): `one`.
+/// At 2.5 ms steps `split` (with `physics.finger_root_armature` = 1e-4 and 8 PGS
+/// iterations) was 1.7-1.8 times as fast as `one`; at one 10 ms step its fixed joints on
+/// the palm no longer hold: the finger roots part from the palm by up to 7 mm and a finger
+/// blocked by the table presses with 5-70% of its torque cap, while `one` presses with it
+/// within 8% and has no joint to part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Articulation {
     /// The whole arm and hand as one 27-DOF multibody: one dense 27 x 27 mass matrix
     /// assembled and factorised every substep (two thirds of the step's time), and every
-    /// constraint on a finger couples through all 27 DOFs. The default until issue 15.
+    /// constraint on a finger couples through all 27 DOFs. The default (again since issue
+    /// 15's second round).
     One,
     /// The arm and palm as one 7-DOF multibody; each finger and the thumb a 4-DOF multibody
     /// whose free root sits on the palm, held there by a fixed impulse joint. Five 10 x 10
     /// mass matrices and one 7 x 7 instead of one 27 x 27: 1.7-1.8 times as fast. On their own
     /// the fixed joints do not hold the fingers' orientation under a sustained grasp (the
     /// fingers twist by 5 to 14 degrees and the thumb by up to 26 on the palm); with
-    /// `physics.finger_root_armature` they do (docs/accuracy.md).
+    /// `physics.finger_root_armature` they do at 2.5 ms steps (docs/accuracy.md). The default
+    /// during issue 15's first round.
     Split,
 }
 
@@ -134,19 +147,20 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             control_dt_s: 0.01,
-            steps_per_control: 4,
+            steps_per_control: 1,
             substeps: 1,
-            pgs_iterations: 8,
+            pgs_iterations: 16,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
             contact_natural_frequency: 300.0,
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
-            articulation: Articulation::Split,
+            articulation: Articulation::One,
             ccd: false,
             finger_root_armature: 1e-4,
             additional_solver_iterations: 0,
+            friction_in_bias_pass: true,
         }
     }
 }

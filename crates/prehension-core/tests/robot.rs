@@ -410,13 +410,14 @@ fn an_object_dropped_from_up_to_1_2_m_lands_on_the_table_without_ccd() {
 const STEPS_PRESSING: usize = 400;
 
 fn fingers_pressing_on_the_table(
-    articulation: Articulation,
-    pgs_iterations: usize,
+    physics: &PhysicsCase,
     friction: f64,
 ) -> (World, [f64; 7], [f64; N_DOFS]) {
     let mut cfg = script_config(&Config::default());
-    cfg.physics.articulation = articulation;
-    cfg.physics.pgs_iterations = pgs_iterations;
+    cfg.physics.articulation = physics.articulation;
+    cfg.physics.steps_per_control = physics.steps;
+    cfg.physics.pgs_iterations = physics.pgs_iterations;
+    cfg.physics.friction_in_bias_pass = physics.bias_friction;
     cfg.physics.gravity_m_s2 = 0.0;
     cfg.physics.robot_friction = friction;
     cfg.scene.table_friction = friction;
@@ -445,29 +446,62 @@ fn fingers_pressing_on_the_table(
     (w, arm, q)
 }
 
+/// The physics settings a test of the hand's pressing runs under.
+#[derive(Debug, Clone, Copy)]
+struct PhysicsCase {
+    articulation: Articulation,
+    steps: usize,
+    pgs_iterations: usize,
+    bias_friction: bool,
+    /// How close to the cap (a fraction of it) a pressing finger's mean torque must be.
+    tolerance: f64,
+}
+
+/// The default physics (one multibody, one 10 ms step, friction in both passes), with
+/// `pgs_iterations`.
+fn default_case(pgs_iterations: usize) -> PhysicsCase {
+    let d = Config::default().physics;
+    PhysicsCase {
+        articulation: d.articulation,
+        steps: d.steps_per_control,
+        pgs_iterations,
+        bias_friction: d.friction_in_bias_pass,
+        tolerance: 0.08,
+    }
+}
+
 #[test]
-fn a_blocked_finger_presses_with_its_cap_at_4_8_and_32_pgs_iterations() {
+fn a_blocked_finger_presses_with_its_cap_whatever_the_pgs_iterations() {
     // Palm down just over the table, the fingers close until the table stops them. About the
     // MP axis, the contacts on a finger's phalanges (normal and friction impulses, read from
-    // Rapier's solver) then push back with the servo's torque cap: measured over 1 s, within
-    // 2% (0.0496-0.0498 N·m at the default solver; with one 10 ms Rapier step the pads crept
-    // along the table and read 0.046-0.048), whatever the solver's iteration count. A
-    // velocity motor row pressed with whatever its PGS iterations converged to. With the
-    // split articulation (the default), whose fingers hang on the palm by fixed impulse
-    // joints solved together with the contacts, 4 or 6 iterations are too few (the MPs
-    // pressed with 0.001-0.048 N·m), hence its 8; the single multibody holds from 4.
+    // Rapier's solver) then push back with the servo's torque cap, whatever the solver's
+    // iteration count: measured over 1 s, within 2% at 2.5 ms Rapier steps (0.0496-0.0498
+    // N·m); with one 10 ms step (the default) the pads creep along the table and read
+    // 0.046-0.048, within 8%. A velocity motor row pressed with whatever its PGS iterations
+    // converged to. The split articulation, whose fingers hang on the palm by fixed impulse
+    // joints solved together with the contacts, holds the cap only at 2.5 ms steps, from 8
+    // iterations, with friction in the relax pass alone (its setting of issue 15's first
+    // round); at one 10 ms step its fingers pressed with 0.003-0.047 N·m.
     let cap = Config::default().hand.max_torque_nm;
     let closed = -std::f64::consts::FRAC_PI_2;
+    let fine = |articulation, pgs_iterations, bias_friction| PhysicsCase {
+        articulation,
+        steps: 4,
+        pgs_iterations,
+        bias_friction,
+        tolerance: 0.02,
+    };
     let cases = [
-        (Articulation::Split, 8),
-        (Articulation::Split, 16),
-        (Articulation::Split, 32),
-        (Articulation::One, 4),
-        (Articulation::One, 8),
-        (Articulation::One, 32),
+        default_case(4),
+        default_case(16),
+        default_case(32),
+        fine(Articulation::One, 4, false),
+        fine(Articulation::One, 32, true),
+        fine(Articulation::Split, 8, false),
+        fine(Articulation::Split, 32, false),
     ];
-    for (articulation, iters) in cases {
-        let (mut w, arm, _) = fingers_pressing_on_the_table(articulation, iters, 1.0);
+    for case in cases {
+        let (mut w, arm, _) = fingers_pressing_on_the_table(&case, 1.0);
         let mut mean = [0.0; N_DOFS];
         let n = 100;
         for _ in 0..n {
@@ -477,28 +511,17 @@ fn a_blocked_finger_presses_with_its_cap_at_4_8_and_32_pgs_iterations() {
                 mean[i] += tau[i] / n as f64;
             }
         }
-        let mut q = [0.0; N_DOFS];
-        w.joint_angles(&mut q);
-        let mut pressing = 0;
         let mps: Vec<f64> = (0..4).map(|f| mean[w.body.dof(DofRole::FingerMp(f))]).collect();
-        eprintln!(
-            "{articulation:?}, {iters} PGS: mean MP contact torques {mps:.4?} N·m, cap {cap}"
-        );
+        eprintln!("{case:?}: mean MP contact torques {mps:.4?} N·m, cap {cap}");
+        let mut pressing = 0;
         for f in 0..4 {
             let mp = w.body.dof(DofRole::FingerMp(f));
-            assert!(
-                mean[mp] < 1.02 * cap,
-                "{articulation:?}, {iters} PGS: finger {f} pressed with {}",
-                mean[mp]
-            );
-            if (mean[mp] - cap).abs() < 0.02 * cap {
+            assert!(mean[mp] < 1.02 * cap, "{case:?}: finger {f} pressed with {}", mean[mp]);
+            if (mean[mp] - cap).abs() < case.tolerance * cap {
                 pressing += 1;
             }
         }
-        assert!(
-            pressing >= 3,
-            "{articulation:?}, {iters} PGS: MP contact torques {mean:?}, cap {cap}"
-        );
+        assert!(pressing >= 3, "{case:?}: MP contact torques {mean:?}, cap {cap}");
     }
 }
 

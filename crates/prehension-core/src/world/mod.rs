@@ -159,6 +159,7 @@ impl World {
         params.normalized_prediction_distance = cfg.physics.prediction_distance_m;
         params.contact_recycling = false;
         params.max_ccd_substeps = usize::from(cfg.physics.ccd);
+        params.friction_in_bias_pass = cfg.physics.friction_in_bias_pass;
         let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
         let sets = templates[0].1.clone();
         Self {
