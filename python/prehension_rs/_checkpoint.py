@@ -23,7 +23,7 @@ from prehension_rs import _toml
 from prehension_rs._files import atomic_write
 from prehension_rs._history import COLUMN, HISTORY_COLUMNS, current_layout
 from prehension_rs._native import ConfigError, resolve_config_dict
-from prehension_rs.config import dump_partial
+from prehension_rs.config import with_absent_meanings
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
 
@@ -192,7 +192,7 @@ def resume_identity(saved_path: Path, resolved: str) -> str:
     except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
         raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
     try:
-        completed = resolve_config_dict(_with_absent_meanings(saved))
+        completed = resolve_config_dict(with_absent_meanings(saved))
     except ConfigError as exc:
         raise ConfigError(
             f"the config saved in {os.fspath(saved_path)!r} is not valid for this version: {exc}"
@@ -204,27 +204,6 @@ def resume_identity(saved_path: Path, resolved: str) -> str:
             f"({difference}); resume with the settings of the original run"
         )
     return saved
-
-
-#: Keys added to the schema after runs were saved without them, whose default has changed
-#: since: the value such a saved run ran with. A saved config that lacks one of these is
-#: completed with this value, not with today's default, so that it resumes only under the
-#: physics it was evolved with.
-ABSENT_MEANS: dict[tuple[str, str], Any] = {
-    # Rapier's own default before issue 15's second round made it true.
-    ("physics", "friction_in_bias_pass"): False,
-}
-
-
-def _with_absent_meanings(saved: str) -> str:
-    doc = _toml.loads(saved)
-    added = False
-    for (section, key), value in ABSENT_MEANS.items():
-        table = doc.setdefault(section, {})
-        if isinstance(table, dict) and key not in table:
-            table[key] = value
-            added = True
-    return dump_partial(doc) if added else saved
 
 
 def _first_difference(a: Any, b: Any, path: str = "") -> Optional[str]:

@@ -21,6 +21,7 @@ from prehension_rs import _toml
 from prehension_rs._native import ConfigError, resolve_config, resolve_config_dict
 
 __all__ = [
+    "ABSENT_MEANS",
     "PRESETS",
     "ConfigSource",
     "EvolutionSettings",
@@ -34,6 +35,7 @@ __all__ = [
     "preset_text",
     "resolved_dict",
     "to_dict",
+    "with_absent_meanings",
 ]
 
 #: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
@@ -256,3 +258,26 @@ class EvolutionSettings:
                 f"({self.parents} x {self.copies_per_parent} = "
                 f"{self.parents * self.copies_per_parent}), got {self.population}"
             )
+
+
+#: Keys added to the schema after runs were saved without them, whose default has changed
+#: since: the value such a saved run ran with. A saved config that lacks one of these is
+#: completed with this value, not with today's default, so that it is resumed and analysed
+#: under the physics it ran with.
+ABSENT_MEANS: dict[tuple[str, str], Any] = {
+    # Rapier's own default before issue 15's second round made it true.
+    ("physics", "friction_in_bias_pass"): False,
+}
+
+
+def with_absent_meanings(saved: str) -> str:
+    """``saved`` (a run's config.toml) with every key of ``ABSENT_MEANS`` that it lacks set
+    to the value it ran with; ``saved`` itself when it lacks none."""
+    doc = _toml.loads(saved)
+    added = False
+    for (section, key), value in ABSENT_MEANS.items():
+        table = doc.setdefault(section, {})
+        if isinstance(table, dict) and key not in table:
+            table[key] = value
+            added = True
+    return dump_partial(doc) if added else saved
