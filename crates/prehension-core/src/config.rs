@@ -51,7 +51,7 @@ pub struct PhysicsConfig {
     /// `friction_in_bias_pass`. Issue 12 had needed 4 (2.5 ms): with friction solved in the
     /// relax pass alone, one 10 ms step let every sustained scripted grasp slip out (0 of the
     /// fine-step reference's 2149 grasp steps); with friction in both passes one step keeps
-    /// them (2143 of 2169 at 16 PGS iterations) at a quarter of the cost.
+    /// them (2143 of 2149 at 16 PGS iterations) at a quarter of the cost.
     pub steps_per_control: usize,
     /// Rapier substeps per step (`IntegrationParameters::num_solver_iterations`): 1. Substeps
     /// also bring the grasps back (4 substeps keep 2146), but the finger servo's rest point
@@ -61,7 +61,7 @@ pub struct PhysicsConfig {
     pub substeps: usize,
     /// Projected Gauss-Seidel iterations inside each substep
     /// (`IntegrationParameters::num_internal_pgs_iterations`): 16 (decision, issue 15, second
-    /// round). At one 10 ms step the single multibody keeps 1191 of the reference's 2169
+    /// round). At one 10 ms step the single multibody keeps 1191 of the reference's 2149
     /// grasp steps with 4, 2134 of 2149 with 8 (3.1 mm deepest penetration) and 2143 with 16
     /// (1.4 mm), for 5% more time than 8. (With the split articulation at 2.5 ms steps, 4 or 6
     /// iterations left a finger blocked by the table pressing with 2-96% of its torque cap:
@@ -112,7 +112,7 @@ pub struct PhysicsConfig {
     /// alone (Rapier's default, false). Decision (issue 15, second round, docs/accuracy.md):
     /// true. It is what lets a 10 ms step hold a grasp: with the relax pass alone the
     /// object slid out of the closed hand as the arm lifted (0 grasp steps); in both passes
-    /// the scripted grasps keep 2143 of the reference's 2169 steps. At the fine-step
+    /// the scripted grasps keep 2143 of the reference's 2149 steps. At the fine-step
     /// reference it changes nothing that matters (2169 grasp steps against 2149).
     pub friction_in_bias_pass: bool,
 }
@@ -123,8 +123,8 @@ pub struct PhysicsConfig {
 /// At 2.5 ms steps `split` (with `physics.finger_root_armature` = 1e-4 and 8 PGS
 /// iterations) was 1.7-1.8 times as fast as `one`; at one 10 ms step its fixed joints on
 /// the palm no longer hold: the finger roots part from the palm by up to 7 mm and a finger
-/// blocked by the table presses with 5-70% of its torque cap, while `one` presses with it
-/// within 8% and has no joint to part.
+/// blocked by the table presses with a quarter to three quarters of its torque cap, while
+/// `one` presses with it within 8% and has no joint to part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Articulation {
