@@ -132,6 +132,11 @@ def test_evolve_with_the_quick_preset_resolves(
         (["evolve", "--seed", "abc", "--out", "{tmp}/x"], "expected an integer"),
         (["evolve", "--set", "evolution.population=0", "--out", "{tmp}/x"], "population"),
         (["evolve", "--set", "nonsense", "--out", "{tmp}/x"], r"section.key=value"),
+        (
+            ["evolve", "--set", "evolution.trial_order=weakest", "--out", "{tmp}/x"],
+            "evolution.trial_order: unknown variant `weakest`, expected `trial` or "
+            "`parent_weakest_first`",
+        ),
         (["evolve", "--set", "bogus.key=1", "--out", "{tmp}/x"], "bogus"),
         (
             ["evolve", "--config", "{tmp}/missing.toml", "--out", "{tmp}/x"],

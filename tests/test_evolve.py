@@ -676,3 +676,175 @@ def test_evolve_ends_with_a_plain_summary_per_replication(
             f"(longest grasp {last['best_longest_grasp_run']} steps)"
         )
     assert printed[2].startswith("done: best fitness")
+
+
+# --- evolution.trial_order: the parent's weakest trials first -----------------------------
+
+
+def ordered_config(order: str, generations: int = 6) -> dict[str, Any]:
+    """A tiny run where early termination bites (no grasp term) and the order matters
+    (6 trials)."""
+    config: dict[str, Any] = tiny_config(generations=generations, seed=3)
+    config["trials"].update(count=6, grasp_weight=0)
+    config["evolution"].update(early_stop=True, trial_order=order)
+    return config
+
+
+class _Counting:
+    """The local evaluator, counting the trials it simulates (started, also those a genome
+    stopped in) and keeping the orders it is given; presses Ctrl-C during its
+    ``stop_at``-th ``evaluate_trials`` (0: never)."""
+
+    def __init__(self, resolved: str, threads: int | None, stop_at: int = 0) -> None:
+        self._evaluator = Evaluator(resolved, threads)
+        self.n_params = self._evaluator.n_params
+        self.evaluate_bounded = self._evaluator.evaluate_bounded
+        self.trials = 0
+        self.orders: list[np.ndarray | None] = []
+        self._stop_at = stop_at
+
+    def evaluate_trials(self, genes: Any, bounds: Any = None, orders: Any = None) -> Any:
+        self.orders.append(None if orders is None else np.asarray(orders))
+        if len(self.orders) == self._stop_at:
+            signal.raise_signal(signal.SIGINT)
+        if bounds is None:
+            out = self._evaluator.evaluate_trials(genes)
+        else:
+            out = self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
+        self.trials += int((np.isfinite(out["min_distance_m"]) | out["diverged"]).sum())
+        return out
+
+
+def _counted_run(config: dict[str, Any], out: Path, **kwargs: Any) -> _Counting:
+    counting = _Counting(resolve_config(dumps(config)), 2, stop_at=kwargs.pop("stop_at", 0))
+    evolve(config, out, progress=False, backend=lambda r, t: counting, **kwargs)
+    return counting
+
+
+#: The history columns that early termination leaves alone (mean and min include the upper
+#: bounds of stopped genomes, which depend on where they stopped).
+_SELECTION_COLUMNS = ("generation", "best", *BEST_TRIAL_COLUMNS, "evaluations")
+
+#: The values of evolution.trial_order.
+TRIALS = ("trial", "parent_weakest_first")
+
+
+def test_parent_weakest_first_selects_the_same_genomes_with_no_more_trials(
+    tmp_path: Path,
+) -> None:
+    runs = {order: _counted_run(ordered_config(order), tmp_path / order) for order in TRIALS}
+    trial, weakest = (tmp_path / order / "rep_00" for order in TRIALS)
+    rows_t, rows_w = history(tmp_path / "trial"), history(tmp_path / "parent_weakest_first")
+    assert len(rows_t) == 6
+    for name in _SELECTION_COLUMNS:
+        assert [r[name] for r in rows_t] == [r[name] for r in rows_w], name
+    for name in ("best_genomes.npy", "final_population.npy"):
+        assert (trial / name).read_bytes() == (weakest / name).read_bytes(), name
+    # Only stopped genomes' fitness (an upper bound below every parent's) may differ.
+    ft, fw = np.load(trial / "final_fitness.npy"), np.load(weakest / "final_fitness.npy")
+    parents = np.sort(ft)[::-1][:2].min()
+    differ = ft != fw
+    assert (ft[differ] < parents).all() and (fw[differ] < parents).all()
+    # Trial order gives no orders; the other one gives trial order in generation 0 (no
+    # parent) and its parents' orders afterwards, some of them not trial order.
+    assert all(o is None for o in runs["trial"].orders)
+    given = [o for o in runs["parent_weakest_first"].orders if o is not None]
+    assert len(given) == 6
+    assert (given[0] == np.arange(6)).all()
+    assert any((o != np.arange(6)).any() for o in given[1:])
+    # The same selection from no more simulated trials (in this run: fewer).
+    everything = 6 * int(rows_t[-1]["evaluations"])
+    counts = (runs["trial"].trials, runs["parent_weakest_first"].trials)
+    print(f"trials simulated of {everything}: trial order {counts[0]}, weakest first {counts[1]}")
+    assert counts[1] <= counts[0] < everything
+
+
+def test_parent_weakest_first_resumes_to_the_uninterrupted_run(tmp_path: Path) -> None:
+    config = ordered_config("parent_weakest_first")
+    reference = _counted_run(config, tmp_path / "reference")
+    out = tmp_path / "run"
+    first = _counted_run(config, out, stop_at=3)
+    assert len(history(out)) == 3
+    with np.load(out / "rep_00" / "checkpoint.npz") as data:
+        assert data["trial_fitness"].shape == (10, 6)
+    second = _counted_run(config, out, resume=True)
+    assert without_wall(history(out)) == without_wall(history(tmp_path / "reference"))
+    assert_identical_runs(tmp_path / "reference", out, replications=1)
+    # The resumed generations ran their trials in the orders of the uninterrupted run.
+    assert first.trials + second.trials == reference.trials
+    resumed = [o for o in second.orders if o is not None]
+    assert all((a == b).all() for a, b in zip(resumed, reference.orders[3:]))
+
+
+def test_a_checkpoint_without_trial_fitness_resumes_in_trial_order_first(tmp_path: Path) -> None:
+    """A checkpoint written before trial_order existed (no trial_fitness): the children of
+    the parents it holds run their trials in trial order; the selection is the same."""
+    config = ordered_config("parent_weakest_first")
+    _counted_run(config, tmp_path / "reference")
+    out = tmp_path / "run"
+    _counted_run(config, out, stop_at=3)
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files if key != "trial_fitness"}
+    np.savez(checkpoint, **arrays)
+    second = _counted_run(config, out, resume=True)
+    given = [o for o in second.orders if o is not None]
+    assert (given[0] == np.arange(6)).all()  # no parent's row known: trial order
+    assert any((o != np.arange(6)).any() for o in given[1:])  # then the new parents' rows
+    rows, ref = history(out), history(tmp_path / "reference")
+    for name in _SELECTION_COLUMNS:
+        assert [r[name] for r in rows] == [r[name] for r in ref], name
+    for name in ("best_genomes.npy", "final_population.npy"):
+        assert (out / "rep_00" / name).read_bytes() == (
+            tmp_path / "reference" / "rep_00" / name
+        ).read_bytes()
+
+
+def test_trial_order_defaults_to_trial_and_needs_early_stop_to_matter(tmp_path: Path) -> None:
+    from prehension_rs.config import EvolutionSettings
+
+    assert EvolutionSettings.from_toml(resolve_config("")).trial_order == "trial"
+    assert 'trial_order = "trial"' in resolve_config("")
+    # The default keeps no per-trial fitness: its checkpoint is today's.
+    _counted_run(ordered_config("trial", generations=2), tmp_path / "trial")
+    with np.load(tmp_path / "trial" / "rep_00" / "checkpoint.npz") as data:
+        assert "trial_fitness" not in data.files
+    # Without early_stop the order has no effect: accepted, no orders, the same run.
+    runs = {}
+    for order in TRIALS:
+        config = ordered_config(order, generations=2)
+        config["evolution"]["early_stop"] = False
+        runs[order] = _counted_run(config, tmp_path / f"plain_{order}")
+        assert all(o is None for o in runs[order].orders)
+    assert runs["trial"].trials == runs["parent_weakest_first"].trials
+    a, b = (tmp_path / f"plain_{order}" for order in TRIALS)
+    assert without_wall(history(a)) == without_wall(history(b))
+    for name in RESULT_FILES:
+        assert (a / "rep_00" / name).read_bytes() == (b / "rep_00" / name).read_bytes(), name
+
+
+def test_a_bad_trial_order_is_one_line_naming_the_key_and_the_values(tmp_path: Path) -> None:
+    config = ordered_config("weakest")
+    with pytest.raises(ConfigError) as info:
+        evolve(config, tmp_path / "run", progress=False)
+    message = str(info.value)
+    assert "\n" not in message
+    assert "evolution.trial_order" in message
+    assert "`trial`" in message and "`parent_weakest_first`" in message
+    assert not (tmp_path / "run").exists()
+
+
+def test_parent_weakest_first_is_refused_by_a_backend_without_orders(tmp_path: Path) -> None:
+    class Unordered:
+        def __init__(self, resolved: str, threads: int | None) -> None:
+            self.inner = Evaluator(resolved, threads)
+            self.n_params = self.inner.n_params
+            self.evaluate_bounded = self.inner.evaluate_bounded
+
+        def evaluate_trials(self, genes: Any, bounds: Any = None) -> Any:
+            return self.inner.evaluate_trials(genes, bounds=bounds)
+
+    config = ordered_config("parent_weakest_first")
+    with pytest.raises(ConfigError, match=r"trial_order.*orders="):
+        evolve(config, tmp_path / "run", progress=False, backend=Unordered)
+    assert not (tmp_path / "run").exists()

@@ -224,3 +224,35 @@ def test_bad_inputs() -> None:
     bad.population = bad.population[:, :-1]
     with pytest.raises(ValueError, match="population"):
         paper_ga().set_state(bad)
+
+
+def test_children_order_their_trials_by_their_parents_weakest_first() -> None:
+    ga = paper_ga(population=6, parents=2, copies_per_parent=3)
+    ga.ask()
+    assert (ga.trial_orders(4) == np.arange(4)).all()  # nothing known yet: trial order
+    trials = np.array([[0.1, 0.0, 0.2, 0.0]] * 6)
+    trials[1] = [0.3, 0.2, 0.1, 0.05]  # the best genome
+    trials[4] = [0.2, 0.2, 0.1, 0.0]  # the second best
+    ga.tell(trials.sum(axis=1), trial_fitness=trials)
+    assert ga.ranking()[:2].tolist() == [1, 4]
+    state = ga.get_state()
+    ga.ask()
+    assert ga.pending.tolist() == [1, 2, 4, 5]  # 0 and 3 are the intact copies
+    # Weakest first, ties by trial index; intact copies keep their own rows.
+    assert ga.trial_orders(4).tolist() == [[3, 2, 1, 0]] * 2 + [[3, 2, 0, 1]] * 2
+    assert ga.trial_fitness is not None
+    assert (ga.trial_fitness[[0, 3]] == trials[[1, 4]]).all()
+    # A stopped genome's row (NaN) gives its children trial order.
+    ga.trial_fitness[4] = np.nan
+    assert ga.trial_orders(4)[2].tolist() == [0, 1, 2, 3]
+    # The rows go with the state; a state without them (an old checkpoint) orders nothing.
+    again = paper_ga(population=6, parents=2, copies_per_parent=3)
+    again.set_state(state)
+    again.ask()
+    assert again.trial_orders(4).tolist() == [[3, 2, 1, 0]] * 2 + [[3, 2, 0, 1]] * 2
+    state.trial_fitness = None
+    again.set_state(state)
+    again.ask()
+    assert (again.trial_orders(4) == np.arange(4)).all()
+    with pytest.raises(ValueError, match="trial fitness of shape"):
+        again.tell(np.zeros(4), trial_fitness=np.zeros((3, 4)))

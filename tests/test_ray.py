@@ -366,3 +366,44 @@ def test_bounded_chunks_on_ray_give_the_local_fitness_and_stops(ray_session: Any
         with pytest.raises(GenomeError, match="bounds must be a sequence of 5 floats"):
             remote.evaluate_bounded(genes, bounds[:2])
     wait_for_free_cpus(ray_session)
+
+
+@pytest.mark.slow
+def test_ordered_chunks_on_ray_give_the_local_outcomes(ray_session: Any) -> None:
+    # evaluate_trials(orders=...) on the actors: the orders are chunked like the genomes, so
+    # each genome stops where the local evaluator stops it.
+    config = resolve_run_config(
+        {**tiny_config(), "trials": {**tiny_config()["trials"], "count": 4}}
+    )
+    local = Evaluator(config, 2)
+    genes = np.random.default_rng(9).integers(0, 1 << 16, size=(5, local.n_params), dtype=np.uint16)
+    plain = local.evaluate(genes)
+    bounds = [float(plain[0]) + 0.01, float(plain[1]), float("-inf"), float(plain[3]) + 0.5, 0.0]
+    orders = [[3, 2, 1, 0], [0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 1, 2, 0]]
+    want = local.evaluate_trials(genes, bounds=bounds, orders=orders)
+    with RayEvaluator(config, 1, actors=2) as remote:
+        got = remote.evaluate_trials(genes, bounds=bounds, orders=np.array(orders))
+        assert set(got) == set(want)
+        for key, value in want.items():
+            assert np.asarray(got[key]).tobytes() == np.asarray(value).tobytes(), key
+        with pytest.raises(GenomeError, match="orders must be 5 rows of 4 trial indices"):
+            remote.evaluate_trials(genes, bounds=bounds, orders=orders[:2])
+        with pytest.raises(GenomeError, match="orders needs bounds"):
+            remote.evaluate_trials(genes, orders=orders)
+    wait_for_free_cpus(ray_session)
+
+
+@pytest.mark.slow
+def test_parent_weakest_first_on_ray_gives_the_local_run(ray_session: Any, tmp_path: Path) -> None:
+    config = tiny_config(generations=3, replications=2, early_stop=True)
+    config["trials"]["count"] = 4
+    config["evolution"]["trial_order"] = "parent_weakest_first"  # type: ignore[assignment]
+    local = tmp_path / "local"
+    evolve(config, local, progress=False, threads=2)
+    out = tmp_path / "ray"
+    summary = evolve(config, out, progress=False, threads=1, backend="ray", concurrent=2)
+    assert summary["complete"]
+    assert_same_run(local, out)
+    with np.load(out / "rep_00" / "checkpoint.npz") as data:
+        assert data["trial_fitness"].shape == (10, 4)
+    wait_for_free_cpus(ray_session)

@@ -5,6 +5,11 @@ its last finished generation, stamped with the layout's version, the run's confi
 and the replication's index; it is written atomically, and a checkpoint of another version,
 config or replication is refused with a CheckpointError. A resumed run is identified by the
 config saved in its directory (``resume_identity``).
+
+With ``evolution.trial_order = "parent_weakest_first"`` (and ``early_stop``) it also holds
+the GA's per-trial fitness (``trial_fitness``, optional on load): without it (a checkpoint
+written before that key existed) the children of parents evaluated before the resume run
+their trials in trial order, which changes none of the run's results.
 """
 
 from __future__ import annotations
@@ -50,6 +55,9 @@ _CHECKPOINT_KEYS = (
     "best_genomes",
 )
 
+#: Keys a checkpoint may lack (written before they were added).
+_OPTIONAL_KEYS = ("trial_fitness",)
+
 
 @dataclass
 class RepState:
@@ -89,6 +97,8 @@ def save_checkpoint(
         "history": np.array(state.history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS)),
         "best_genomes": np.array(state.best_genomes, dtype=np.uint16).reshape(-1, ga.n_params),
     }
+    if snapshot.trial_fitness is not None:
+        arrays["trial_fitness"] = snapshot.trial_fitness
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
@@ -108,6 +118,7 @@ def load_checkpoint(
             if missing:
                 raise CheckpointError(f"checkpoint {where!r} lacks {', '.join(missing)}")
             arrays = {key: data[key] for key in _CHECKPOINT_KEYS}
+            optional = {key: data[key] for key in _OPTIONAL_KEYS if key in data.files}
     except CheckpointError:
         raise
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
@@ -143,6 +154,7 @@ def load_checkpoint(
                 fitness=fitness,
                 generation=generation,
                 rng_state_json=_checkpoint_text(arrays, "rng_state", where),
+                trial_fitness=optional.get("trial_fitness"),
             )
         )
     except (ValueError, TypeError, KeyError, AttributeError) as exc:

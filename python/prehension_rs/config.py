@@ -23,6 +23,7 @@ from prehension_rs._native import ConfigError, resolve_config, resolve_config_di
 __all__ = [
     "ABSENT_MEANS",
     "PRESETS",
+    "TRIAL_ORDERS",
     "ConfigSource",
     "EvolutionSettings",
     "apply_overrides",
@@ -210,6 +211,13 @@ def load_config(
     return resolve_config(dump_partial(merge_layers(preset, config, overrides)))
 
 
+#: The values of ``evolution.trial_order``: ``"trial"`` (trial index order, the default) or
+#: ``"parent_weakest_first"`` (with ``early_stop``, a new genome runs first the trials its
+#: parent scored lowest, ties by trial index, so that one that cannot be selected stops
+#: sooner; selection and the files are the same). Without ``early_stop`` it has no effect.
+TRIAL_ORDERS: tuple[str, ...] = ("trial", "parent_weakest_first")
+
+
 @dataclass(frozen=True)
 class EvolutionSettings:
     """The ``[evolution]`` section of a resolved config (SPEC.md section 6)."""
@@ -222,6 +230,9 @@ class EvolutionSettings:
     replications: int
     seed: int
     early_stop: bool = False
+    #: ``"trial"`` or ``"parent_weakest_first"``: the order of a new genome's trials under
+    #: ``early_stop`` (no effect without it); see :data:`TRIAL_ORDERS`.
+    trial_order: str = "trial"
 
     @classmethod
     def from_toml(cls, resolved: str) -> EvolutionSettings:
@@ -237,6 +248,7 @@ class EvolutionSettings:
             replications=int(section["replications"]),
             seed=int(section["seed"]),
             early_stop=bool(section["early_stop"]),
+            trial_order=str(section["trial_order"]),
         )
         settings.check()
         return settings
@@ -252,6 +264,11 @@ class EvolutionSettings:
             )
         if self.seed < 0:
             raise ConfigError(f"evolution.seed must be >= 0, got {self.seed}")
+        if self.trial_order not in TRIAL_ORDERS:
+            raise ConfigError(
+                f"evolution.trial_order must be one of {', '.join(TRIAL_ORDERS)}, "
+                f"got {self.trial_order!r}"
+            )
         if self.parents * self.copies_per_parent != self.population:
             raise ConfigError(
                 "evolution.population must equal parents x copies_per_parent "

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import inspect
 import io
 import json
 import os
@@ -151,8 +152,14 @@ def evolve(
     ``address``, ``actors`` actors of ``threads`` threads each), or a callable
     ``(resolved_config_toml, threads) -> evaluator`` with ``n_params`` and
     ``evaluate_trials`` (its ``total`` is the fitness; with ``evolution.early_stop`` it also
-    has ``evaluate_bounded`` and takes ``bounds=``), and optionally ``close``. Results do not
+    has ``evaluate_bounded`` and takes ``bounds=``, and with ``evolution.trial_order =
+    "parent_weakest_first"`` also ``orders=``), and optionally ``close``. Results do not
     depend on the backend.
+
+    ``evolution.trial_order = "parent_weakest_first"`` (with ``early_stop``; no effect
+    without it) runs each new genome's trials in the order of its parent's per-trial
+    fitness, weakest first, so that a genome that cannot be selected stops after fewer
+    trials; the results and files are those of the default ``"trial"`` order, bit for bit.
 
     ``concurrent`` replications (1: one after the other) advance in lockstep: each step
     evaluates the new genomes of all of them in one backend call, so that a cluster gets
@@ -181,6 +188,11 @@ def evolve(
             raise ConfigError(
                 "evolution.early_stop = true needs a backend with evaluate_bounded ('local' "
                 "or 'ray'); set it to false or use one of those"
+            )
+        if _orders_trials(settings) and not _takes_orders(evaluator):
+            raise ConfigError(
+                'evolution.trial_order = "parent_weakest_first" needs a backend whose '
+                "evaluate_trials takes orders= ('local' or 'ray'); set it to \"trial\""
             )
         if not resume and _holds_results(out):  # before the lock: nothing is created
             _refuse_results(out)
@@ -229,6 +241,23 @@ def _evolve(
     summary = _summary(settings, results, interrupted=not finished)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _orders_trials(settings: EvolutionSettings) -> bool:
+    """Whether the run orders new genomes' trials by their parents' (``trial_order``)."""
+    return settings.early_stop and settings.trial_order == "parent_weakest_first"
+
+
+def _takes_orders(evaluator: object) -> bool:
+    """Whether ``evaluator.evaluate_trials`` accepts ``orders=`` (True where its signature
+    cannot be read)."""
+    try:
+        parameters = inspect.signature(evaluator.evaluate_trials).parameters  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        return True
+    return "orders" in parameters or any(
+        p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()
+    )
 
 
 class PopulationEvaluator(Protocol):
@@ -484,19 +513,35 @@ class _Run:
         evaluated = [rep.ga.pending for rep in reps]  # population indices of ``asked``
         sizes = [len(genes) for genes in asked]
         genes = np.concatenate(asked)
+        ordered = _orders_trials(self.settings)
         if self.settings.early_stop:
             # Each replication's intact copies already have their fitness: a new genome
             # below the lowest of them cannot be selected (exact early termination).
             bounds = np.repeat([r.ga.stop_bound() for r in reps], sizes).tolist()
-            details = self.evaluator.evaluate_trials(genes, bounds=bounds)  # type: ignore[call-arg]
+            if ordered:
+                # Each child's parent's weakest trials first: it stops sooner if it must.
+                orders = np.concatenate([r.ga.trial_orders(self.n_trials) for r in reps])
+                details = self.evaluator.evaluate_trials(  # type: ignore[call-arg]
+                    genes, bounds=bounds, orders=orders.tolist()
+                )
+            else:
+                details = self.evaluator.evaluate_trials(genes, bounds=bounds)  # type: ignore[call-arg]
         else:
             details = self.evaluator.evaluate_trials(genes)
         offsets = np.cumsum(sizes)[:-1]
-        for rep, part in zip(reps, np.split(np.asarray(details["total"]), offsets)):
-            rep.ga.tell(part)
+        stopped = np.asarray(details.get("stopped", np.zeros(len(genes), dtype=bool)))
+        totals = np.split(np.asarray(details["total"]), offsets)
+        if ordered:
+            # Kept for the children's order: a stopped genome's trials are partial (NaN).
+            trial_fitness = np.array(details["fitness"], dtype=np.float64)
+            trial_fitness[stopped] = np.nan
+            for rep, part, rows in zip(reps, totals, np.split(trial_fitness, offsets)):
+                rep.ga.tell(part, trial_fitness=rows)
+        else:
+            for rep, part in zip(reps, totals):
+                rep.ga.tell(part)
         bests = [rep.ga.best() for rep in reps]
         best_genomes = [rep.ga.population[best].copy() for rep, best in zip(reps, bests)]
-        stopped = np.asarray(details.get("stopped", np.zeros(len(genes), dtype=bool)))
         fresh: list[Optional[tuple[float, ...]]] = []
         for first_row, indices, best in zip([0, *offsets], evaluated, bests):
             where = np.flatnonzero(indices == best)

@@ -8,13 +8,17 @@ probability ``mutation_rate`` (so it flips with half that probability).
 Evaluation is deterministic, so an intact copy keeps its parent's fitness and is not sent
 for evaluation again: :meth:`TruncationGA.ask` returns only the genomes whose fitness is
 unknown. The generator's state is plain data, so a checkpoint restores a run exactly.
+
+Optionally (``evolution.trial_order = "parent_weakest_first"``) the GA also keeps each
+genome's per-trial fitness (:attr:`TruncationGA.trial_fitness`), which a child inherits
+from its parent as the order of its own trials (:meth:`TruncationGA.trial_orders`).
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -64,6 +68,8 @@ class GAState:
     fitness: npt.NDArray[np.float64]
     generation: int
     rng_state_json: str
+    #: :attr:`TruncationGA.trial_fitness`, or None where the GA keeps none.
+    trial_fitness: Optional[npt.NDArray[np.float64]] = None
 
 
 class TruncationGA:
@@ -104,6 +110,11 @@ class TruncationGA:
             0, 1 << BITS_PER_GENE, size=(population, n_params), dtype=np.uint16
         )
         self.fitness: npt.NDArray[np.float64] = np.full(population, np.nan)
+        #: Per-trial fitness, (population, n_trials), once :meth:`tell` has been given it
+        #: (None before): a genome whose fitness is known has its own row (NaN if its
+        #: evaluation stopped early or it was never given), a pending genome its parent's,
+        #: which orders its trials (:meth:`trial_orders`).
+        self.trial_fitness: Optional[npt.NDArray[np.float64]] = None
 
     @property
     def pending(self) -> npt.NDArray[np.intp]:
@@ -123,15 +134,46 @@ class TruncationGA:
         genes: npt.NDArray[np.uint16] = np.ascontiguousarray(self.population[self.pending])
         return genes
 
-    def tell(self, fitness: npt.ArrayLike) -> None:
-        """Fitness of the genomes returned by the last ``ask()``, in the same order."""
+    def tell(self, fitness: npt.ArrayLike, trial_fitness: Optional[npt.ArrayLike] = None) -> None:
+        """Fitness of the genomes returned by the last ``ask()``, in the same order; with
+        ``trial_fitness`` ((k, n_trials), NaN rows for genomes whose evaluation stopped
+        early) also their per-trial fitness, kept in :attr:`trial_fitness`."""
         values = np.asarray(fitness, dtype=np.float64)
         pending = self.pending
         if values.shape != pending.shape:
             raise ValueError(f"expected {pending.size} fitness values, got shape {values.shape}")
         if not np.isfinite(values).all():
             raise ValueError("fitness values must be finite")
+        if trial_fitness is not None:
+            rows = np.asarray(trial_fitness, dtype=np.float64)
+            if rows.ndim != 2 or rows.shape[0] != pending.size:
+                raise ValueError(
+                    f"expected trial fitness of shape ({pending.size}, n_trials), got {rows.shape}"
+                )
+            if self.trial_fitness is None:
+                self.trial_fitness = np.full((self.population_size, rows.shape[1]), np.nan)
+            elif self.trial_fitness.shape[1] != rows.shape[1]:
+                raise ValueError(
+                    f"expected {self.trial_fitness.shape[1]} trials per genome, got {rows.shape[1]}"
+                )
+            self.trial_fitness[pending] = rows
         self.fitness[pending] = values
+
+    def trial_orders(self, n_trials: int) -> npt.NDArray[np.intp]:
+        """The order of the trials of each pending genome (the rows of the last ``ask()``),
+        shape (k, n_trials): its parent's weakest trials first, ties by trial index (a stable
+        argsort of the parent's per-trial fitness); trial order where that is not known (no
+        :attr:`trial_fitness` yet, or a parent whose row is NaN)."""
+        pending = self.pending
+        orders: npt.NDArray[np.intp] = np.tile(
+            np.arange(n_trials, dtype=np.intp), (pending.size, 1)
+        )
+        if self.trial_fitness is None or self.trial_fitness.shape[1] != n_trials:
+            return orders
+        keys = self.trial_fitness[pending]
+        known = ~np.isnan(keys).any(axis=1)
+        orders[known] = np.argsort(keys[known], axis=1, kind="stable")
+        return orders
 
     def stop_bound(self) -> float:
         """The lowest fitness already known in the current generation (its intact copies',
@@ -160,6 +202,12 @@ class TruncationGA:
         children[~intact] = mutate(children[~intact], self.mutation_rate, self.rng)
         fitness = np.full(self.population_size, np.nan)
         fitness[intact] = self.fitness[chosen]
+        if self.trial_fitness is not None:
+            # An intact copy keeps its own row; a mutated child gets its parent's, as the
+            # order of its trials (replaced by its own once told).
+            self.trial_fitness = np.repeat(
+                self.trial_fitness[chosen], self.copies_per_parent, axis=0
+            )
         self.population = children
         self.fitness = fitness
         self.generation += 1
@@ -171,6 +219,7 @@ class TruncationGA:
             fitness=self.fitness.copy(),
             generation=self.generation,
             rng_state_json=json.dumps(self.rng.bit_generator.state),
+            trial_fitness=None if self.trial_fitness is None else self.trial_fitness.copy(),
         )
 
     def set_state(self, state: GAState) -> None:
@@ -187,6 +236,18 @@ class TruncationGA:
             )
         if fitness.shape != (self.population_size,) or fitness.dtype != np.float64:
             raise ValueError(f"fitness must be float64 of shape ({self.population_size},)")
+        trial_fitness = None
+        if state.trial_fitness is not None:
+            trial_fitness = np.asarray(state.trial_fitness)
+            if (
+                trial_fitness.ndim != 2
+                or trial_fitness.shape[0] != self.population_size
+                or trial_fitness.shape[1] < 1
+                or trial_fitness.dtype != np.float64
+            ):
+                raise ValueError(
+                    f"trial_fitness must be float64 of shape ({self.population_size}, n_trials)"
+                )
         rng_state: dict[str, Any] = json.loads(state.rng_state_json)
         bit_generator = self.rng.bit_generator
         if rng_state.get("bit_generator") != type(bit_generator).__name__:
@@ -194,4 +255,5 @@ class TruncationGA:
         bit_generator.state = rng_state
         self.population = population.copy()
         self.fitness = fitness.copy()
+        self.trial_fitness = None if trial_fitness is None else trial_fitness.copy()
         self.generation = int(state.generation)

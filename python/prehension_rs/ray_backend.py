@@ -143,9 +143,12 @@ class ChunkWorker:
         return self._evaluator.evaluate(genes)
 
     def evaluate_trials(
-        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+        self,
+        genes: npt.NDArray[Any],
+        bounds: Optional[Sequence[float]] = None,
+        orders: Optional[Sequence[Sequence[int]]] = None,
     ) -> dict[str, npt.NDArray[Any]]:
-        return self._evaluator.evaluate_trials(genes, bounds=bounds)
+        return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
 
     def evaluate_bounded(
         self, genes: npt.NDArray[Any], bounds: Sequence[float]
@@ -354,13 +357,23 @@ class RayEvaluator:
         return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def evaluate_trials(
-        self, genes: npt.NDArray[Any], bounds: Optional[Sequence[float]] = None
+        self,
+        genes: npt.NDArray[Any],
+        bounds: Optional[Sequence[float]] = None,
+        orders: Optional[Sequence[Sequence[int]]] = None,
     ) -> dict[str, npt.NDArray[Any]]:
         """Per-trial details of ``genes``, chunked like :meth:`evaluate` (the best genomes of
         concurrent replications spread over the actors); the same arrays as the local
-        ``Evaluator``'s, with ``bounds`` its early termination too."""
-        checked = None if bounds is None else self._bounds(genes, bounds)
-        parts = self._run("evaluate_trials", genes, checked)
+        ``Evaluator``'s, with ``bounds`` its early termination too, and with ``orders`` (one
+        row of trial indices per genome, chunked like the genomes) its trial orders."""
+        if orders is not None and bounds is None:
+            raise GenomeError(
+                "orders needs bounds: the trial order matters only to early termination"
+            )
+        per_genome: list[Sequence[Any]] = [] if bounds is None else [self._bounds(genes, bounds)]
+        if orders is not None:
+            per_genome.append(self._orders(genes, orders))
+        parts = self._run("evaluate_trials", genes, *per_genome)
         if len(parts) == 1:
             first: dict[str, npt.NDArray[Any]] = parts[0]
             return first
@@ -382,12 +395,25 @@ class RayEvaluator:
             )
         return values
 
-    def _run(
-        self, method: str, genes: npt.NDArray[Any], stop_at: Optional[list[float]] = None
-    ) -> list[Any]:
+    def _orders(self, genes: npt.NDArray[Any], orders: Sequence[Sequence[int]]) -> list[list[int]]:
+        """``orders`` as lists of ints, one row of ``n_trials`` per genome (checked here, like
+        :meth:`_bounds`; whether each row is a permutation is checked by the actors)."""
+        try:
+            rows = [[int(i) for i in row] for row in orders]
+        except (TypeError, ValueError):
+            rows = []
+        if len(rows) != len(genes) or any(len(row) != self.n_trials for row in rows):
+            raise GenomeError(
+                f"orders must be {len(genes)} rows of {self.n_trials} trial indices, one row "
+                f"per genome, got {orders!r}"[:200]
+            )
+        return rows
+
+    def _run(self, method: str, genes: npt.NDArray[Any], *per_genome: Sequence[Any]) -> list[Any]:
         """Run ``method`` on one contiguous chunk of ``genes`` per actor, sized in proportion
-        to its threads (with the chunk's share of ``stop_at``, one early-termination bound per
-        genome, when given); returns the results of the non-empty chunks, in order."""
+        to its threads (with the chunk's share of each of ``per_genome``, one item per genome:
+        the early-termination bounds, the trial orders); returns the results of the non-empty
+        chunks, in order."""
         ray = self._ray
         genes = np.ascontiguousarray(genes)
         bounds = chunk_bounds(len(genes), self._threads)
@@ -399,10 +425,8 @@ class RayEvaluator:
             start, stop = bounds[i]
             attempts[i] += 1
             call = getattr(self._actors[i], method)
-            if stop_at is None:
-                in_flight[call.remote(genes[start:stop])] = i
-            else:
-                in_flight[call.remote(genes[start:stop], stop_at[start:stop])] = i
+            extra = [values[start:stop] for values in per_genome]
+            in_flight[call.remote(genes[start:stop], *extra)] = i
 
         for i, (start, stop) in enumerate(bounds):
             if stop > start:

@@ -755,6 +755,24 @@ pub struct EvolutionConfig {
     /// is recorded as its fitness. Selection and the best fitness per generation are those of
     /// the plain evaluation; the mean and min columns then include the bounds.
     pub early_stop: bool,
+    /// In which order a new genome's trials run under `early_stop`: `trial` (trial index
+    /// order, the default) or `parent_weakest_first` (the trials its parent scored lowest
+    /// first, ties by trial index; trial order where the parent's per-trial fitness is not
+    /// known: generation 0, or the first generation after resuming a checkpoint written
+    /// without it). The order changes only where a stopped genome stops, so selection, the
+    /// best fitness and the files are the same in both; it has no effect without
+    /// `early_stop`.
+    pub trial_order: TrialOrder,
+}
+
+/// The order of a genome's trials under `evolution.early_stop` (`evolution.trial_order`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrialOrder {
+    /// Trial index order.
+    Trial,
+    /// The trials the genome's parent scored lowest first (ties by trial index).
+    ParentWeakestFirst,
 }
 
 impl Default for EvolutionConfig {
@@ -768,6 +786,7 @@ impl Default for EvolutionConfig {
             replications: 10,
             seed: 1,
             early_stop: false,
+            trial_order: TrialOrder::Trial,
         }
     }
 }
@@ -1224,6 +1243,11 @@ mod tests {
             ("[trials]\nsteps = 1000000000000\nscore_from_step = 1", "trials.steps"),
             ("[network]\ninternal = 1000000", "network.internal"),
             ("[evolution]\nreplications = 1000000000", "evolution.replications"),
+            (
+                "[evolution]\ntrial_order = \"weakest\"",
+                "evolution.trial_order: unknown variant `weakest`, expected `trial` or \
+                 `parent_weakest_first`",
+            ),
             ("[analysis]\nposition_grid = [100000, 100000]", "analysis.position_grid[0]"),
         ] {
             let m = Config::from_toml(text).unwrap_err().to_string();
