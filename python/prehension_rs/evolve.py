@@ -159,7 +159,9 @@ def evolve(
     ``evolution.trial_order = "parent_weakest_first"`` (with ``early_stop``; no effect
     without it) runs each new genome's trials in the order of its parent's per-trial
     fitness, weakest first, so that a genome that cannot be selected stops after fewer
-    trials; the results and files are those of the default ``"trial"`` order, bit for bit.
+    trials; the selection, the best genomes and the best fitness are those of the default
+    ``"trial"`` order, bit for bit (the mean and worst columns, which hold the stopped
+    genomes' upper bounds, may differ).
 
     ``concurrent`` replications (1: one after the other) advance in lockstep: each step
     evaluates the new genomes of all of them in one backend call, so that a cluster gets

@@ -760,8 +760,10 @@ pub struct EvolutionConfig {
     /// first, ties by trial index; trial order where the parent's per-trial fitness is not
     /// known: generation 0, or the first generation after resuming a checkpoint written
     /// without it). The order changes only where a stopped genome stops, so selection, the
-    /// best fitness and the files are the same in both; it has no effect without
-    /// `early_stop`.
+    /// best genomes and the best fitness are the same in both; the mean and min columns and
+    /// a stopped genome's recorded fitness (its upper bound) may differ. No effect without
+    /// `early_stop`. Measured on a population whose parents hold (docs/accuracy.md): 923
+    /// trials instead of 1003 of 1440 at bound 0.51, 443 instead of 630 at 0.75.
     pub trial_order: TrialOrder,
 }
 
