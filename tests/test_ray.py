@@ -336,13 +336,20 @@ def test_early_termination_on_ray_gives_the_local_run(ray_session: Any, tmp_path
     # evolution.early_stop on the actors: each chunk's genomes with their own bounds give the
     # local run bit for bit (history, best genomes, final population and fitness).
     config = tiny_config(generations=3, replications=2, early_stop=True)
+    _ray_run_is_the_local_run(config, tmp_path)
+    wait_for_free_cpus(ray_session)
+
+
+def _ray_run_is_the_local_run(config: dict[str, Any], tmp_path: Path) -> Path:
+    """Evolves ``config`` locally and on Ray (two concurrent replications on one-thread
+    actors); asserts the two runs are the same bit for bit and returns the Ray run's dir."""
     local = tmp_path / "local"
     evolve(config, local, progress=False, threads=2)
     out = tmp_path / "ray"
     summary = evolve(config, out, progress=False, threads=1, backend="ray", concurrent=2)
     assert summary["complete"]
     assert_same_run(local, out)
-    wait_for_free_cpus(ray_session)
+    return out
 
 
 @pytest.mark.slow
@@ -398,12 +405,7 @@ def test_parent_weakest_first_on_ray_gives_the_local_run(ray_session: Any, tmp_p
     config = tiny_config(generations=3, replications=2, early_stop=True)
     config["trials"]["count"] = 4
     config["evolution"]["trial_order"] = "parent_weakest_first"  # type: ignore[assignment]
-    local = tmp_path / "local"
-    evolve(config, local, progress=False, threads=2)
-    out = tmp_path / "ray"
-    summary = evolve(config, out, progress=False, threads=1, backend="ray", concurrent=2)
-    assert summary["complete"]
-    assert_same_run(local, out)
+    out = _ray_run_is_the_local_run(config, tmp_path)
     with np.load(out / "rep_00" / "checkpoint.npz") as data:
         assert data["trial_fitness"].shape == (10, 4)
     wait_for_free_cpus(ray_session)
