@@ -28,7 +28,7 @@ from prehension_rs import _toml
 from prehension_rs._files import atomic_write
 from prehension_rs._history import COLUMN, HISTORY_COLUMNS, current_layout
 from prehension_rs._native import ConfigError, resolve_config_dict
-from prehension_rs.config import with_absent_meanings
+from prehension_rs.config import complete_absent, dump_partial
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
 
@@ -200,11 +200,11 @@ def resume_identity(saved_path: Path, resolved: str) -> str:
     """
     try:
         saved = saved_path.read_text("utf-8")
-        _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
+        doc = _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
     except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
         raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
     try:
-        completed = resolve_config_dict(with_absent_meanings(saved))
+        completed = resolve_config_dict(dump_partial(doc) if complete_absent(doc) else saved)
     except ConfigError as exc:
         raise ConfigError(
             f"the config saved in {os.fspath(saved_path)!r} is not valid for this version: {exc}"

@@ -30,7 +30,7 @@ from prehension_rs._native import (
     resolve_config,
     resolve_config_dict,
 )
-from prehension_rs.config import apply_overrides, dump_partial, merge, with_absent_meanings
+from prehension_rs.config import apply_overrides, complete_absent, dump_partial, merge
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
 
@@ -185,7 +185,7 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
         raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
     try:
         text = saved.read_text("utf-8")
-        _toml.loads(text)  # not TOML: a RunDirError here
+        doc = _toml.loads(text)
     except UnicodeDecodeError as exc:
         raise RunDirError(
             f"{os.fspath(saved)!r} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
@@ -193,10 +193,12 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
         ) from None
     except _toml.TOMLDecodeError as exc:
         raise RunDirError(f"{os.fspath(saved)!r} is not valid TOML: {exc}") from None
-    text = with_absent_meanings(text)
+    added = complete_absent(doc)
     overrides = list(overrides)
     if overrides:
-        text = dump_partial(apply_overrides(_toml.loads(text), overrides))
+        text = dump_partial(apply_overrides(doc, overrides))
+    elif added:
+        text = dump_partial(doc)
     config = resolve_config(text)
     reps = sorted(
         int(m.group(1))

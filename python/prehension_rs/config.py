@@ -27,6 +27,7 @@ __all__ = [
     "ConfigSource",
     "EvolutionSettings",
     "apply_overrides",
+    "complete_absent",
     "config_digest",
     "dump_partial",
     "load_config",
@@ -36,7 +37,6 @@ __all__ = [
     "preset_text",
     "resolved_dict",
     "to_dict",
-    "with_absent_meanings",
 ]
 
 #: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
@@ -287,14 +287,13 @@ ABSENT_MEANS: dict[tuple[str, str], Any] = {
 }
 
 
-def with_absent_meanings(saved: str) -> str:
-    """``saved`` (a run's config.toml) with every key of ``ABSENT_MEANS`` that it lacks set
-    to the value it ran with; ``saved`` itself when it lacks none."""
-    doc = _toml.loads(saved)
+def complete_absent(doc: dict[str, Any]) -> bool:
+    """Sets in ``doc`` (a parsed config.toml) every key of ``ABSENT_MEANS`` it lacks to the
+    value it ran with; whether it set any."""
     added = False
     for (section, key), value in ABSENT_MEANS.items():
         table = doc.setdefault(section, {})
         if isinstance(table, dict) and key not in table:
             table[key] = value
             added = True
-    return dump_partial(doc) if added else saved
+    return added
