@@ -379,3 +379,43 @@ fn a_stopped_trial_has_the_hold_metrics_of_the_steps_it_ran() {
     assert_eq!((o.grasp_steps, o.longest_grasp_run, o.grasped_at_end), (0, 0, false));
     assert_eq!(o.min_distance_m, f64::INFINITY);
 }
+
+#[test]
+fn the_out_of_reach_bound_is_exact_and_stops_sooner() {
+    // The object starts beyond the table's far edge: it falls out of reach at about step 24
+    // of every trial, long before the trial ends.
+    let mut cfg = small();
+    cfg.trials.steps = 90;
+    cfg.scene.object_xy_m = [0.30, 0.60];
+    let mut without = cfg.clone();
+    without.evolution.early_stop_out_of_reach = false;
+    assert!(cfg.evolution.early_stop_out_of_reach, "on by default");
+    let on = Evaluator::new(cfg, Some(2)).unwrap();
+    let off = Evaluator::new(without, Some(2)).unwrap();
+    let n = 4;
+    let genes = random_genes(n, on.n_params(), 21);
+    let plain = total_fitness(&on.evaluate_genes(&genes, n).unwrap(), on.n_trials());
+    assert_eq!(plain, total_fitness(&off.evaluate_genes(&genes, n).unwrap(), off.n_trials()));
+    // A genome that reaches its bound is never stopped, and keeps its plain fitness.
+    for ev in [&on, &off] {
+        let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &plain).unwrap();
+        assert_eq!((f, stopped), (plain.clone(), vec![false; n]));
+    }
+    // One that cannot: both stop it, and the tighter bound sooner, with a lower upper bound
+    // that is still at least its real fitness.
+    // (A trial is 0.25 of F here and one scored step at most 1/240 of it.)
+    let bounds: Vec<f64> = plain.iter().map(|f| f + 0.05).collect();
+    let b_on = on.evaluate_genes_bounded_trials(&genes, n, &bounds).unwrap();
+    let b_off = off.evaluate_genes_bounded_trials(&genes, n, &bounds).unwrap();
+    assert_eq!((&b_on.stopped, &b_off.stopped), (&vec![true; n], &vec![true; n]));
+    for g in 0..n {
+        assert!(
+            plain[g] <= b_on.fitness[g] && b_on.fitness[g] < b_off.fitness[g],
+            "genome {g}: plain {} on {} off {}",
+            plain[g],
+            b_on.fitness[g],
+            b_off.fitness[g]
+        );
+    }
+    assert!(trials_run(&b_on.outcomes) <= trials_run(&b_off.outcomes));
+}
