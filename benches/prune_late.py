@@ -10,13 +10,7 @@ evaluates its new genomes three ways on the same pool, timed one after the other
 - ``early stop``: ``evolution.early_stop`` as the GA runs it (trials in trial order, a genome
   stopped once it cannot reach the lowest fitness of the parents' intact copies);
 - ``weakest first``: the same bound, each genome's trials in the order of its parent's
-  weakest trials first (the parents' per-trial outcomes are measured first, untimed);
-- ``early + reach`` and ``weakest + reach``: the two above with
-  ``evolution.early_stop_out_of_reach`` on (a trial whose object has fallen out of
-  everything's reach can add only the reach term for the rest of it), whatever the run's
-  own setting.
-
-The first three use the run's own settings, keys it was saved without as it ran.
+  weakest trials first (the parents' per-trial outcomes are measured first, untimed).
 
 It prints per mode the wall time, the trials simulated (at least one step) and the genomes
 stopped, and checks that the selection (the parents of the generation after) is the same in
@@ -38,12 +32,8 @@ import numpy as np
 from prehension_rs import Evaluator
 from prehension_rs._checkpoint import load_checkpoint, resume_identity
 from prehension_rs.analysis import open_run
-from prehension_rs.config import EvolutionSettings, config_digest, load_config
+from prehension_rs.config import EvolutionSettings, config_digest
 from prehension_rs.ga import TruncationGA, make_rng, rank
-
-#: The tighter bound once a trial's object is out of reach for good (the two ``+ reach``
-#: modes turn it on, whatever the run's own setting).
-OUT_OF_REACH = "evolution.early_stop_out_of_reach"
 
 
 def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str) -> TruncationGA:
@@ -103,7 +93,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     resolved = open_run(args.run).config  # the run's own settings, absent keys as it ran
     evaluator = Evaluator(resolved, args.threads)
-    reach = Evaluator(load_config("paper", resolved, [f"{OUT_OF_REACH}=true"]), args.threads)
     ga = _generation(args.run, args.replication, evaluator, resolved)
     pending = ga.pending
     children = ga.population[pending]
@@ -117,15 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     bounds = [bound] * len(children)
 
     modes: dict[str, dict[str, Any]] = {}
-    for name, ev, kwargs in (
-        ("plain", evaluator, {}),
-        ("early stop", evaluator, {"bounds": bounds}),
-        ("weakest first", evaluator, {"bounds": bounds, "orders": orders.tolist()}),
-        ("early + reach", reach, {"bounds": bounds}),
-        ("weakest + reach", reach, {"bounds": bounds, "orders": orders.tolist()}),
+    for name, kwargs in (
+        ("plain", {}),
+        ("early stop", {"bounds": bounds}),
+        ("weakest first", {"bounds": bounds, "orders": orders.tolist()}),
     ):
         started = time.perf_counter()
-        out = ev.evaluate_trials(children, **kwargs)
+        out = evaluator.evaluate_trials(children, **kwargs)
         seconds = time.perf_counter() - started
         stopped = np.asarray(out.get("stopped", np.zeros(len(children), dtype=bool)))
         modes[name] = {
@@ -155,11 +142,11 @@ def main(argv: list[str] | None = None) -> int:
         f"threads; bound (lowest parent) F = {bound:.5f}, "
         f"best parent F = {np.nanmax(ga.fitness):.5f}"
     )
-    print(f"{'mode':<16} {'seconds':>8} {'speed-up':>8} {'trials run':>11} {'stopped':>8}")
+    print(f"{'mode':<14} {'seconds':>8} {'speed-up':>8} {'trials run':>11} {'stopped':>8}")
     base = modes["plain"]["seconds"]
     for name, mode in modes.items():
         print(
-            f"{name:<16} {mode['seconds']:>8.1f} {base / mode['seconds']:>8.2f} "
+            f"{name:<14} {mode['seconds']:>8.1f} {base / mode['seconds']:>8.2f} "
             f"{mode['trials_run']:>5}/{trials_all:<5} {mode['stopped']:>8}"
         )
     print(f"selection (the next parents) identical in all modes: {same}")

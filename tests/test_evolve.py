@@ -605,32 +605,28 @@ def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
         )
 
 
-#: The keys whose default changed after runs were saved without them (``ABSENT_MEANS``).
-ABSENT_KEYS = [("physics", "friction_in_bias_pass"), ("evolution", "early_stop_out_of_reach")]
-
-
-@pytest.mark.parametrize(("section", "key"), ABSENT_KEYS)
 def test_a_saved_run_lacking_a_key_whose_default_changed_resumes_only_with_its_old_value(
-    tmp_path: Path, section: str, key: str
+    tmp_path: Path,
 ) -> None:
-    """``physics.friction_in_bias_pass`` and ``evolution.early_stop_out_of_reach`` became
-    true after runs were saved without them: such a saved config means false (what it ran
-    with), so it resumes with false and not with the new default."""
+    """``physics.friction_in_bias_pass`` became true after runs were saved without it: such a
+    saved config means false (what it ran with), so it resumes with false and not with the
+    new default."""
     from prehension_rs._checkpoint import resume_identity
     from prehension_rs.config import ABSENT_MEANS, load_config
 
-    assert sorted(ABSENT_MEANS) == sorted(ABSENT_KEYS)
-    assert ABSENT_MEANS[(section, key)] is False
-    assert loads(load_config())[section][key] is True
-    full = load_config(overrides=[f"{section}.{key}=false"])
+    assert ABSENT_MEANS[("physics", "friction_in_bias_pass")] is False
+    assert loads(load_config())["physics"]["friction_in_bias_pass"] is True
+    full = load_config(overrides=["physics.friction_in_bias_pass=false"])
     old = "".join(
-        line for line in full.splitlines(keepends=True) if not line.startswith(f"{key} =")
+        line
+        for line in full.splitlines(keepends=True)
+        if not line.startswith("friction_in_bias_pass")
     )
     assert old != full
     saved = tmp_path / "config.toml"
     saved.write_text(old)
     assert resume_identity(saved, full) == old
-    with pytest.raises(ConfigError, match=rf"{section}\.{key}: saved False, now True"):
+    with pytest.raises(ConfigError, match=r"physics\.friction_in_bias_pass: saved False, now True"):
         resume_identity(saved, load_config())
     # A saved config that has the key is taken at its word.
     saved.write_text(load_config())

@@ -284,8 +284,6 @@ class EvolutionSettings:
 ABSENT_MEANS: dict[tuple[str, str], Any] = {
     # Rapier's own default before issue 15's second round made it true.
     ("physics", "friction_in_bias_pass"): False,
-    # Runs saved before the out-of-reach bound existed stopped genomes without it.
-    ("evolution", "early_stop_out_of_reach"): False,
 }
 
 

@@ -68,20 +68,6 @@ impl Shape {
             Shape::Ellipsoid { radii, .. } => 4.0 / 3.0 * PI * radii[0] * radii[1] * radii[2],
         }
     }
-
-    /// An upper bound on the distance from `p` to any point of the shape (exact for a ball
-    /// and a capsule; a box's and an ellipsoid's use the distance to the centre plus the half
-    /// diagonal or the largest radius).
-    pub fn farthest_from(&self, p: V3) -> f64 {
-        match self {
-            Shape::Ball { centre, radius } => dist(*centre, p) + radius,
-            Shape::Capsule { a, b, radius } => dist(*a, p).max(dist(*b, p)) + radius,
-            Shape::Cuboid { centre, half, .. } => dist(*centre, p) + dist(*half, [0.0; 3]),
-            Shape::Ellipsoid { centre, radii } => {
-                dist(*centre, p) + radii[0].max(radii[1]).max(radii[2])
-            }
-        }
-    }
 }
 
 /// Which touch sensor a link's contacts feed (paper: five fingers, and palm + wrist).
@@ -151,30 +137,6 @@ pub struct ArmHand {
     pub links: Vec<Link>,
     /// The one density shared by every segment, kg/m^3.
     pub density_kg_m3: f64,
-}
-
-impl ArmHand {
-    /// The farthest any point of the robot can ever be from the first joint's anchor (fixed
-    /// on the torso), whatever the joint angles, m. Each link is rigid and turns about its
-    /// own anchor, a point fixed in its parent, so by the triangle inequality a link's anchor
-    /// is at most the sum of the anchor-to-anchor distances up its chain from the first one,
-    /// and a point of its shapes at most [`Shape::farthest_from`] its anchor beyond that.
-    /// Exact for one multibody of revolute joints; not for the split articulation, whose
-    /// fingers' roots are held on the palm by impulse joints that can give.
-    pub fn reach_bound_m(&self) -> f64 {
-        let mut to_anchor = vec![0.0; self.links.len()];
-        let mut bound: f64 = 0.0;
-        for (i, link) in self.links.iter().enumerate() {
-            to_anchor[i] = match link.parent {
-                Some(p) => to_anchor[p] + dist(self.links[p].anchor, link.anchor),
-                None => dist(self.links[0].anchor, link.anchor),
-            };
-            for s in &link.shapes {
-                bound = bound.max(to_anchor[i] + s.farthest_from(link.anchor));
-            }
-        }
-        bound
-    }
 }
 
 /// Number of DOFs (7 arm + 20 hand).

@@ -765,15 +765,6 @@ pub struct EvolutionConfig {
     /// `early_stop`. Measured on a population whose parents hold (docs/accuracy.md): 923
     /// trials instead of 1003 of 1440 at bound 0.51, 443 instead of 630 at 0.75.
     pub trial_order: TrialOrder,
-    /// Under `early_stop`, a trial whose object has gone out of everything's reach for good
-    /// (falling, wholly below every point the robot can reach and every fixed body:
-    /// `World::object_out_of_reach_for_good`) can add at most the reach term, 1 per step, for
-    /// the rest of the trial, not 1 + `trials.grasp_weight`: the bound is tighter, so such a
-    /// genome stops sooner. Exact, like `early_stop`: selection, the best genomes and the best
-    /// fitness are the same; the mean and min columns (stopped genomes' upper bounds) may
-    /// differ. Never applies to the split articulation (no exact reach bound). Runs saved
-    /// before this key existed ran without it (false).
-    pub early_stop_out_of_reach: bool,
 }
 
 /// The order of a genome's trials under `evolution.early_stop` (`evolution.trial_order`).
@@ -798,7 +789,6 @@ impl Default for EvolutionConfig {
             seed: 1,
             early_stop: false,
             trial_order: TrialOrder::Trial,
-            early_stop_out_of_reach: true,
         }
     }
 }

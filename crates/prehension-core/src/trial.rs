@@ -297,14 +297,10 @@ fn simulate(
             ..Trace::default()
         };
     }
-    // Once the object is out of reach for good no step can grasp: the reach term, at most 1,
-    // is all a step can add (`evolution.early_stop_out_of_reach`).
-    let watch_reach = rule.is_some() && cfg.evolution.early_stop_out_of_reach;
-    let mut out_of_reach = false;
+    let per_step_max = 1.0 + tc.grasp_weight;
     for step in 0..tc.steps {
         if let Some(r) = rule {
             let left = (tc.steps - step.max(tc.score_from_step)) as f64;
-            let per_step_max = if out_of_reach { 1.0 } else { 1.0 + tc.grasp_weight };
             let own = (score + left * per_step_max) / norm;
             // The margin covers rounding in the sums still to come: a genome is stopped only
             // if it stays below the bound whatever it does.
@@ -329,7 +325,6 @@ fn simulate(
             return (TrialOutcome { diverged: true, ..TrialOutcome::default() }, false);
         }
         contacts = world.contacts();
-        out_of_reach = out_of_reach || (watch_reach && world.object_out_of_reach_for_good());
         let dist = (world.object_position() - world.hand_barycentre()).length();
         let grasp = is_grasp(world, &contacts, cfg);
         out.min_distance_m = out.min_distance_m.min(dist);

@@ -9,7 +9,6 @@ use prehension_core::script::{
 };
 use prehension_core::trial::is_grasp;
 use prehension_core::world::{ArmCommand, World};
-use rand::{Rng, SeedableRng};
 use rapier::prelude::Vector;
 
 const START: [f64; 7] = [-10.0, 45.0, 0.0, -70.0, 0.0, 0.0, 0.0];
@@ -620,111 +619,4 @@ fn issue_13_a_joint_far_beyond_its_range_marks_the_trial_diverged() {
     assert_eq!(w.time_s(), t, "a diverged world is not stepped");
     w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
     assert!(w.is_valid());
-}
-
-/// Points of `shape` (a link's, at the zero posture) with a radius around each, such that the
-/// shape lies within them: the ends and radius of a ball or capsule, a box's eight corners,
-/// an ellipsoid's centre with its largest radius.
-fn witnesses(shape: &prehension_core::body::Shape) -> Vec<([f64; 3], f64)> {
-    use prehension_core::body::Shape;
-    match *shape {
-        Shape::Ball { centre, radius } => vec![(centre, radius)],
-        Shape::Capsule { a, b, radius } => vec![(a, radius), (b, radius)],
-        Shape::Cuboid { centre, half, rot_y } => {
-            let (s, c) = rot_y.sin_cos();
-            let mut out = Vec::new();
-            for k in 0..8 {
-                let h = [
-                    if k & 1 == 0 { half[0] } else { -half[0] },
-                    if k & 2 == 0 { half[1] } else { -half[1] },
-                    if k & 4 == 0 { half[2] } else { -half[2] },
-                ];
-                // A turn of rot_y about +y, either sense: both corners sets are checked.
-                for sign in [1.0, -1.0] {
-                    let x = c * h[0] + sign * s * h[2];
-                    let z = -sign * s * h[0] + c * h[2];
-                    out.push(([centre[0] + x, centre[1] + h[1], centre[2] + z], 0.0));
-                }
-            }
-            out
-        }
-        Shape::Ellipsoid { centre, radii } => vec![(centre, radii[0].max(radii[1]).max(radii[2]))],
-    }
-}
-
-#[test]
-fn no_point_of_the_robot_is_ever_farther_from_the_shoulder_than_its_reach_bound() {
-    let cfg = Config::default();
-    let mut w = World::new(&cfg);
-    let reach = w.body.reach_bound_m();
-    let shoulder = Vector::from(w.body.links[0].anchor);
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut farthest: f64 = 0.0;
-    for round in 0..200 {
-        // Random angles within the ranges, and in some rounds every joint at a range end.
-        let mut q = [0.0; N_DOFS];
-        for (i, link) in w.body.links.iter().enumerate() {
-            let u: f64 = rng.random();
-            let u = if round % 4 == 0 { u.round() } else { u };
-            q[i] = link.range[0] + u * (link.range[1] - link.range[0]);
-        }
-        w.set_joint_angles(&q);
-        let poses: Vec<_> = w.link_poses().collect();
-        for (link, pose) in w.body.links.iter().zip(&poses) {
-            let anchor = Vector::from(link.anchor);
-            for s in &link.shapes {
-                for (p, r) in witnesses(s) {
-                    let at = pose.translation + pose.rotation * (Vector::from(p) - anchor);
-                    farthest = farthest.max((at - shoulder).length() + r);
-                }
-            }
-        }
-    }
-    assert!(farthest <= reach + 1e-9, "a point {farthest} m from the shoulder, bound {reach}");
-    // Not vacuous (0.506 of 0.524 m when measured): the outstretched arm comes within 10% of
-    // it, and it reaches the object.
-    assert!(farthest > 0.9 * reach, "farthest {farthest} m, bound {reach} m");
-    let object =
-        Vector::new(cfg.scene.object_xy_m[0], cfg.scene.object_xy_m[1], cfg.scene.table_top_z_m);
-    assert!((object - shoulder).length() < reach);
-}
-
-#[test]
-fn an_object_is_out_of_reach_for_good_only_once_it_falls_below_the_arm_and_the_table() {
-    let mut cfg = Config::default();
-    // The object starts beyond the table's far edge, so it falls from the first step.
-    cfg.scene.object_xy_m = [0.30, 0.60];
-    let mut w = World::new(&cfg);
-    let shoulder_z = w.body.links[0].anchor[2];
-    let lowest_reach = shoulder_z - w.body.reach_bound_m();
-    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
-    let r = w.object().size_m[0];
-    assert!(!w.object_out_of_reach_for_good());
-    let mut first = None;
-    for step in 0..100 {
-        w.step_control(&ArmCommand::Muscles([0.0; 14]), [0.0, 0.0]);
-        let c = w.contacts();
-        assert!(!c.object_hand && !c.object_table, "step {step}: the falling object touched");
-        let gone = w.object_out_of_reach_for_good();
-        let z = w.object_position().z;
-        if gone {
-            first.get_or_insert(step);
-            // Below the lowest point the robot can reach and the torso's bottom, by the margin.
-            assert!(z + r < lowest_reach.min(-0.48) - 0.01, "step {step}: z = {z}");
-        } else {
-            assert!(first.is_none(), "step {step}: out of reach again");
-        }
-    }
-    let first = first.expect("the object fell out of reach within 1 s");
-    // Free fall from the table top to below the arm's reach: 0.15-0.6 s.
-    assert!((15..60).contains(&first), "first out of reach at step {first}");
-    // At rest far below: out of reach.
-    w.set_object_position(Vector::new(0.3, 0.6, lowest_reach - 1.0));
-    assert!(w.object_out_of_reach_for_good());
-    // The split articulation has no exact reach bound: never.
-    cfg.physics.articulation = Articulation::Split;
-    let mut w = World::new(&cfg);
-    w.reset(&w.config().scene.training_object(ObjectKind::Sphere), &START);
-    w.set_object_position(Vector::new(0.3, 0.6, lowest_reach - 1.0));
-    assert!(!w.object_out_of_reach_for_good());
 }

@@ -117,36 +117,11 @@ pub struct World {
     /// but in the unit test (`world/tests.rs`) that shows the gating changes no bit.
     gate_limits: bool,
     time_s: f64,
-    /// Below this height nothing can touch the object again (`object_out_of_reach_for_good`);
-    /// `None` where that cannot be proven (the split articulation).
-    out_of_reach_below_z: Option<f64>,
     /// The state stopped being finite, or (after a Rapier step) physical: a joint far
     /// beyond its range or the robot moving impossibly fast. Nothing is stepped until the
     /// next reset (Rapier panics on NaN joint coordinates). Checked once wherever the state
     /// changes: after each Rapier step and each overwrite of joints or object.
     diverged: bool,
-}
-
-/// Clearance kept below the robot's reach and the fixed bodies, beyond the contact prediction
-/// distance, in [`World::object_out_of_reach_for_good`], m.
-const OUT_OF_REACH_MARGIN_M: f64 = 0.01;
-
-/// The height below which an object that is not rising can touch nothing again: the lowest
-/// point the robot can reach ([`ArmHand::reach_bound_m`] below its first joint's anchor) or
-/// the lowest point of a fixed body, whichever is lower, less the prediction distance and
-/// [`OUT_OF_REACH_MARGIN_M`]. `None` for the split articulation, or if gravity points up.
-fn out_of_reach_below_z(cfg: &Config, body: &ArmHand, sets: &Sets) -> Option<f64> {
-    if cfg.physics.articulation == Articulation::Split || cfg.physics.gravity_m_s2 < 0.0 {
-        return None;
-    }
-    let robot_low = body.links[0].anchor[2] - body.reach_bound_m();
-    let fixed_low = sets
-        .colliders
-        .iter()
-        .filter(|(_, c)| c.parent().is_some_and(|h| sets.bodies[h].is_fixed()))
-        .map(|(_, c)| c.compute_aabb().mins.z)
-        .fold(f64::INFINITY, f64::min);
-    Some(robot_low.min(fixed_low) - cfg.physics.prediction_distance_m - OUT_OF_REACH_MARGIN_M)
 }
 
 /// A body-data point as a Rapier vector.
@@ -187,7 +162,6 @@ impl World {
         params.friction_in_bias_pass = cfg.physics.friction_in_bias_pass;
         let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
         let sets = templates[0].1.clone();
-        let out_of_reach_below_z = out_of_reach_below_z(cfg, &body, &sets);
         Self {
             muscle: HillMuscle::new(&cfg.muscle),
             cfg: cfg.clone(),
@@ -203,7 +177,6 @@ impl World {
             hand_setpoints: [0.0; N_DOFS],
             gate_limits: true,
             time_s: 0.0,
-            out_of_reach_below_z,
             diverged: false,
             body,
         }
@@ -408,25 +381,6 @@ impl World {
     /// The object's lowest point (its bounding box's bottom), m.
     pub fn object_bottom_z(&self) -> f64 {
         self.sets.colliders[self.layout.object_collider].compute_aabb().mins.z
-    }
-
-    /// Whether nothing can ever touch the object again in this trial, so that it can never
-    /// be grasped: its centre of mass is not rising and it is wholly below every point the robot can reach and
-    /// every fixed body (with a margin beyond Rapier's contact prediction distance). With no
-    /// contact, only gravity acts on it, so its vertical velocity stays at or below 0 and it
-    /// only sinks further. Always false for the split articulation, whose finger roots are
-    /// held by impulse joints that can give (no exact reach bound).
-    pub fn object_out_of_reach_for_good(&self) -> bool {
-        self.out_of_reach_below_z.is_some_and(|z| {
-            let rb = &self.sets.bodies[self.layout.object_body];
-            // Every point of the object is within `extent` of its centre of mass, whose
-            // height only falls from here (its own frame is the collider's).
-            let sphere = self.sets.colliders[self.layout.object_collider]
-                .shape()
-                .compute_local_bounding_sphere();
-            let extent = (sphere.center - rb.local_center_of_mass()).length() + sphere.radius;
-            rb.center_of_mass().z + extent < z && rb.linvel().z <= 0.0
-        })
     }
 
     /// Poses of the 27 link bodies, DOF order.
