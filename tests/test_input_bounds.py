@@ -381,3 +381,59 @@ def test_analysis_refuses_a_config_that_is_not_the_checkpoints(
         assert main(argv) == 2
         one_error_line(capsys, "is not the config", "checkpoint.npz")
     assert not (out / "figs").exists()
+
+
+# --- nesting (C7) ----------------------------------------------------------------------------
+
+_DEEP_ARRAY = "[" * 600 + "]" * 600
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        f"x = {_DEEP_ARRAY}\n",
+        "x = " + "{a=" * 600 + "1" + "}" * 600 + "\n",
+        "[" + ".".join(["a"] * 3000) + "]\nx = 1\n",
+    ],
+    ids=["array", "inline-table", "dotted-table"],
+)
+def test_a_config_file_nested_too_deep_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str
+) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    assert main(["config", "--config", str(path)]) == 2
+    one_error_line(capsys, str(path), "nested deeper than 32 levels")
+
+
+def test_a_set_value_nested_too_deep_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "--set", f"trials.count={_DEEP_ARRAY}"]) == 2
+    one_error_line(capsys, "--set trials.count", "nested deeper than 32 levels")
+
+
+def test_a_study_file_nested_too_deep_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "study.toml"
+    path.write_text(f'[study]\nname = "x"\n[conditions.a]\nx = {_DEEP_ARRAY}\n')
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    one_error_line(capsys, "study file", "nested deeper than 32 levels")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_mapping_nested_too_deep_is_a_config_error() -> None:
+    doc: dict[str, Any] = {}
+    inner = doc
+    for _ in range(3000):
+        inner["a"] = {}
+        inner = inner["a"]
+    with pytest.raises(ConfigError, match="nested deeper than 32 levels"):
+        load_config("paper", doc)
+
+
+def test_a_config_as_deep_as_allowed_still_parses() -> None:
+    """32 levels parse (the bound refuses only what is deeper); the key is then unknown."""
+    nested = "[" * 30 + "1" + "]" * 30  # the document, the key, then 30 arrays: 32 levels
+    with pytest.raises(ConfigError, match="unknown") as excinfo:
+        load_config("paper", f"[trials]\nxyz = {nested}\n")
+    assert "nested" not in str(excinfo.value)

@@ -18,15 +18,46 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised only on Python < 3.11
     import tomli as tomllib
 
-__all__ = ["TOMLDecodeError", "dumps", "loads"]
+__all__ = ["MAX_DEPTH", "TOMLDecodeError", "TOMLDepthError", "check_depth", "dumps", "loads"]
 
 TOMLDecodeError = tomllib.TOMLDecodeError
 
+#: The deepest nesting of tables and arrays read or merged. A config is at most 4 deep (a
+#: section, a key, an array of arrays); Rust's parser refuses 200 levels, while Python's
+#: recursion limit would end a few hundred levels down in a ``RecursionError``.
+MAX_DEPTH = 32
+
+
+class TOMLDepthError(TOMLDecodeError):
+    """TOML (or a mapping) nested deeper than :data:`MAX_DEPTH`."""
+
 
 def loads(text: str) -> dict[str, Any]:
-    """Parse TOML text into nested dicts."""
-    doc: dict[str, Any] = tomllib.loads(text)
+    """Parse TOML text into nested dicts; TOMLDepthError if nested deeper than
+    :data:`MAX_DEPTH` levels (a dotted table header counts a level per dot)."""
+    try:
+        doc: dict[str, Any] = tomllib.loads(text)
+    except RecursionError:
+        raise TOMLDepthError(f"nested deeper than {MAX_DEPTH} levels") from None
+    check_depth(doc)
     return doc
+
+
+def check_depth(doc: Any) -> None:
+    """TOMLDepthError if ``doc`` (dicts and lists) nests deeper than :data:`MAX_DEPTH`;
+    walked without recursion, so any depth is measured."""
+    stack: list[tuple[Any, int]] = [(doc, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, Mapping):
+            children: Any = value.values()
+        elif isinstance(value, (list, tuple)):
+            children = value
+        else:
+            continue
+        if depth > MAX_DEPTH:
+            raise TOMLDepthError(f"nested deeper than {MAX_DEPTH} levels")
+        stack.extend((child, depth + 1) for child in children)
 
 
 def dumps(doc: Mapping[str, Any]) -> str:

@@ -113,6 +113,10 @@ def to_dict(source: ConfigSource) -> dict[str, Any]:
     if isinstance(source, str):
         return _parse_str(source)
     if isinstance(source, Mapping):
+        try:
+            _toml.check_depth(source)
+        except _toml.TOMLDepthError as exc:
+            raise ConfigError(f"config: the mapping is {exc}") from None
         return merge({}, source)
     return _read_file(source)
 
@@ -185,6 +189,8 @@ def parse_override(item: str) -> tuple[list[str], Any]:
     raw = raw.strip()
     try:
         value: Any = _toml.loads(f"v = {raw}")["v"]
+    except _toml.TOMLDepthError as exc:
+        raise ConfigError(f"--set {key.strip()}: the value is {exc}") from None
     except _toml.TOMLDecodeError:
         value = raw
     return path, value
