@@ -20,10 +20,14 @@ from prehension_rs import (
     CheckpointError,
     ConfigError,
     Evaluator,
+    GAError,
     GenomeError,
+    RunDirError,
+    TruncationGA,
     evolve,
     hill_muscle_force,
     load_config,
+    model_info,
 )
 from prehension_rs._files import atomic_write
 from prehension_rs._toml import dumps
@@ -39,7 +43,7 @@ def test_a_population_too_large_to_copy_is_a_genome_error_naming_its_size() -> N
     evaluator = Evaluator(TINY, threads=1)
     huge = np.broadcast_to(np.zeros(evaluator.n_params, np.uint16), (10**9, evaluator.n_params))
     for call in (evaluator.evaluate, evaluator.evaluate_trials, evaluator.decode):
-        with pytest.raises(GenomeError, match=r"\(1000000000, 381\) \(uint16\) holds 381000000000"):
+        with pytest.raises(GenomeError, match=r"shape \(1000000000, 381\).* holds 381000000000"):
             call(huge)
     params = np.broadcast_to(np.zeros(evaluator.n_params), (10**8, evaluator.n_params))
     with pytest.raises(GenomeError, match="2 GiB"):
@@ -55,6 +59,23 @@ def test_a_muscle_force_too_large_to_build_is_a_genome_error() -> None:
         hill_muscle_force(column, row, 0.0, 300.0)
     with pytest.raises(GenomeError, match="activation"):
         hill_muscle_force(np.broadcast_to(0.0, (10**9,)), 2.5, 0.0, 300.0)
+
+
+def test_what_a_call_builds_is_bounded_like_its_input() -> None:
+    """C6: genes under the 2 GiB input bound whose float64 parameters (8 bytes each) or
+    trial outcomes would exceed 2 GiB are refused before anything is built, not aborted."""
+    evaluator = Evaluator(TINY, threads=1)
+    p = evaluator.n_params
+    genes = np.broadcast_to(np.zeros(p, np.uint16), (2_818_220, p))  # 2.0 GiB of uint16
+    with pytest.raises(GenomeError, match=r"float64 parameters of shape \(2818220, 381\) holds"):
+        evaluator.decode(genes)
+    for call in (evaluator.evaluate, evaluator.evaluate_trials):
+        with pytest.raises(GenomeError, match=r"float64 parameters of a population .* 8\.0 GiB"):
+            call(genes)
+    with pytest.raises(GenomeError, match="trial outcomes of a population of shape"):
+        evaluator.evaluate_conditions([TINY] * 20_000, np.zeros((3000, p), np.uint16))
+    # Under the bounds a call still works.
+    assert evaluator.decode(np.zeros((2, p), np.uint16)).shape == (2, p)
 
 
 # --- 5. the package's own errors, one line from the CLI ------------------------------------
@@ -77,6 +98,52 @@ def test_evaluator_arguments_raise_the_packages_errors() -> None:
     assert Evaluator(TINY, threads=np.int64(1)).threads == 1
     with pytest.raises(GenomeError, match="bounds must be a sequence of 1 floats"):
         evaluator.evaluate_bounded(genome[None, :], "high")  # type: ignore[arg-type]
+
+
+def test_api_arguments_of_the_wrong_type_raise_the_packages_errors(tmp_path: Path) -> None:
+    """U10: wrong types are the package's own errors, never a TypeError or ValueError."""
+    for bad in (None, 123, b"[trials]", 1.5):
+        with pytest.raises(ConfigError, match=r"config must be TOML text .* got a"):
+            Evaluator(bad)  # type: ignore[arg-type]
+        with pytest.raises(ConfigError, match="config must be TOML text"):
+            model_info(bad)  # type: ignore[arg-type]
+    evaluator = Evaluator(TINY, threads=1)
+    genes = np.zeros((1, evaluator.n_params), np.uint16)
+    with pytest.raises(ConfigError, match=r"configs must be a list of configs .* got a str"):
+        evaluator.evaluate_conditions("str", genes)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"configs\[1\]: .*trials"):
+        evaluator.evaluate_conditions([TINY, "[trials]\ncount = -1\n"], genes)
+    with pytest.raises(ConfigError, match=r"threads = True \(a bool\)"):
+        Evaluator(TINY, threads=True)  # type: ignore[arg-type]
+    with pytest.raises(GenomeError, match=r"trial = True \(a bool\)"):
+        evaluator.record(genes[0], True)  # type: ignore[arg-type]
+    with pytest.raises(RunDirError, match=r"--out must be a path .* got a NoneType"):
+        evolve(TINY, None)  # type: ignore[arg-type]
+    rng = np.random.default_rng(0)
+    with pytest.raises(GAError, match="population"):
+        TruncationGA(8, population=10, parents=3, copies_per_parent=3, mutation_rate=0.1, rng=rng)
+    with pytest.raises(GAError, match="n_params must be an integer, got 'x'"):
+        TruncationGA("x", population=4, parents=2, copies_per_parent=2, mutation_rate=0.1, rng=rng)  # type: ignore[arg-type]
+    with pytest.raises(GAError, match=r"rng must be a numpy\.random\.Generator"):
+        TruncationGA(8, population=4, parents=2, copies_per_parent=2, mutation_rate=0.1, rng=0)  # type: ignore[arg-type]
+    ga = TruncationGA(8, population=4, parents=2, copies_per_parent=2, mutation_rate=0.1, rng=rng)
+    ga.ask()
+    with pytest.raises(GAError, match="finite"):
+        ga.tell([np.nan] * 4)
+
+
+def test_a_config_given_as_a_path_a_mapping_or_with_numpy_values_is_read(tmp_path: Path) -> None:
+    """U10 and issue 24: a Path is read from the file (as the README says), a mapping is a
+    config too, and numpy scalars are numbers like Python's."""
+    path = tmp_path / "config.toml"
+    path.write_text(TINY)
+    assert Evaluator(path, threads=1).n_trials == Evaluator(TINY, threads=1).n_trials
+    assert model_info({"trials": {"count": np.int64(3)}})["n_trials"] == 3
+    assert "count = 3\n" in load_config("paper", {"trials": {"count": np.int64(3)}})
+    same = {"network": {"weight_range": np.float64(5.0)}, "trials": {"count": np.int32(2)}}
+    assert load_config("paper", same) == load_config(
+        "paper", "[network]\nweight_range = 5.0\n[trials]\ncount = 2\n"
+    )
 
 
 def test_threads_are_bounded_by_4_per_cpu_and_1024(capsys: pytest.CaptureFixture[str]) -> None:

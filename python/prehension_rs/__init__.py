@@ -22,7 +22,13 @@ from prehension_rs._native import (
     resolve_config_dict,
 )
 from prehension_rs.config import load_config
-from prehension_rs.errors import CheckpointError, GltfError, RunDirError, TrialDivergedError
+from prehension_rs.errors import (
+    CheckpointError,
+    GAError,
+    GltfError,
+    RunDirError,
+    TrialDivergedError,
+)
 from prehension_rs.evolve import evolve
 from prehension_rs.ga import TruncationGA
 
@@ -30,6 +36,7 @@ __all__ = [
     "CheckpointError",
     "ConfigError",
     "Evaluator",
+    "GAError",
     "GenomeError",
     "GltfError",
     "PrehensionError",

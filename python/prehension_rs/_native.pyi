@@ -2,11 +2,14 @@
 
 Every physics step, every genome loop and every fitness sum happens in Rust; these
 functions release the GIL while they run. Configs cross the boundary as TOML text:
-Rust owns the schema (unknown keys, ranges and types are checked there).
+Rust owns the schema (unknown keys, ranges and types are checked there). Every config
+argument is TOML text (a ``str``), a TOML file (an ``os.PathLike``,
+read by Python) or nested mappings; anything else raises ConfigError naming its type.
 """
 
-from collections.abc import Sequence
-from typing import Any, Optional, final
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any, Optional, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +32,9 @@ __all__ = [
 
 __version__: str
 
+#: What a config argument may be: TOML text, a TOML file's path, or nested mappings.
+_ConfigArg = Union[str, os.PathLike[str], Mapping[str, Any]]
+
 #: Consecutive scored grasp steps a trial needs, with a grasp at its last step, to count as
 #: ``held`` in ``Evaluator.evaluate_trials`` (100: a hold, not a flick).
 HELD_MIN_RUN_STEPS: int
@@ -49,20 +55,20 @@ class GenomeError(PrehensionError):
 def default_config_toml() -> str:
     """The paper's defaults as a complete TOML document (every key present)."""
 
-def resolve_config(toml_text: str) -> str:
+def resolve_config(toml_text: _ConfigArg) -> str:
     """Validate a (partial) TOML config, fill the defaults, return the complete TOML.
 
     Raises ConfigError naming the offending key and its allowed values.
     """
 
-def resolve_config_dict(toml_text: str) -> dict[str, Any]:
+def resolve_config_dict(toml_text: _ConfigArg) -> dict[str, Any]:
     """``resolve_config`` as data: the complete config as nested dicts (every key present,
     keys of a table sorted), what the resolved text parses to.
 
     Raises ConfigError naming the offending key and its allowed values.
     """
 
-def model_info(toml_text: str) -> dict[str, Any]:
+def model_info(toml_text: _ConfigArg) -> dict[str, Any]:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
     links that have a body, named after their DOF; the massless spacer links between two
@@ -83,7 +89,7 @@ def hill_muscle_force(
     length: npt.ArrayLike,
     velocity: npt.ArrayLike,
     t_max: npt.ArrayLike,
-    config_toml: Optional[str] = None,
+    config_toml: Optional[_ConfigArg] = None,
 ) -> npt.NDArray[np.float64]:
     """Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays.
 
@@ -104,11 +110,12 @@ class Evaluator:
     do not survive a fork). Any other dtype or shape than documented raises GenomeError
     saying what was expected, and so does a population whose copy would exceed 2 GiB
     (2**30 uint16 genes or 2**28 float64 parameters per call, checked before any copy: a
-    broadcast view takes no memory in numpy, its copy would). A ``trial`` or ``repeats``
-    that is not an integer in its range raises GenomeError.
+    broadcast view takes no memory in numpy, its copy would), or whose decoded parameters
+    (8 bytes each) or trial outcomes would. A ``trial`` or ``repeats`` that is not an
+    integer in its range (a bool included) raises GenomeError.
     """
 
-    def __new__(cls, config_toml: str, threads: Optional[int] = None) -> Evaluator: ...
+    def __new__(cls, config_toml: _ConfigArg, threads: Optional[int] = None) -> Evaluator: ...
     @property
     def n_params(self) -> int: ...
     @property
@@ -150,7 +157,7 @@ class Evaluator:
         trials run in the order ``orders[g]``: that changes only where a genome stops, never
         the ``total`` of one not stopped nor which genomes reach their bound."""
     def evaluate_conditions(
-        self, configs: Sequence[str], genes: npt.NDArray[Any]
+        self, configs: Sequence[_ConfigArg], genes: npt.NDArray[Any]
     ) -> list[dict[str, npt.NDArray[Any]]]:
         """``evaluate_trials`` of the population under each of ``configs`` (configs that
         differ from this evaluator's in their scene or trials, e.g. the object's position,
@@ -172,7 +179,7 @@ class Evaluator:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
 
-def run_ceiling(config_toml: str) -> dict[str, npt.NDArray[Any]]:
+def run_ceiling(config_toml: _ConfigArg) -> dict[str, npt.NDArray[Any]]:
     """Run the scripted ceiling controller on every trial of the config (at most 18).
 
     Returns one array per field, one entry per trial: ``fitness`` (each trial's share of
@@ -182,7 +189,7 @@ def run_ceiling(config_toml: str) -> dict[str, npt.NDArray[Any]]:
     trials than the ceiling table has.
     """
 
-def record_ceiling(config_toml: str, trial: int) -> dict[str, Any]:
+def record_ceiling(config_toml: _ConfigArg, trial: int) -> dict[str, Any]:
     """Every control step of one trial of the scripted ceiling controller, with the keys of
     ``Evaluator.record`` (its ``motors`` are 0). Raises PrehensionError for a trial the
     table does not have."""

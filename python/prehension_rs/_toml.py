@@ -11,6 +11,7 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 if sys.version_info >= (3, 11):
@@ -68,9 +69,14 @@ def dumps(doc: Mapping[str, Any]) -> str:
 
 
 def _plain(value: Any, path: tuple[str, ...]) -> Any:
-    """``value`` as dicts, lists and TOML scalars, checked."""
+    """``value`` as dicts, lists and TOML scalars, checked; numpy scalars and arrays are
+    numbers and lists like Python's own."""
     if isinstance(value, (bool, int, float, str)):
         return value
+    if isinstance(value, (np.bool_, np.integer, np.floating)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), path)
     if isinstance(value, Mapping):
         return {str(k): _plain(v, (*path, str(k))) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

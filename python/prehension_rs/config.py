@@ -39,6 +39,7 @@ __all__ = [
     "preset_text",
     "resolved_dict",
     "run_digest",
+    "source_text",
     "to_dict",
 ]
 
@@ -324,3 +325,15 @@ def complete_absent(doc: dict[str, Any]) -> bool:
             table[key] = value
             added = True
     return added
+
+
+def source_text(source: object) -> str:
+    """A config argument of the native API that is not a ``str`` as TOML text: a path
+    (``os.PathLike``) is read, a mapping is written; ConfigError for anything else (the
+    native functions take a ``str`` as TOML text themselves)."""
+    if isinstance(source, (os.PathLike, Mapping)):
+        return dump_partial(to_dict(source))
+    raise ConfigError(
+        f"config must be TOML text (a str), a path (os.PathLike) or a mapping, "
+        f"got a {type(source).__name__}"
+    )

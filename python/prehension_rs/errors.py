@@ -19,3 +19,8 @@ class GltfError(PrehensionError):
 
 class TrialDivergedError(PrehensionError):
     """A recorded trial diverged too early (its physics blew up) to draw or export."""
+
+
+class GAError(PrehensionError, ValueError):
+    """A genetic algorithm's settings, fitness values or state are unusable (also a
+    ``ValueError``, which it was before it had a class of its own)."""

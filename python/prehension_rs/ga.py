@@ -23,6 +23,8 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 
+from prehension_rs.errors import GAError
+
 __all__ = ["BITS_PER_GENE", "GAState", "TruncationGA", "make_rng", "mutate", "rank"]
 
 #: Each parameter is one uint16 gene (SPEC.md section 6).
@@ -90,15 +92,29 @@ class TruncationGA:
         mutation_rate: float,
         rng: np.random.Generator,
     ) -> None:
+        for name, value in (
+            ("n_params", n_params),
+            ("population", population),
+            ("parents", parents),
+            ("copies_per_parent", copies_per_parent),
+        ):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise GAError(f"{name} must be an integer, got {value!r}")
+        if isinstance(mutation_rate, bool) or not isinstance(
+            mutation_rate, (int, float, np.integer, np.floating)
+        ):
+            raise GAError(f"mutation_rate must be a number in [0, 1], got {mutation_rate!r}")
+        if not isinstance(rng, np.random.Generator):
+            raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
         if n_params <= 0:
-            raise ValueError(f"n_params must be >= 1, got {n_params}")
+            raise GAError(f"n_params must be >= 1, got {n_params}")
         if parents <= 0 or copies_per_parent <= 0 or parents * copies_per_parent != population:
-            raise ValueError(
+            raise GAError(
                 f"population ({population}) must equal parents ({parents}) "
                 f"x copies_per_parent ({copies_per_parent})"
             )
         if not 0.0 <= mutation_rate <= 1.0:
-            raise ValueError(f"mutation_rate must be in [0, 1], got {mutation_rate}")
+            raise GAError(f"mutation_rate must be in [0, 1], got {mutation_rate}")
         self.n_params = n_params
         self.population_size = population
         self.parents = parents
@@ -122,12 +138,12 @@ class TruncationGA:
         breeding that follows is the same whatever generation 0 was."""
         genes = np.asarray(population)
         if genes.dtype != np.uint16 or genes.shape != (self.population_size, self.n_params):
-            raise ValueError(
+            raise GAError(
                 f"population must be uint16 of shape ({self.population_size}, {self.n_params}), "
                 f"got {genes.dtype} {genes.shape}"
             )
         if self.generation != 0 or not np.isnan(self.fitness).all():
-            raise ValueError("start_from is only allowed before generation 0 is evaluated")
+            raise GAError("start_from is only allowed before generation 0 is evaluated")
         self.population = genes.copy()
 
     @property
@@ -155,19 +171,19 @@ class TruncationGA:
         values = np.asarray(fitness, dtype=np.float64)
         pending = self.pending
         if values.shape != pending.shape:
-            raise ValueError(f"expected {pending.size} fitness values, got shape {values.shape}")
+            raise GAError(f"expected {pending.size} fitness values, got shape {values.shape}")
         if not np.isfinite(values).all():
-            raise ValueError("fitness values must be finite")
+            raise GAError("fitness values must be finite")
         if trial_fitness is not None:
             rows = np.asarray(trial_fitness, dtype=np.float64)
             if rows.ndim != 2 or rows.shape[0] != pending.size:
-                raise ValueError(
+                raise GAError(
                     f"expected trial fitness of shape ({pending.size}, n_trials), got {rows.shape}"
                 )
             if self.trial_fitness is None:
                 self.trial_fitness = np.full((self.population_size, rows.shape[1]), np.nan)
             elif self.trial_fitness.shape[1] != rows.shape[1]:
-                raise ValueError(
+                raise GAError(
                     f"expected {self.trial_fitness.shape[1]} trials per genome, got {rows.shape[1]}"
                 )
             self.trial_fitness[pending] = rows
@@ -201,7 +217,7 @@ class TruncationGA:
     def ranking(self) -> npt.NDArray[np.intp]:
         """Indices of the current (complete) generation from best to worst."""
         if not self.complete:
-            raise ValueError("the current generation is not fully evaluated")
+            raise GAError("the current generation is not fully evaluated")
         return rank(self.fitness)
 
     def best(self) -> int:
@@ -244,12 +260,12 @@ class TruncationGA:
             self.population_size,
             self.n_params,
         ):
-            raise ValueError(
+            raise GAError(
                 f"population must be uint16 of shape ({self.population_size}, {self.n_params}), "
                 f"got {population.dtype} {population.shape}"
             )
         if fitness.shape != (self.population_size,) or fitness.dtype != np.float64:
-            raise ValueError(f"fitness must be float64 of shape ({self.population_size},)")
+            raise GAError(f"fitness must be float64 of shape ({self.population_size},)")
         trial_fitness = None
         if state.trial_fitness is not None:
             trial_fitness = np.asarray(state.trial_fitness)
@@ -259,13 +275,13 @@ class TruncationGA:
                 or trial_fitness.shape[1] < 1
                 or trial_fitness.dtype != np.float64
             ):
-                raise ValueError(
+                raise GAError(
                     f"trial_fitness must be float64 of shape ({self.population_size}, n_trials)"
                 )
         rng_state: dict[str, Any] = json.loads(state.rng_state_json)
         bit_generator = self.rng.bit_generator
         if rng_state.get("bit_generator") != type(bit_generator).__name__:
-            raise ValueError(f"RNG state is for {rng_state.get('bit_generator')!r}")
+            raise GAError(f"RNG state is for {rng_state.get('bit_generator')!r}")
         bit_generator.state = rng_state
         self.population = population.copy()
         self.fitness = fitness.copy()

@@ -6,6 +6,7 @@
 //! (Rust cannot recover from a failed allocation); each is one of the package's errors here.
 
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyString};
 
 /// At most this many bytes of input values are copied out of numpy per call (2 GiB: 2**30
 /// uint16 genes, 2**28 float64 parameters, i.e. 2.8 million genomes of 381 genes, weeks of
@@ -26,9 +27,19 @@ pub fn cpus() -> usize {
     std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
 }
 
+/// A config argument as TOML text: a `str` is the text itself; a path (`os.PathLike`) or a
+/// mapping is turned into text by `prehension_rs.config.source_text` (Python reads the file:
+/// Rust does no I/O); anything else is a `ConfigError` naming its type.
+pub fn config_text(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    if let Ok(text) = obj.cast::<PyString>() {
+        return text.extract();
+    }
+    obj.py().import("prehension_rs.config")?.getattr("source_text")?.call1((obj,))?.extract()
+}
+
 /// `obj` as an integer in `[lo, hi]`; otherwise `make_err` of a one-line message naming
 /// `name`, the value and `allowed`. Accepts Python ints of any size and numpy integers;
-/// refuses floats and other types (by name).
+/// refuses bools, floats and other types (by name).
 pub fn int_in(
     obj: &Bound<'_, PyAny>,
     name: &str,
@@ -37,6 +48,9 @@ pub fn int_in(
     make_err: fn(String) -> PyErr,
 ) -> PyResult<i64> {
     let shown = obj.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+    if obj.is_instance_of::<PyBool>() {
+        return Err(make_err(format!("{name} = {shown} (a bool): {allowed}")));
+    }
     match obj.extract::<i64>() {
         Ok(v) if (lo..=hi).contains(&v) => Ok(v),
         Ok(_) => Err(make_err(format!("{name} = {shown}: {allowed}"))),
@@ -67,7 +81,7 @@ pub fn check_size(count: Option<usize>, item_bytes: usize, what: &str) -> Result
                 _ => "more values than memory can address".to_owned(),
             };
             Err(format!(
-                "{what} holds {size}; at most {MAX_COPY_BYTES} bytes (2 GiB) are copied per call: \
+                "{what} holds {size}; at most {MAX_COPY_BYTES} bytes (2 GiB) are copied or built per call: \
                  split it into smaller calls"
             ))
         }

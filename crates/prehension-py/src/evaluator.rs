@@ -11,10 +11,10 @@ use prehension_core::trial::{Trace, TrialOutcome};
 use prehension_core::world::N_TOUCH;
 use prehension_core::{Config, Result as CoreResult};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::args::{self, int_in, max_threads};
-use crate::arrays::{genomes, Genomes, Values};
+use crate::arrays::{genomes, shape_str, Genomes, Values};
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
 /// Fitness and stopped flags of a bounded evaluation.
@@ -125,9 +125,29 @@ impl PyEvaluator {
                  create a new one in this process",
             ));
         }
+        // Before the copy: what the call would build is bounded like what it copies.
+        self.check_outputs(obj)?;
         genomes(obj, self.inner.n_params(), two_d)
     }
+
+    /// What a call on the population `obj` builds is bounded like its input
+    /// ([`args::MAX_COPY_BYTES`]): the float64 parameters its genes decode to and its
+    /// outcomes (the core's per trial, then one numpy table per field). Read from the shape
+    /// alone, before any copy; a shape that is not a population's is left to [`genomes`].
+    fn check_outputs(&self, obj: &Bound<'_, PyAny>) -> PyResult<()> {
+        let Some(shape) = array_shape(obj) else { return Ok(()) };
+        let rows = if shape.len() == 2 { shape[0] } else { 1 };
+        let what = format!("a population of shape {}", shape_str(&shape));
+        let params = rows.checked_mul(self.inner.n_params());
+        args::check_size(params, 8, &format!("the float64 parameters of {what}"))
+            .map_err(GenomeError::new_err)?;
+        let outcomes = rows.checked_mul(self.inner.n_trials());
+        args::check_size(outcomes, OUTCOME_BYTES, &format!("the trial outcomes of {what}"))
+            .map_err(GenomeError::new_err)
+    }
 }
+
+const OUTCOME_BYTES: usize = std::mem::size_of::<TrialOutcome>() + 11 * 8;
 
 #[pymethods]
 impl PyEvaluator {
@@ -135,9 +155,10 @@ impl PyEvaluator {
     #[pyo3(signature = (config_toml, threads=None))]
     fn new(
         py: Python<'_>,
-        config_toml: &str,
+        config_toml: &Bound<'_, PyAny>,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let config_toml = args::config_text(config_toml)?;
         let threads = match threads {
             None => None,
             Some(t) => {
@@ -151,7 +172,7 @@ impl PyEvaluator {
                 Some(usize::try_from(t).map_err(|_| ConfigError::new_err(allowed))?)
             }
         };
-        let cfg = Config::from_toml(config_toml).map_err(to_py)?;
+        let cfg = Config::from_toml(&config_toml).map_err(to_py)?;
         let inner = py.detach(move || Evaluator::new(cfg, threads)).map_err(to_py)?;
         Ok(Self { inner, pid: std::process::id() })
     }
@@ -180,14 +201,21 @@ impl PyEvaluator {
         py: Python<'py>,
         genes: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        if let Some(shape) = array_shape(genes) {
+            let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+            let what = format!("the float64 parameters of shape {}", shape_str(&shape));
+            args::check_size(count, 8, &what).map_err(GenomeError::new_err)?;
+        }
         let g = genomes(genes, self.inner.n_params(), genes_ndim(genes) != 1)?;
         let Values::Genes(values) = g.values else {
             return Err(GenomeError::new_err("decode expects uint16 genes, got float64"));
         };
         let net = self.inner.network();
-        let rows: CoreResult<Vec<Vec<f64>>> =
-            values.chunks(net.n_params()).map(|row| net.decode(row)).collect();
-        table(py, rows.map_err(to_py)?.concat(), &g.shape)
+        let mut params = Vec::with_capacity(values.len());
+        for row in values.chunks(net.n_params()) {
+            params.extend(net.decode(row).map_err(to_py)?);
+        }
+        table(py, params, &g.shape)
     }
 
     /// Parameter values -> nearest uint16 genes.
@@ -294,17 +322,22 @@ impl PyEvaluator {
     fn evaluate_conditions<'py>(
         &self,
         py: Python<'py>,
-        configs: Vec<String>,
+        configs: &Bound<'py, PyAny>,
         genes: &Bound<'py, PyAny>,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
+        let conditions = condition_configs(configs)?;
+        let trials = conditions.iter().try_fold(0usize, |n, c| n.checked_add(c.trials.count));
+        let what = format!(
+            "the trial outcomes of a population of shape {} under {} conditions",
+            shape_str(&g.shape),
+            conditions.len()
+        );
+        args::check_size(trials.and_then(|t| t.checked_mul(g.rows)), OUTCOME_BYTES, &what)
+            .map_err(GenomeError::new_err)?;
         let per_condition = py
             .detach(|| {
-                let conditions = configs
-                    .iter()
-                    .map(|text| Config::from_toml(text))
-                    .collect::<CoreResult<Vec<Config>>>()?;
                 let outcomes = match &g.values {
                     Values::Genes(genes) => {
                         ev.evaluate_genes_conditions(&conditions, genes, g.rows)
@@ -381,6 +414,26 @@ impl PyEvaluator {
     }
 }
 
+/// The configs of `evaluate_conditions`: a list or tuple of config arguments (TOML text, a
+/// path or a mapping each), parsed and validated; a `ConfigError` naming the entry otherwise.
+fn condition_configs(configs: &Bound<'_, PyAny>) -> PyResult<Vec<Config>> {
+    let is_sequence = configs.is_instance_of::<PyList>() || configs.is_instance_of::<PyTuple>();
+    if !is_sequence {
+        let kind = configs.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
+        return Err(ConfigError::new_err(format!(
+            "configs must be a list of configs (TOML text, a path or a mapping each), got a {kind}"
+        )));
+    }
+    let mut out = Vec::new();
+    for (i, item) in configs.try_iter()?.enumerate() {
+        let text = args::config_text(&item?)?;
+        let cfg = Config::from_toml(&text)
+            .map_err(|e| ConfigError::new_err(format!("configs[{i}]: {e}")))?;
+        out.push(cfg);
+    }
+    Ok(out)
+}
+
 /// The bounds of a bounded evaluation: one float per genome (`rows`).
 fn bounds_of(bounds: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<f64>> {
     bounds.extract().map_err(|_| {
@@ -405,6 +458,12 @@ fn orders_of(orders: &Bound<'_, PyAny>, rows: usize, nt: usize) -> PyResult<Vec<
         return Err(fail());
     }
     Ok(nested.concat())
+}
+
+/// The shape of a numpy array (None: not one).
+fn array_shape(obj: &Bound<'_, PyAny>) -> Option<Vec<usize>> {
+    use numpy::{PyUntypedArray, PyUntypedArrayMethods};
+    obj.cast::<PyUntypedArray>().ok().map(|a| a.shape().to_vec())
 }
 
 /// 1 for a one-dimensional numpy array, else 2 (the population form, checked later).

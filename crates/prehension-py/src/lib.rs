@@ -31,16 +31,19 @@ fn default_config_toml() -> String {
 
 /// Validate a (partial) TOML config, fill the defaults, return the complete TOML.
 #[pyfunction]
-fn resolve_config(py: Python<'_>, toml_text: &str) -> PyResult<String> {
-    let text = toml_text.to_owned();
+fn resolve_config(py: Python<'_>, toml_text: &Bound<'_, PyAny>) -> PyResult<String> {
+    let text = args::config_text(toml_text)?;
     py.detach(move || Config::from_toml(&text).map(|c| c.to_toml())).map_err(to_py)
 }
 
 /// Validate a (partial) TOML config, fill the defaults, return the complete config as
 /// nested dicts: what `resolve_config`'s text parses to, with no TOML in between.
 #[pyfunction]
-fn resolve_config_dict<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let text = toml_text.to_owned();
+fn resolve_config_dict<'py>(
+    py: Python<'py>,
+    toml_text: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let text = args::config_text(toml_text)?;
     let cfg = py.detach(move || Config::from_toml(&text)).map_err(to_py)?;
     let value = toml::Value::try_from(&cfg)
         .map_err(|e| PrehensionError::new_err(format!("internal: config as data: {e}")))?;
@@ -119,8 +122,8 @@ fn shape_dict<'py>(py: Python<'py>, shape: &Shape) -> PyResult<Bound<'py, PyDict
 /// The model as data: DOFs with ranges and kinds, segment masses, the link tree (parents,
 /// shapes), the sensor layout, the scene's geometry and each trial's object, and the counts.
 #[pyfunction]
-fn model_info<'py>(py: Python<'py>, toml_text: &str) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(toml_text).map_err(to_py)?;
+fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = Config::from_toml(&args::config_text(toml_text)?).map_err(to_py)?;
     let body = ArmHand::new(&cfg);
     let network = Network::new(&cfg.network).map_err(to_py)?;
     let dofs = PyList::empty(py);
@@ -210,10 +213,10 @@ fn hill_muscle_force<'py>(
     length: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
     velocity: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
     t_max: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    config_toml: Option<&str>,
+    config_toml: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let cfg = match config_toml {
-        Some(text) => Config::from_toml(text).map_err(to_py)?,
+        Some(source) => Config::from_toml(&args::config_text(source)?).map_err(to_py)?,
         None => Config::default(),
     };
     let muscle = HillMuscle::new(&cfg.muscle);

@@ -9,14 +9,18 @@ use prehension_core::Config;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::args;
 use crate::errors::{to_py, GenomeError};
 use crate::evaluator::trace_dict;
 
 /// Runs the ceiling's scripted controller on every trial of the config (GIL released) and
 /// returns one array per outcome field, one entry per trial.
 #[pyfunction]
-pub fn run_ceiling<'py>(py: Python<'py>, config_toml: &str) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(config_toml).map_err(to_py)?;
+pub fn run_ceiling<'py>(
+    py: Python<'py>,
+    config_toml: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = Config::from_toml(&args::config_text(config_toml)?).map_err(to_py)?;
     let trials: Vec<TrialOutcome> = py.detach(move || core_run_ceiling(&cfg)).map_err(to_py)?;
     let out = PyDict::new(py);
     let col = |f: &dyn Fn(&TrialOutcome) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
@@ -43,12 +47,13 @@ pub fn run_ceiling<'py>(py: Python<'py>, config_toml: &str) -> PyResult<Bound<'p
 #[pyfunction]
 pub fn record_ceiling<'py>(
     py: Python<'py>,
-    config_toml: &str,
-    trial: i64,
+    config_toml: &Bound<'py, PyAny>,
+    trial: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(config_toml).map_err(to_py)?;
-    let trial = usize::try_from(trial)
-        .map_err(|_| GenomeError::new_err(format!("trial = {trial}: must be >= 0")))?;
+    let cfg = Config::from_toml(&args::config_text(config_toml)?).map_err(to_py)?;
+    let allowed = "must be an integer >= 0";
+    let trial = args::int_in(trial, "trial", (0, i64::MAX), allowed, GenomeError::new_err)?;
+    let trial = usize::try_from(trial).map_err(|_| GenomeError::new_err(allowed))?;
     let trace = py.detach(move || core_record_ceiling(&cfg, trial)).map_err(to_py)?;
     trace_dict(py, trace)
 }
