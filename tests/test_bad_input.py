@@ -6,8 +6,12 @@ after what it guards."""
 from __future__ import annotations
 
 import errno
+import io
+import json
 import os
 import re
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -15,7 +19,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import TESTS_DIR, one_error_line, tiny_config
 from prehension_rs import (
     CheckpointError,
     ConfigError,
@@ -355,3 +359,57 @@ def test_a_str_path_to_load_config_says_to_pass_a_path(tmp_path: Path) -> None:
     assert not (tmp_path / "x").exists()
     assert "count = 2" in load_config("paper", path)
     assert "count = 2" in load_config("paper", "[trials]\ncount = 2\n")
+
+
+# --- standard output that cannot be written (U11) --------------------------------------------
+
+
+def _cli_to_dev_full(argv: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    with open("/dev/full", "w") as full:
+        return subprocess.run(
+            [sys.executable, str(TESTS_DIR / "run_cli.py"), *argv],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=cwd,
+            timeout=300,
+        )
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full")
+@pytest.mark.parametrize("argv", [["config"], ["info"]])
+def test_a_full_standard_output_is_one_line_naming_it(tmp_path: Path, argv: list[str]) -> None:
+    done = _cli_to_dev_full(argv, tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr == (
+        "prehension-rs: error: cannot write to standard output: No space left on device\n"
+    )
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full")
+def test_evolve_with_a_full_standard_output_says_its_results_are_saved(tmp_path: Path) -> None:
+    config = tmp_path / "tiny.toml"
+    config.write_text(dumps(tiny_config(generations=1)))
+    argv = ["evolve", "--config", str(config), "--out", "run", "--no-progress"]
+    done = _cli_to_dev_full(argv, tmp_path)
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last == (
+        "prehension-rs: error: cannot write to standard output: No space left on device; "
+        "the run's results are saved in run"
+    )
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["complete"] is True
+
+
+def test_a_failing_standard_output_in_process_is_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    class Broken(io.StringIO):
+        def write(self, text: str) -> int:
+            raise OSError(errno.EPIPE, os.strerror(errno.EPIPE))
+
+    monkeypatch.setattr(sys, "stdout", Broken())
+    assert main(["config"]) == 2
+    assert isinstance(sys.stdout, Broken)  # restored after the command
+    one_error_line(capsys, "cannot write to standard output: Broken pipe")

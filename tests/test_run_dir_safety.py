@@ -175,6 +175,30 @@ def test_planted_temporary_file_symlinks_are_never_followed_on_resume(
         assert stat.S_ISREG((out / "rep_00" / name).lstat().st_mode)
 
 
+@pytest.mark.parametrize("state", ["empty", "stale-temporary"])
+def test_a_replication_directory_planted_as_a_symlink_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], state: str
+) -> None:
+    """A ``rep_XX`` that links out of the run (a shared or downloaded run directory) is
+    refused on resume: nothing is written into, or removed from, the linked directory."""
+    out = tmp_path / "run"
+    argv = _evolve_argv(tmp_path, out, generations=1, replications=2)
+    assert main(argv) == 0
+    outside = tmp_path / "outside_dir"
+    outside.mkdir()
+    if state == "stale-temporary":
+        (outside / f".history.csv.tmp{os.getpid()}").write_bytes(VICTIM_TEXT)
+    before = {p.name: p.read_bytes() for p in outside.iterdir()}
+    for entry in (out / "rep_01").iterdir():
+        entry.unlink()
+    (out / "rep_01").rmdir()
+    (out / "rep_01").symlink_to(outside, target_is_directory=True)
+    capsys.readouterr()
+    assert main([*argv, "--resume"]) == 2
+    one_error_line(capsys, repr(os.fspath(out / "rep_01")), "is a symlink", str(outside))
+    assert {p.name: p.read_bytes() for p in outside.iterdir()} == before
+
+
 def test_atomic_write_never_writes_through_a_link_at_its_temporary_name(
     tmp_path: Path, victim: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

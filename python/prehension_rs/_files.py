@@ -104,10 +104,11 @@ def remove_stale_temporaries(directories: Iterable[Path]) -> list[Path]:
     left in ``directories``, and anything else but a directory under such a name (a planted
     symlink is removed, never followed: unlinking a link leaves its target alone). Call it
     only while no other process writes there, e.g. under a :class:`DirectoryLock`; returns
-    the entries removed."""
+    the entries removed. A directory that is a symlink is not looked into (it is not the
+    run's own)."""
     removed = []
     for directory in directories:
-        if not directory.is_dir():
+        if directory.is_symlink() or not directory.is_dir():
             continue
         for entry in directory.iterdir():
             if not _TEMPORARY.match(entry.name):
@@ -140,6 +141,21 @@ def check_out_path(value: Union[str, os.PathLike[str]], option: str) -> Path:
             f"{option} {text!r} is a symlink to {os.readlink(path)!r}, which does not exist; "
             "create its target or choose another path"
         )
+    return path
+
+
+def own_subdir(path: Path) -> Path:
+    """``path``, a directory a run creates inside its own (``rep_XX``), made if missing;
+    RunDirError if it is a symlink (a run writes only inside its own directory: a planted
+    link would send its files anywhere) or anything but a directory."""
+    if path.is_symlink():
+        raise RunDirError(
+            f"{os.fspath(path)!r} is a symlink (to {_link_target(path)!r}), not a directory "
+            "of this run; a run never writes through one: remove it or choose another directory"
+        )
+    if path.exists() and not path.is_dir():
+        raise RunDirError(f"{os.fspath(path)!r} is not a directory; remove it or choose another")
+    path.mkdir(exist_ok=True)
     return path
 
 

@@ -11,6 +11,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -424,8 +425,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     logger.addHandler(handler)
     if logger.level == logging.NOTSET:
         logger.setLevel(logging.INFO)
+    stdout = sys.stdout = _GuardedStdout(sys.stdout)
     try:
         code: int = args.func(args)
+        stdout.flush()
+    except _StdoutError as exc:
+        saved = getattr(args, "saved_in", None)
+        note = f"; the run's results are saved in {saved}" if saved else ""
+        return _fail(f"cannot write to standard output: {exc.strerror or exc}{note}")
     except PrehensionError as exc:
         return _fail(str(exc))
     except OSError as exc:
@@ -435,8 +442,47 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
     finally:
+        sys.stdout = stdout.inner
         logger.removeHandler(handler)
     return code
+
+
+class _StdoutError(OSError):
+    """Standard output cannot be written (a full disk, a closed pipe)."""
+
+
+class _GuardedStdout:
+    """``sys.stdout`` during a command: a failed write or flush is a :class:`_StdoutError`,
+    told apart from the files a command reads and writes. After one, what is still buffered
+    goes to the null device, so that Python's own flush at exit does not fail again."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self.inner.write(text))
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self.inner.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> _StdoutError:
+        if self.inner is sys.__stdout__:
+            try:
+                null = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(null, self.inner.fileno())
+                os.close(null)
+            except (OSError, ValueError):
+                pass
+        return _StdoutError(exc.errno, exc.strerror)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
 
 
 class _StderrHandler(logging.Handler):
@@ -692,6 +738,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         from_run=args.from_run,
         from_replication=0 if args.from_replication is None else args.from_replication,
     )
+    args.saved_in = args.out  # for a message if standard output fails from here on
     best = summary.get("best") or {}
     # How each replication's best genome does, in the terms of a hold (not a flick).
     for result in summary.get("results", []):

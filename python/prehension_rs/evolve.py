@@ -57,6 +57,7 @@ from prehension_rs._files import (
     atomic_write,
     atomic_write_text,
     check_out_path,
+    own_subdir,
     remove_stale_temporaries,
 )
 from prehension_rs._history import (
@@ -496,6 +497,8 @@ def _prepare_out_dir(
         if not saved_path.is_file():
             raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
         saved = resume_identity(saved_path, resolved)
+        for rep_dir in sorted(out.glob("rep_*")):  # before any replication resumes
+            own_subdir(rep_dir)
         remove_stale_temporaries([out, *sorted(out.glob("rep_*"))])
         identity = with_budget(saved, resolved)
         if identity != saved:  # extended: more generations or replications
@@ -614,7 +617,7 @@ class _Run:
         return [results[index] for index in sorted(results)]
 
     def _open(self, replication: int, *, resume: bool) -> _Replication:
-        rep_dir = self.out / f"rep_{replication:02d}"
+        rep_dir = own_subdir(self.out / f"rep_{replication:02d}")
         rep = _Replication(replication, rep_dir, self.new_ga(replication), RepState())
         if resume and rep.checkpoint.exists():
             rep.state = load_checkpoint(
@@ -636,7 +639,6 @@ class _Run:
             )
         # No checkpoint and no history: the replication had not finished its first
         # generation (or had not started), so it starts from generation 0.
-        rep_dir.mkdir(parents=True, exist_ok=True)
         return rep
 
     def _complete(self, rep: _Replication) -> bool:
