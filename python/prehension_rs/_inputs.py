@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import stat
+import tokenize
 import zipfile
 from collections.abc import Collection
 from typing import IO, Any, Union
@@ -71,6 +72,25 @@ def read_text(
     return data.decode("utf-8")
 
 
+#: What numpy's reading of a damaged ``.npy`` header or body can raise: its header is a
+#: Python literal, parsed by ``ast`` and ``tokenize`` (SyntaxError, TokenError, and deeply
+#: nested brackets a RecursionError).
+_HEADER_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    EOFError,
+    KeyError,
+    TypeError,
+    SyntaxError,
+    RecursionError,
+    tokenize.TokenError,
+)
+
+
+def _said(exc: BaseException) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def load_npy(
     path: PathLike, *, what: str, error: type[Exception], limit: int = MAX_ARRAY_BYTES
 ) -> npt.NDArray[Any]:
@@ -86,10 +106,10 @@ def load_npy(
             _check_header(handle, size, where=f"{what} {where!r}", error=error)
             handle.seek(0)
             array: npt.NDArray[Any] = np.lib.format.read_array(handle, allow_pickle=False)
-        except (ValueError, EOFError, OSError) as exc:
+        except (*_HEADER_ERRORS, OSError) as exc:
             if isinstance(exc, OSError) and exc.filename is not None:
                 raise
-            raise error(f"{what} {where!r} is not a .npy array: {exc}") from None
+            raise error(f"{what} {where!r} is not a .npy array: {_said(exc)}") from None
     return array
 
 
@@ -128,9 +148,10 @@ def load_npz(
                         _check_header(member, info.file_size, where=shown, error=error)
                     with archive.open(info) as member:
                         arrays[key] = np.lib.format.read_array(member, allow_pickle=False)
-        except (ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
+        except (*_HEADER_ERRORS, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
             raise error(
-                f"{what} {where!r} is corrupted or truncated (not an .npz archive of arrays): {exc}"
+                f"{what} {where!r} is corrupted or truncated (not an .npz archive of arrays): "
+                f"{_said(exc)}"
             ) from None
         except OSError as exc:  # a zip member that does not decompress, say
             if exc.filename is not None:
