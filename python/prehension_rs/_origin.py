@@ -18,16 +18,15 @@ import contextlib
 import hashlib
 import json
 import os
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Optional, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from prehension_rs._files import atomic_write, atomic_write_text
-from prehension_rs._inputs import MAX_ARRAY_BYTES, open_regular, read_text
+from prehension_rs._inputs import load_npy, load_npz, open_regular, read_text
 from prehension_rs.config import config_digest
 from prehension_rs.errors import RunDirError
 
@@ -166,51 +165,34 @@ def _source_generation(rep_dir: Path) -> int:
     return rows - 1
 
 
-def _read_npy(handle: IO[bytes], where: str, shape: tuple[int, int]) -> npt.NDArray[np.uint16]:
-    """A uint16 array of ``shape`` from an open ``.npy`` stream, its header checked first
-    (nothing is allocated for an array of another shape or type)."""
-    try:
-        version = np.lib.format.read_magic(handle)
-        header = (
-            np.lib.format.read_array_header_1_0(handle)
-            if version == (1, 0)
-            else np.lib.format.read_array_header_2_0(handle)
-        )
-    except (ValueError, OSError, EOFError) as exc:
-        raise RunDirError(f"{where} is not a .npy array: {exc}") from None
-    found_shape, fortran, dtype = header
-    if tuple(found_shape) != shape or np.dtype(dtype) != np.dtype("<u2") or fortran:
+def _genes(array: npt.NDArray[Any], where: str, shape: tuple[int, int]) -> npt.NDArray[np.uint16]:
+    """``array`` if it is uint16 genes of ``shape``; RunDirError naming ``where`` otherwise."""
+    if array.shape != shape or array.dtype != np.dtype("<u2"):
         raise RunDirError(
-            f"{where} holds a {np.dtype(dtype)} array of shape {tuple(found_shape)}; this run "
+            f"{where} holds a {array.dtype} array of shape {array.shape}; this run "
             f"needs uint16 genes of shape {shape} (population x parameters)"
         )
-    data = handle.read(2 * shape[0] * shape[1])
-    if len(data) != 2 * shape[0] * shape[1]:
-        raise RunDirError(f"{where} is truncated")
-    return np.frombuffer(data, dtype="<u2").astype(np.uint16).reshape(shape)
+    return np.ascontiguousarray(array, dtype=np.uint16)
 
 
 def _read_npy_file(path: Path, shape: tuple[int, int]) -> npt.NDArray[np.uint16]:
+    """The population of a ``.npy`` file (read as :func:`load_npy` bounds it)."""
     try:
-        with open_regular(
-            path, what="population file", error=RunDirError, limit=MAX_ARRAY_BYTES
-        ) as handle:
-            return _read_npy(handle, repr(os.fspath(path)), shape)
+        array = load_npy(path, what="population file", error=RunDirError)
     except OSError as exc:
         raise RunDirError(f"cannot read {os.fspath(path)!r}: {exc.strerror or exc}") from None
+    return _genes(array, repr(os.fspath(path)), shape)
 
 
 def _read_npz_member(path: Path, name: str, shape: tuple[int, int]) -> npt.NDArray[np.uint16]:
-    where = f"{name!r} of {os.fspath(path)!r}"
+    """The array ``name`` of an ``.npz`` archive (read as :func:`load_npz` bounds it)."""
     try:
-        with open_regular(
-            path, what="checkpoint", error=RunDirError, limit=MAX_ARRAY_BYTES
-        ) as raw, zipfile.ZipFile(raw) as archive, archive.open(f"{name}.npy") as handle:
-            return _read_npy(handle, where, shape)
-    except KeyError:
-        raise RunDirError(f"{os.fspath(path)!r} has no {name!r}") from None
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise RunDirError(f"cannot read {os.fspath(path)!r}: {exc}") from None
+        _, arrays = load_npz(path, [name], what="checkpoint", error=RunDirError)
+    except OSError as exc:
+        raise RunDirError(f"cannot read {os.fspath(path)!r}: {exc.strerror or exc}") from None
+    if name not in arrays:
+        raise RunDirError(f"{os.fspath(path)!r} has no {name!r}")
+    return _genes(arrays[name], f"{name!r} of {os.fspath(path)!r}", shape)
 
 
 def write_origin(out: Path, origin: Origin) -> None:
