@@ -82,7 +82,8 @@ def model_info(toml_text: _ConfigArg) -> dict[str, Any]:
     ``table_centre_xy_m``, ``table_half_extents_m``, ``palm_link``: the link that carries
     the palm; ``trial_objects``: per trial, its object as dicts of ``name``, ``shape`` and
     ``size_m``, the scene's ``test_object`` if it has one, else the training sphere or
-    cylinder of ``trials.objects``)."""
+    cylinder of ``trials.objects``, and ``kind``, the trial's own training object,
+    ``"sphere"`` or ``"cylinder"``: ``trials.objects`` cycled)."""
 
 def hill_muscle_force(
     activation: npt.ArrayLike,

@@ -510,10 +510,10 @@ def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any
 
 
 def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
-    """Trial ``trial``'s own object under the config ``doc`` (a parsed TOML):
-    ``trials.objects[trial % len(trials.objects)]``."""
-    objects: Sequence[str] = doc["trials"]["objects"]
-    return objects[trial % len(objects)]
+    """Trial ``trial``'s own training object (``"sphere"`` or ``"cylinder"``) under the config
+    ``doc`` (a parsed TOML), as the core assigns it (``model_info``'s ``trial_objects``)."""
+    kind: str = model_info(doc)["scene"]["trial_objects"][trial]["kind"]
+    return kind
 
 
 def _spec(table: Mapping[str, Any]) -> dict[str, Any]:

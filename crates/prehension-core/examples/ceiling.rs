@@ -18,7 +18,7 @@ fn main() {
     let mut total = 0.0;
     let mut found = Vec::new();
     for &t in &trials {
-        let kind = cfg.trials.objects[t % cfg.trials.objects.len()];
+        let kind = prehension_core::trial::trial_kind(&cfg, t);
         let samples: Vec<Approach> = (0..n)
             .map(|i| {
                 let mut r = rand_chacha::ChaCha8Rng::seed_from_u64((t * 100000 + i) as u64);

@@ -11,6 +11,8 @@ use rapier::prelude::*;
 
 use crate::body::N_DOFS;
 use crate::config::ObjectKind;
+use crate::network::{N_MOTORS, N_SENSORS};
+use crate::trial::{simulate, trial_kind, Controller};
 use crate::world::{ArmCommand, World};
 
 /// Where the hand should be, as a point in the palm's frame placed at a world point, with
@@ -222,6 +224,18 @@ impl ScriptedGrasp {
     }
 }
 
+impl Controller for ScriptedGrasp {
+    /// The script's arm targets and hand variables at `t_s`; it has no motor outputs.
+    fn command(
+        &mut self,
+        t_s: f64,
+        _s: &[f64; N_SENSORS],
+        _motors: &mut [f64; N_MOTORS],
+    ) -> (ArmCommand, [f64; 2]) {
+        ScriptedGrasp::command(self, t_s)
+    }
+}
+
 /// Stiff PD gains of the scripted arm (N·m/rad, N·m·s/rad, joints A..G): the script plays
 /// an idealised arm that follows its planned path, so its score is the body's ceiling.
 pub const SCRIPT_PD_STIFFNESS: [f64; 7] = [200.0, 300.0, 100.0, 100.0, 30.0, 10.0, 10.0];
@@ -239,7 +253,7 @@ pub fn script_config(cfg: &crate::config::Config) -> crate::config::Config {
 /// Runs trial `index` of the protocol (its posture and object, `trials.steps` control steps
 /// of `physics.control_dt_s`, eq. 3 from `trials.score_from_step`) with the script planned
 /// for approach `ap`, through the same trial loop as the network's
-/// ([`crate::trial::run_script_trial`]). `world` should be built from [`script_config`].
+/// ([`crate::trial::simulate`], the script as its [`Controller`]). `world` should be built from [`script_config`].
 pub fn run_scripted_trial(
     world: &mut World,
     index: usize,
@@ -251,10 +265,12 @@ pub fn run_scripted_trial(
     world.reset(&object, &posture);
     // The approaches are planned for the training objects: a `scene.test_object` in their
     // place is approached as the trial's training object would be (its radius).
-    let kind = cfg.trials.objects[index % cfg.trials.objects.len()];
-    let radius = cfg.scene.training_object(kind).size_m[0];
-    let plan = ScriptedGrasp::plan_at_radius(world, posture.map(f64::to_radians), ap, radius);
-    crate::trial::run_script_trial(world, &plan, &cfg, index, trace)
+    let radius = cfg.scene.training_object(trial_kind(&cfg, index)).size_m[0];
+    let mut plan = ScriptedGrasp::plan_at_radius(world, posture.map(f64::to_radians), ap, radius);
+    match trace {
+        Some(trace) => simulate(world, &mut plan, &cfg, index, trace).0,
+        None => simulate(world, &mut plan, &cfg, index, &mut ()).0,
+    }
 }
 
 /// One scripted approach of the ceiling table: trial index, palm down, tilt (rad), object

@@ -27,9 +27,8 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::body::N_DOFS;
-use crate::config::{Config, GraspRule, ObjectSpec};
+use crate::config::{Config, GraspRule, ObjectKind, ObjectSpec};
 use crate::network::{Network, N_MOTORS, N_SENSORS};
-use crate::script::ScriptedGrasp;
 use crate::sensors;
 use crate::world::{ArmCommand, ContactReadings, World, N_TOUCH};
 
@@ -169,12 +168,18 @@ fn push_pose(out: &mut Vec<f64>, p: &rapier::prelude::Pose) {
     out.extend_from_slice(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
 }
 
-/// The posture (degrees) and object of trial `index`: posture `index`, `trials.objects`
-/// cycled, each as the scene's [`trial_object`](crate::config::SceneConfig::trial_object).
+/// The training object of trial `index`: `trials.objects` cycled (the paper's sphere,
+/// cylinder, sphere, ...). The one home of that rule.
+pub fn trial_kind(cfg: &Config, index: usize) -> ObjectKind {
+    let objects = &cfg.trials.objects;
+    objects[index % objects.len()]
+}
+
+/// The posture (degrees) and object of trial `index`: posture `index` and
+/// [`trial_kind`], as the scene's [`trial_object`](crate::config::SceneConfig::trial_object).
 pub fn trial_setup(cfg: &Config, index: usize) -> ([f64; 7], ObjectSpec) {
     let t = &cfg.trials;
-    let kind = t.objects[index % t.objects.len()];
-    (t.postures_deg[index % t.postures_deg.len()], cfg.scene.trial_object(kind))
+    (t.postures_deg[index % t.postures_deg.len()], cfg.scene.trial_object(trial_kind(cfg, index)))
 }
 
 /// The normaliser of eq. 3: the score of a perfect evaluation (SPEC.md: 1803600 for the
@@ -210,6 +215,105 @@ pub fn is_grasp(world: &World, c: &ContactReadings, cfg: &Config) -> bool {
         }
 }
 
+/// What drives a trial's arm and hand: the evolved network, or a scripted controller
+/// ([`crate::script::ScriptedGrasp`]). One trial loop ([`simulate`]) serves them all.
+pub trait Controller {
+    /// Called once per trial, after the world is reset.
+    fn reset(&mut self) {}
+    /// The arm command and the hand's control variables `theta` (thumb, fingers; rad) of the
+    /// control step that starts at `t_s`, from the sensors `s`; `motors` receives the motor
+    /// outputs (a controller without any leaves them 0).
+    fn command(
+        &mut self,
+        t_s: f64,
+        s: &[f64; N_SENSORS],
+        motors: &mut [f64; N_MOTORS],
+    ) -> (ArmCommand, [f64; 2]);
+}
+
+impl Controller for Network {
+    fn reset(&mut self) {
+        Network::reset(self);
+    }
+
+    /// Sensors in, 14 muscle activations and 2 hand variables out.
+    fn command(
+        &mut self,
+        _t_s: f64,
+        s: &[f64; N_SENSORS],
+        m: &mut [f64; N_MOTORS],
+    ) -> (ArmCommand, [f64; 2]) {
+        self.step(s, m);
+        let mut act = [0.0; 14];
+        act.copy_from_slice(&m[..14]);
+        // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
+        (ArmCommand::Muscles(act), [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]])
+    }
+}
+
+/// What one control step left, as a [`StepObserver`] sees it.
+pub struct StepRecord<'a> {
+    /// The world after the step.
+    pub world: &'a World,
+    /// The sensor values the controller read before the step.
+    pub sensors: &'a [f64; N_SENSORS],
+    /// The controller's motor outputs of the step.
+    pub motors: &'a [f64; N_MOTORS],
+    /// The contacts after the step.
+    pub contacts: &'a ContactReadings,
+    /// Distance from the hand's barycentre to the object after the step, m.
+    pub distance_m: f64,
+    /// Whether the object counts as grasped after the step.
+    pub grasp: bool,
+}
+
+/// Watches a trial step by step, after Rapier's `PhysicsHooks`: every method has a no-op
+/// default, and `()` is the observer that watches nothing. A [`Trace`] records every step;
+/// a [`StopRule`] ends a trial that can no longer matter.
+pub trait StepObserver {
+    /// Called once per trial, after the world is reset.
+    fn start(&mut self, _world: &World) {}
+    /// Before control step `step`, with the trial's score so far (eq. 3, not normalised):
+    /// `Some(fitness)` ends the trial there with that fitness (an upper bound of its share).
+    fn stop_before(&mut self, _step: usize, _score: f64, _cfg: &Config) -> Option<f64> {
+        None
+    }
+    /// After control step `step` was simulated and scored.
+    fn after_step(&mut self, _record: &StepRecord<'_>) {}
+}
+
+impl StepObserver for () {}
+
+impl StepObserver for Trace {
+    fn start(&mut self, world: &World) {
+        *self = Trace {
+            link_names: world.body.links.iter().map(|l| l.name.clone()).collect(),
+            ..Trace::default()
+        };
+    }
+
+    fn after_step(&mut self, r: &StepRecord<'_>) {
+        let world = r.world;
+        self.steps += 1;
+        self.time_s.push(world.time_s());
+        let mut q = [0.0; N_DOFS];
+        world.joint_angles(&mut q);
+        self.joint_angles.extend_from_slice(&q);
+        for p in world.link_poses() {
+            push_pose(&mut self.link_poses, &p);
+        }
+        push_pose(&mut self.object_pose, &world.object_pose());
+        self.sensors.extend_from_slice(r.sensors);
+        self.motors.extend_from_slice(r.motors);
+        self.contacts.extend_from_slice(&r.contacts.counts[..N_TOUCH]);
+        self.table_contacts.extend_from_slice(&r.contacts.table_counts[..N_TOUCH]);
+        self.object_contacts.extend_from_slice(&r.contacts.object_counts[..N_TOUCH]);
+        self.object_table.push(r.contacts.object_table);
+        self.distance_m.push(r.distance_m);
+        self.grasp.push(r.grasp);
+    }
+}
+
 /// Runs trial `index` with `net` (parameters already set) in `world`, built from `cfg`,
 /// optionally recording every step into `trace`.
 pub fn run_trial(
@@ -219,28 +323,10 @@ pub fn run_trial(
     index: usize,
     trace: Option<&mut Trace>,
 ) -> TrialOutcome {
-    simulate(world, Driver::Network(net), cfg, index, trace, None).0
-}
-
-/// Runs trial `index` with the arm and hand driven by a scripted controller instead of the
-/// network: the same reset, steps, scoring and trace (whose `motors` stay 0). `plan` must
-/// be planned for this trial's posture and object.
-pub fn run_script_trial(
-    world: &mut World,
-    plan: &ScriptedGrasp,
-    cfg: &Config,
-    index: usize,
-    trace: Option<&mut Trace>,
-) -> TrialOutcome {
-    simulate(world, Driver::Script(plan), cfg, index, trace, None).0
-}
-
-/// What drives a trial's arm and hand.
-enum Driver<'a> {
-    /// The evolved network: sensors in, 14 muscle activations and 2 hand variables out.
-    Network(&'a mut Network),
-    /// A scripted reach-grasp-lift: arm targets and hand variables as functions of time.
-    Script(&'a ScriptedGrasp),
+    match trace {
+        Some(trace) => simulate(world, net, cfg, index, trace).0,
+        None => simulate(world, net, cfg, index, &mut ()).0,
+    }
 }
 
 /// The most one trial can add to the normalised fitness F: every scored step at distance 0
@@ -260,6 +346,19 @@ pub struct StopRule {
     pub bound: f64,
 }
 
+impl StepObserver for StopRule {
+    /// Stops once `before` + this trial's score + the most its remaining steps could add
+    /// + `after_max` is below `bound`.
+    fn stop_before(&mut self, step: usize, score: f64, cfg: &Config) -> Option<f64> {
+        let tc = &cfg.trials;
+        let left = (tc.steps - step.max(tc.score_from_step)) as f64;
+        let own = (score + left * (1.0 + tc.grasp_weight)) / fitness_norm(cfg);
+        // The margin covers rounding in the sums still to come: a genome is stopped only if
+        // it stays below the bound whatever it does.
+        (self.before + own + self.after_max + 1e-12 < self.bound).then_some(own)
+    }
+}
+
 /// [`run_trial`] that stops as soon as `before` + this trial's score + the most its remaining
 /// steps could add + `after_max` is below `bound`. Returns the outcome and whether it stopped;
 /// a stopped trial's `fitness` is that upper bound of its own share, not its score.
@@ -268,64 +367,43 @@ pub fn run_trial_bounded(
     net: &mut Network,
     cfg: &Config,
     index: usize,
-    rule: StopRule,
+    mut rule: StopRule,
 ) -> (TrialOutcome, bool) {
-    simulate(world, Driver::Network(net), cfg, index, None, Some(rule))
+    simulate(world, net, cfg, index, &mut rule)
 }
 
-fn simulate(
+/// The trial loop: trial `index` of `cfg` in `world`, driven by `controller` and watched by
+/// `observer` (see the module docs for the order inside a step). Returns the outcome and
+/// whether the observer stopped the trial early.
+pub fn simulate(
     world: &mut World,
-    mut driver: Driver<'_>,
+    controller: &mut impl Controller,
     cfg: &Config,
     index: usize,
-    mut trace: Option<&mut Trace>,
-    rule: Option<StopRule>,
+    observer: &mut impl StepObserver,
 ) -> (TrialOutcome, bool) {
-    let norm = fitness_norm(cfg);
     let tc = &cfg.trials;
     let (posture, object) = trial_setup(cfg, index);
     world.reset(&object, &posture);
-    if let Driver::Network(net) = &mut driver {
-        net.reset();
-    }
+    controller.reset();
     let hand_dofs = sensors::hand_proprio_dofs(world);
     let mut q = [0.0; N_DOFS];
     let mut s = [0.0; N_SENSORS];
     let mut m = [0.0; N_MOTORS];
-    let mut act = [0.0; 14];
     let mut contacts = ContactReadings::default();
     let mut out = TrialOutcome::default();
     let mut runs = GraspRuns::default();
     let mut score = 0.0;
-    if let Some(tr) = trace.as_deref_mut() {
-        *tr = Trace {
-            link_names: world.body.links.iter().map(|l| l.name.clone()).collect(),
-            ..Trace::default()
-        };
-    }
-    let per_step_max = 1.0 + tc.grasp_weight;
+    observer.start(world);
     for step in 0..tc.steps {
-        if let Some(r) = rule {
-            let left = (tc.steps - step.max(tc.score_from_step)) as f64;
-            let own = (score + left * per_step_max) / norm;
-            // The margin covers rounding in the sums still to come: a genome is stopped only
-            // if it stays below the bound whatever it does.
-            if r.before + own + r.after_max + 1e-12 < r.bound {
-                out.fitness = own;
-                return (out, true);
-            }
+        if let Some(bound) = observer.stop_before(step, score, cfg) {
+            out.fitness = bound;
+            return (out, true);
         }
         world.joint_angles(&mut q);
         sensors::read(world, &cfg.sensors, &hand_dofs, &q, &contacts, &mut s);
-        let (command, theta) = match &mut driver {
-            Driver::Network(net) => {
-                net.step(&s, &mut m);
-                act.copy_from_slice(&m[..14]);
-                // Hand motor 0 is the thumb, 1 the four fingers (network module docs).
-                (ArmCommand::Muscles(act), [-FRAC_PI_2 * m[15], -FRAC_PI_2 * m[14]])
-            }
-            Driver::Script(plan) => plan.command(step as f64 * cfg.physics.control_dt_s),
-        };
+        let (command, theta) =
+            controller.command(step as f64 * cfg.physics.control_dt_s, &s, &mut m);
         world.step_control(&command, theta);
         if !world.is_valid() {
             return (TrialOutcome { diverged: true, ..TrialOutcome::default() }, false);
@@ -349,29 +427,20 @@ fn simulate(
             score += r + if grasp { tc.grasp_weight } else { 0.0 };
         }
         out.held = is_held(out.longest_grasp_run, out.grasped_at_end);
-        if let Some(tr) = trace.as_deref_mut() {
-            tr.steps += 1;
-            tr.time_s.push(world.time_s());
-            world.joint_angles(&mut q);
-            tr.joint_angles.extend_from_slice(&q);
-            for p in world.link_poses() {
-                push_pose(&mut tr.link_poses, &p);
-            }
-            push_pose(&mut tr.object_pose, &world.object_pose());
-            tr.sensors.extend_from_slice(&s);
-            tr.motors.extend_from_slice(&m);
-            tr.contacts.extend_from_slice(&contacts.counts[..N_TOUCH]);
-            tr.table_contacts.extend_from_slice(&contacts.table_counts[..N_TOUCH]);
-            tr.object_contacts.extend_from_slice(&contacts.object_counts[..N_TOUCH]);
-            tr.object_table.push(contacts.object_table);
-            tr.distance_m.push(dist);
-            tr.grasp.push(grasp);
-        }
+        let record = StepRecord {
+            world,
+            sensors: &s,
+            motors: &m,
+            contacts: &contacts,
+            distance_m: dist,
+            grasp,
+        };
+        observer.after_step(&record);
     }
     let table = cfg.scene.table_top_z_m;
     out.final_height_m = world.object_bottom_z() - table;
     out.fell = world.object_position().z < table;
-    out.fitness = score / norm;
+    out.fitness = score / fitness_norm(cfg);
     (out, false)
 }
 

@@ -15,7 +15,8 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
 use prehension_core::body::{ArmHand, DofRole, Shape, TouchPart};
 use prehension_core::muscle::HillMuscle;
 use prehension_core::network::{Network, N_MOTORS, N_SENSORS, SENSOR_GROUPS};
-use prehension_core::trial::trial_setup;
+use prehension_core::config::ObjectKind;
+use prehension_core::trial::{trial_kind, trial_setup};
 use prehension_core::world::TABLE_HALF_THICKNESS_M;
 use prehension_core::Config;
 use pyo3::prelude::*;
@@ -179,11 +180,17 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
     scene.set_item("table_half_extents_m", cfg.scene.table_half_extents_m.to_vec())?;
     scene.set_item("palm_link", palm)?;
     // Each trial's object as the core resolves it (`trials.objects` cycled, a
-    // `scene.test_object` in their place): Python draws and labels these, never re-derives them.
+    // `scene.test_object` in their place), and its own training object (`kind`): Python
+    // draws and labels these, never re-derives them.
     let objects = PyList::empty(py);
     for index in 0..cfg.trials.count {
         let (_, spec) = trial_setup(&cfg, index);
         let object = PyDict::new(py);
+        let kind = match trial_kind(&cfg, index) {
+            ObjectKind::Sphere => "sphere",
+            ObjectKind::Cylinder => "cylinder",
+        };
+        object.set_item("kind", kind)?;
         object.set_item("name", &spec.name)?;
         object.set_item("shape", spec.shape.name())?;
         object.set_item("size_m", spec.size_m)?;
