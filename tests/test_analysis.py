@@ -5,7 +5,6 @@ should)."""
 from __future__ import annotations
 
 import csv
-import json
 import re
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from prehension_rs._toml import dumps, loads
 from prehension_rs.analysis import (
     OBJECT_COLUMNS,
     POSITION_COLUMNS,
+    SIZE_COLUMNS,
     best_replication,
     object_specs,
     object_test,
@@ -264,7 +264,7 @@ def test_replay_frames_the_robot_when_the_object_falls_off_the_table() -> None:
 
 
 def test_positions_writes_120_conditions(run_dir: Path, tmp_path: Path) -> None:
-    argv = ["test", "positions", str(run_dir), "--replications", "0", "--out", str(tmp_path)]
+    argv = ["test", "positions", str(run_dir), "--replication", "0", "--out", str(tmp_path)]
     assert main([*argv, "--no-progress"]) == 0
     with open(tmp_path / "positions_rep_00.csv", newline="") as handle:
         reader = csv.DictReader(handle)
@@ -289,6 +289,9 @@ def test_positions_writes_120_conditions(run_dir: Path, tmp_path: Path) -> None:
         assert 0 <= int(r["longest_grasp_run"]) <= 20
         assert float(r["min_distance_m"]) > 0.0
     assert (tmp_path / "positions_rep_00.png").read_bytes().startswith(PNG)
+    # PNG and SVG, as test objects writes them (issue 24).
+    svg = (tmp_path / "positions_rep_00.svg").read_text()
+    assert "<svg" in svg and "held rate" in svg
     assert not (tmp_path / "positions_rep_01.csv").exists()
 
 
@@ -348,7 +351,10 @@ def test_objects_writes_8_objects_x_trials(run_dir: Path, tmp_path: Path) -> Non
         spec = paper_or_test_object(r["object"])
         assert r["group"] == "test"
         assert r["shape"] == spec["shape"]
-        assert json.loads(r["size_m"]) == pytest.approx(spec["size_m"])
+        # Numbers, one column per size (issue 24), not a JSON list in one cell.
+        sizes = [float(r[k]) for k in SIZE_COLUMNS if r[k] != ""]
+        assert sizes == pytest.approx(spec["size_m"])
+        assert all(r[k] == "" for k in SIZE_COLUMNS[len(spec["size_m"]) :])
         assert (int(r["grasp_steps"]) > 0) == (r["grasped"] == "True")
         assert 0 <= int(r["longest_grasp_run"]) <= int(r["grasp_steps"])
         held = int(r["longest_grasp_run"]) >= 100 and r["grasped_at_end"] == "True"

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -47,6 +46,7 @@ from prehension_rs.evolve import read_history
 __all__ = [
     "OBJECT_COLUMNS",
     "POSITION_COLUMNS",
+    "SIZE_COLUMNS",
     "RunData",
     "TrialReplay",
     "best_replication",
@@ -94,9 +94,15 @@ POSITION_COLUMNS: tuple[str, ...] = (
     "fell_trials",
 )
 
+#: The columns of an object's sizes in a CSV: ``size_m[0]``, ``[1]``, ``[2]``.
+SIZE_COLUMNS: tuple[str, ...] = ("size0_m", "size1_m", "size2_m")
+
 #: Columns of an ``objects_rep_XX.csv``: one row per (object, trial). ``group`` is ``test``
 #: for the ``[analysis] test_objects``, ``training`` for the sphere and cylinder of the
-#: evolution's own trials; ``size_m`` is the object's sizes as a JSON list; ``fitness`` is the
+#: evolution's own trials; ``size0_m``, ``size1_m`` and ``size2_m`` are the numbers of the
+#: object's ``size_m``, in its order, empty where the shape has fewer (sphere: radius;
+#: cylinder: radius, height; box: x, y, z full lengths; capsule: radius, total length;
+#: ellipsoid: radii x, y, z); ``fitness`` is the
 #: trial's share of F (eq. 3), so an object's rows sum to F when it is in every trial;
 #: ``longest_grasp_run``, ``grasped_at_end``, ``held`` and ``min_distance_m`` are the
 #: trial's (``Evaluator.evaluate_trials``).
@@ -104,7 +110,7 @@ OBJECT_COLUMNS: tuple[str, ...] = (
     "group",
     "object",
     "shape",
-    "size_m",
+    *SIZE_COLUMNS,
     "trial",
     "fitness",
     "grasp_steps",
@@ -241,9 +247,7 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
         checkpoint = entry / "checkpoint.npz"
         if not (_REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):
             continue
-        _, arrays = load_npz(
-            checkpoint, ("config_sha256",), what="checkpoint", error=RunDirError
-        )
+        _, arrays = load_npz(checkpoint, ("config_sha256",), what="checkpoint", error=RunDirError)
         stamp = arrays.get("config_sha256")
         if stamp is None or stamp.shape != () or str(stamp) not in accepted:
             raise RunDirError(
@@ -536,7 +540,8 @@ def object_test(
     object, and the evolution's own trials (sphere and cylinder, any ``scene.test_object``
     removed) as a reference, one more evaluation.
 
-    Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS): the test objects in
+    Returns, per genome, one row per (object, trial) (OBJECT_COLUMNS, with the sizes as one
+    ``size_m`` list instead of SIZE_COLUMNS): the test objects in
     config order, trials in order, then the training group's trials.
     """
     base = resolve_config_dict(config)
@@ -584,12 +589,17 @@ def object_test(
 
 
 def write_objects_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
-    """Write object-test rows as CSV (header OBJECT_COLUMNS; ``size_m`` as a JSON list)."""
+    """Write object-test rows as CSV (header OBJECT_COLUMNS; a row's ``size_m`` list as the
+    numbers of SIZE_COLUMNS, empty where it has fewer)."""
     handle = io.StringIO(newline="")
-    writer = csv.DictWriter(handle, fieldnames=OBJECT_COLUMNS)
+    writer = csv.DictWriter(handle, fieldnames=OBJECT_COLUMNS, extrasaction="ignore")
     writer.writeheader()
     for row in rows:
-        writer.writerow({**row, "size_m": json.dumps(list(row["size_m"]))})
+        sizes = [float(v) for v in row["size_m"]]
+        if len(sizes) > len(SIZE_COLUMNS):
+            raise ValueError(f"an object has at most 3 sizes, got size_m = {sizes}")
+        cells = dict(zip(SIZE_COLUMNS, sizes))
+        writer.writerow({**row, **{k: cells.get(k, "") for k in SIZE_COLUMNS}})
     atomic_write_text(Path(path), handle.getvalue())
 
 

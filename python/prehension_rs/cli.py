@@ -114,15 +114,20 @@ def _one_of(*names: str) -> Any:
     return parse
 
 
-def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> None:
+def _add_config_options(
+    parser: argparse.ArgumentParser, *, preset: bool = True, resume: bool = False
+) -> None:
+    """The config group of every command that builds a config: ``--preset``, ``--config``
+    and ``--set``, applied in that order. ``preset=False`` is kept for callers that
+    predate --preset on every command; ``resume`` adds evolve's note."""
     if preset:
         parser.add_argument(
             "--preset",
             default=None,
             metavar="NAME",
             help=f"base config: {' or '.join(PRESETS)} (default: paper, the paper's budget: "
-            "100 genomes, 400 generations, 10 replications; on evolve --resume, the run's "
-            "saved config)",
+            "100 genomes, 400 generations, 10 replications)"
+            + ("; on --resume, the run's saved config" if resume else ""),
         )
     parser.add_argument(
         "--config",
@@ -137,16 +142,60 @@ def _add_config_options(parser: argparse.ArgumentParser, *, preset: bool) -> Non
     )
 
 
-def _add_animation_options(parser: argparse.ArgumentParser) -> None:
+def _add_animation_options(parser: argparse.ArgumentParser, *, every: int = 4) -> None:
+    """The GIF group: ``--every`` and ``--no-gif``."""
     parser.add_argument(
         "--every",
         type=_int_at_least(1),
-        default=4,
+        default=every,
         metavar="N",
-        help="animate every N-th control step (default 4)",
+        help=f"animate every N-th control step (default {every})",
     )
     parser.add_argument(
         "--no-gif", action="store_true", help="skip the GIF animation (the .glb is written)"
+    )
+
+
+def _add_threads_option(parser: argparse.ArgumentParser, extra: str = "") -> None:
+    """``--threads N``, the same on every command (``extra`` adds to its help)."""
+    parser.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP + extra)
+
+
+def _add_progress_option(parser: argparse.ArgumentParser) -> None:
+    """``--no-progress``, the same on every command that draws a progress bar."""
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
+    )
+
+
+def _add_replication_option(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """``--replication K``: which replication of RUN_DIR (default: the best one, whose last
+    best genome has the highest F); with ``several``, one or more (default: all). The
+    plural ``--replications`` is evolve's count; on the test commands it stays a hidden
+    alias of ``--replication``."""
+    if several:
+        parser.add_argument(
+            "--replication",
+            dest="replications",
+            type=_int_at_least(0),
+            nargs="+",
+            metavar="K",
+            help="replications to test, one or more (default: all)",
+        )
+        parser.add_argument(
+            "--replications",
+            dest="replications",
+            type=_int_at_least(0),
+            nargs="+",
+            help=argparse.SUPPRESS,
+        )
+        return
+    parser.add_argument(
+        "--replication",
+        type=_int_at_least(0),
+        metavar="K",
+        help="replication whose last best genome to use (default: the best replication, "
+        "whose last best F is highest)",
     )
 
 
@@ -177,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print every DOF with its range, every segment's mass and the counts.",
     )
     info.add_argument("--json", action="store_true", help="print the model as JSON")
-    _add_config_options(info, preset=False)
+    _add_config_options(info)
     info.set_defaults(func=_cmd_info)
 
     config = commands.add_parser(
@@ -186,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Merge the preset, --config and --set, validate, and print the complete "
         "TOML that a run would save as config.toml.",
     )
-    _add_config_options(config, preset=True)
+    _add_config_options(config)
     config.set_defaults(func=_cmd_config)
 
     figure = commands.add_parser(
@@ -213,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T",
         help="T_max of the muscle, a finite number > 0 (default 300)",
     )
-    _add_config_options(muscle, preset=False)
+    _add_config_options(muscle)
     muscle.set_defaults(func=_cmd_figure_muscle)
     figure.set_defaults(func=_cmd_figure_missing)
 
@@ -223,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate random genomes and report throughput (it is measured, "
         "never asserted).",
     )
-    bench.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    _add_threads_option(bench)
     bench.add_argument(
         "--genomes",
         type=_int_within(1, MAX_BENCH_GENOMES),
@@ -235,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--seed", type=_int_at_least(0), default=0, help="seed of the genomes")
     bench.add_argument("--json", action="store_true", help="print the measurements as JSON")
-    _add_config_options(bench, preset=False)
+    _add_config_options(bench)
     bench.set_defaults(func=_cmd_bench)
 
     script = commands.add_parser(
@@ -250,12 +299,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--csv", type=_nonempty, metavar="FILE.csv", help="also write the table as CSV"
     )
     script.add_argument(
-        "--replay",
+        "--trial",
+        dest="replay",
         type=_int_at_least(0),
         metavar="I",
         help="also write trial I's replay files (as `replay` does: series, snapshots, GIF, "
         "glTF) as script_tII_* in --out",
     )
+    # The first spelling, kept working (docs/results.md uses it).
+    script.add_argument("--replay", dest="replay", type=_int_at_least(0), help=argparse.SUPPRESS)
     script.add_argument(
         "--out",
         type=_nonempty,
@@ -264,8 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="directory of the replay files (default: .)",
     )
     _add_animation_options(script)
-    script.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_config_options(script, preset=False)
+    _add_progress_option(script)
+    _add_config_options(script)
     script.set_defaults(func=_cmd_script)
 
     study = commands.add_parser(
@@ -282,8 +334,8 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument(
         "--out", required=True, type=_nonempty, metavar="DIR", help="directory of the runs"
     )
-    study.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
-    study.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _add_threads_option(study)
+    _add_progress_option(study)
     study.set_defaults(func=_cmd_study)
 
     evolve = commands.add_parser(
@@ -295,7 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
         "writing history.csv, best genomes, checkpoints and a summary to --out. "
         "Ctrl-C stops at the next generation boundary; --resume continues.",
     )
-    _add_config_options(evolve, preset=True)
+    _add_config_options(evolve, resume=True)
     evolve.add_argument(
         "--out",
         required=True,
@@ -390,16 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="I",
         help="the trial to replay (default: the held trial with the highest F)",
     )
-    demo.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
-    demo.add_argument(
-        "--every",
-        type=_int_at_least(1),
-        default=8,
-        metavar="N",
-        help="animate every N-th control step (default 8)",
-    )
-    demo.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
-    demo.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_threads_option(demo)
+    _add_animation_options(demo, every=8)
+    _add_progress_option(demo)
     demo.set_defaults(func=_cmd_demo)
     _add_analysis_commands(commands)
     return parser
@@ -474,9 +519,9 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    info = model_info(load_config("paper", _path(args.config), args.overrides))
+    info = model_info(load_config(args.preset or "paper", _path(args.config), args.overrides))
     if args.json:
-        print(json.dumps(info, indent=2, sort_keys=True))
+        print(json.dumps(_tidy_floats(info), indent=2, sort_keys=True))
         return 0
     dofs = info.get("dofs", [])
     segments = info.get("segments", [])
@@ -504,6 +549,18 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tidy_floats(value: Any) -> Any:
+    """``value`` with every float rounded to 12 significant digits (still a number), so
+    that a degree converted from radians prints as 60.0, not 59.99999999999999."""
+    if isinstance(value, float):
+        return float(f"{value:.12g}") if math.isfinite(value) else value
+    if isinstance(value, dict):
+        return {k: _tidy_floats(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_tidy_floats(v) for v in value]
+    return value
+
+
 def _cmd_figure_missing(args: argparse.Namespace) -> int:
     return _fail(f"figure needs a name: muscle; see {PROG} figure --help")
 
@@ -515,8 +572,8 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     config = None
-    if args.config is not None or args.overrides:
-        config = load_config("paper", _path(args.config), args.overrides)
+    if args.preset is not None or args.config is not None or args.overrides:
+        config = load_config(args.preset or "paper", _path(args.config), args.overrides)
     out = Path(args.out)
     if out.is_dir():
         return _fail(
@@ -561,7 +618,7 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    resolved = load_config("paper", _path(args.config), args.overrides)
+    resolved = load_config(args.preset or "paper", _path(args.config), args.overrides)
     trials = resolve_config_dict(resolved)["trials"]
     evaluator = Evaluator(resolved, args.threads)
     genomes = args.genomes or max(2, 2 * evaluator.threads)
@@ -601,7 +658,7 @@ def _cmd_script(args: argparse.Namespace) -> int:
         return _fail(f"--csv {args.csv!r}: the file name must end in .csv")
     from prehension_rs.analysis import trial_kind
 
-    resolved = load_config("paper", _path(args.config), args.overrides)
+    resolved = load_config(args.preset or "paper", _path(args.config), args.overrides)
     doc = resolve_config_dict(resolved)
     out = run_ceiling(resolved)
     n = len(out["fitness"])
@@ -612,11 +669,13 @@ def _cmd_script(args: argparse.Namespace) -> int:
         "grasp_steps",
         "longest_grasp_run",
         "held",
-        "F_trial",
+        "trial_f",
+        "f_share",
     ]
     rows = []
     for i in range(n):
         first = int(out["first_grasp_step"][i])
+        share = float(out["fitness"][i])
         rows.append(
             [
                 i,
@@ -625,16 +684,20 @@ def _cmd_script(args: argparse.Namespace) -> int:
                 int(out["grasp_steps"][i]),
                 int(out["longest_grasp_run"][i]),
                 bool(out["held"][i]),
-                float(out["fitness"][i]),
+                share * n,
+                share,
             ]
         )
     print(
         f"{'trial':>5} {'object':>9} {'first':>6} {'grasp':>6} {'run':>5} {'held':>5} "
-        f"{'F_trial':>8}"
+        f"{'F of trial (0..1)':>17} {'share of F':>10}"
     )
     for r in rows:
         held_text = "yes" if r[5] else "no"
-        print(f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {held_text:>5} {r[6]:>8.4f}")
+        print(
+            f"{r[0]:>5} {r[1]:>9} {r[2]!s:>6} {r[3]:>6} {r[4]:>5} {held_text:>5} {r[6]:>17.4f} "
+            f"{r[7]:>10.5f}"
+        )
     total = float(np.sum(out["fitness"]))
     held = int(np.sum(out["held"]))
     print(f"F = {total:.4f} over {n} trials; held in {held}/{n}")
@@ -642,13 +705,11 @@ def _cmd_script(args: argparse.Namespace) -> int:
         from prehension_rs._native import record_ceiling
 
         if args.replay >= n:
-            return _fail(
-                f"--replay {args.replay} is out of range: the config has trials 0..{n - 1}"
-            )
+            return _fail(f"--trial {args.replay} is out of range: the config has trials 0..{n - 1}")
         record = record_ceiling(resolved, args.replay)
         r = rows[args.replay]
         title = (
-            f"scripted ceiling, trial {args.replay} ({r[1]}), trial fitness {r[6]:.4g}; "
+            f"scripted ceiling, trial {args.replay} ({r[1]}): {_trial_score_text(r[7], n)}; "
             f"grasp {r[3]} steps, longest run {r[4]}, held {'yes' if r[5] else 'no'}"
         )
         out_dir = make_dir(Path(args.out))
@@ -763,7 +824,7 @@ def _print_next_commands(out: str, replication: int, threads: Optional[int]) -> 
         f"  {PROG} replay {out} --replication {replication} --trial {trial}"
         f"   # its best trial (F {per_trial[trial] * len(per_trial):.3f} of 1)"
     )
-    print(f"  {PROG} test objects {out} --replications {replication}")
+    print(f"  {PROG} test objects {out} --replication {replication}")
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
@@ -816,23 +877,10 @@ def _add_run_options(
         "override one key of the run's config.toml (e.g. sensors.touch=false); repeatable",
     )
     if replications:
-        parser.add_argument(
-            "--replications",
-            type=_int_at_least(0),
-            nargs="+",
-            metavar="K",
-            help="replications to test (default: all)",
-        )
+        _add_replication_option(parser, several=True)
     if threads:
-        parser.add_argument(
-            "--threads",
-            type=_int_at_least(1),
-            metavar="N",
-            help=_THREADS_HELP,
-        )
-        parser.add_argument(
-            "--no-progress", action="store_true", help="no progress bars (for logs and CI)"
-        )
+        _add_threads_option(parser)
+        _add_progress_option(parser)
 
 
 def _add_analysis_commands(commands: Any) -> None:
@@ -840,7 +888,8 @@ def _add_analysis_commands(commands: Any) -> None:
         "plot",
         help="Figure 5: best and mean fitness per generation of every replication",
         description="Draw best (solid) and mean (dashed) fitness per generation of every "
-        "replication of RUN_DIR as fitness.png and fitness.svg.",
+        "replication of RUN_DIR, and below them the trials held by each generation's best "
+        "genome, as fitness.png and fitness.svg.",
     )
     _add_run_options(plot, threads=False)
     plot.set_defaults(func=_cmd_plot)
@@ -855,15 +904,24 @@ def _add_analysis_commands(commands: Any) -> None:
         "held); then how many finished replications succeed.",
     )
     table.add_argument(
-        "run_dir", type=_nonempty, metavar="RUN_DIR", help="an evolve --out directory"
+        "run_dir", type=_nonempty, metavar="RUN_DIR", help="a run directory made by evolve"
     )
-    table.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    _add_set_option(
+        table,
+        "override one key of the run's config.toml for the re-evaluation (e.g. "
+        "trials.grasp_rule=with_hand); repeatable",
+    )
+    _add_threads_option(table)
     table.set_defaults(func=_cmd_table)
 
     replay = commands.add_parser(
         "replay",
-        help="Figure 6: replay one trial of a best genome (time series, snapshots, GIF, glTF)",
-        description="Record one trial of the best genome of the last generation and write "
+        help="Figure 6: a best genome's trials as a table, and one trial replayed (series, "
+        "snapshots, GIF, glTF)",
+        description="Print a table of every trial of the best genome of the last generation "
+        "(object, posture, first grasp step, grasp steps, longest run, held, lift, the "
+        "trial's own F on a 0..1 scale, its share of F, strategy), then record one trial "
+        "(--trial: an index, best, worst or first-failed) and write "
         "replay_rKK_tII_series.png (joint angles, hand-object distance, hand speed, finger "
         "flexion, touch, grasp), _snapshots.png (five superimposed 3-D snapshots), .gif "
         "(an animation) and .glb (the trial as an animated glTF 2.0 scene of the arm, hand, "
@@ -872,14 +930,16 @@ def _add_analysis_commands(commands: Any) -> None:
         "and cylinder, as in the simulation.",
     )
     _add_run_options(replay)
+    _add_replication_option(replay)
     replay.add_argument(
-        "--replication",
-        type=_int_at_least(0),
-        metavar="K",
-        help="replication whose best genome to replay (default: the best replication)",
-    )
-    replay.add_argument(
-        "--trial", type=_int_at_least(0), default=0, metavar="I", help="trial index (default 0)"
+        "--trial",
+        type=_trial_choice,
+        default="best",
+        metavar="I|best|worst|first-failed",
+        help="the trial to replay: its index, or best (the held trial with the highest F of "
+        "trial, else the highest), worst (the lowest among those not held, else among all) "
+        "or first-failed (the first trial not held; exit 2 if every trial held) "
+        "(default: best)",
     )
     replay.add_argument(
         "--genome",
@@ -906,13 +966,7 @@ def _add_analysis_commands(commands: Any) -> None:
         "prints one line per trial.",
     )
     _add_run_options(behaviour, threads=False)
-    behaviour.add_argument(
-        "--replication",
-        type=_int_at_least(0),
-        default=0,
-        metavar="K",
-        help="replication whose best genome to measure (default 0)",
-    )
+    _add_replication_option(behaviour)
     behaviour.add_argument(
         "--genome",
         type=_nonempty,
@@ -920,7 +974,7 @@ def _add_analysis_commands(commands: Any) -> None:
         help="measure this genome instead ((n_params,) uint16, or the last row of a 2-D "
         "array); the files are then named after it",
     )
-    behaviour.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    _add_threads_option(behaviour)
     behaviour.set_defaults(func=_cmd_behaviour)
 
     test = commands.add_parser(
@@ -936,7 +990,8 @@ def _add_analysis_commands(commands: Any) -> None:
         description="Evaluate the best genome of each replication with the object at every "
         "point of the [analysis] grid (position_grid, position_x_m, position_y_m) x every "
         "object x the config's trials; writes positions_rep_KK.csv (one row per condition) "
-        "and positions_rep_KK.png (per object, heat maps of the grasp rate and of the held rate: "
+        "and positions_rep_KK.png and .svg (per object, heat maps of the grasp rate and of the "
+        "held rate: "
         f"trials with at least {HELD_MIN_RUN_STEPS} consecutive grasp steps and a grasp at the "
         "last step).",
     )
@@ -967,7 +1022,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import open_run
     from prehension_rs.campaign import format_markdown, replication_table
 
-    run = open_run(args.run_dir)
+    run = open_run(args.run_dir, args.overrides)
     rows = replication_table(run, args.threads)
     if not rows:
         return _fail(f"{args.run_dir!r} has no replication with a generation yet")
@@ -994,7 +1049,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if not histories:
         return _fail(f"{args.run_dir!r} has no generation in any rep_XX/history.csv")
     written = plots.plot_fitness(
-        histories, _figs_dir(args), title=f"Fitness per generation: {Path(args.run_dir).name}"
+        histories,
+        _figs_dir(args),
+        title=f"Fitness per generation: {Path(args.run_dir).name}",
+        n_trials=run.n_trials,
     )
     if missing:
         print(
@@ -1007,41 +1065,73 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from prehension_rs.analysis import open_run, replay_trial
+    from prehension_rs.analysis import best_replication, open_run, replay_trial
+    from prehension_rs.trial_choice import format_trial_rows, pick_trial, trial_rows
 
     run = open_run(args.run_dir, args.overrides)
-    if args.trial >= run.n_trials:
+    if isinstance(args.trial, int) and args.trial >= run.n_trials:
         return _fail(
             f"--trial {args.trial} is out of range: the config has trials 0..{run.n_trials - 1}"
         )
+    rep = None
+    if args.genome is not None:
+        genome, label = run.genome_file(args.genome), Path(args.genome).stem
+    else:
+        rep = args.replication if args.replication is not None else best_replication(run)
+        genome, label = run.best_genome(rep), f"r{rep:02d}"
+    rows = trial_rows(run.config, genome, args.threads)
+    trial = pick_trial(rows, args.trial)
+    if trial is None:
+        return _fail(
+            f"--trial first-failed: {label} held the object in all {len(rows)} trials, so no "
+            "trial failed (--trial worst gives its lowest-scoring one)"
+        )
+    f = sum(float(r["f_share"]) for r in rows)
+    held = sum(r["held"] == "yes" for r in rows)
+    print(f"{Path(args.run_dir).name} {label}: F = {f:.5f}, held in {held}/{len(rows)} trials")
+    print(format_trial_rows(rows, mark=trial))
     replay = replay_trial(
-        run,
-        args.trial,
-        genome_file=args.genome,
-        replication=args.replication,
-        threads=args.threads,
+        run, trial, genome_file=args.genome, replication=rep, threads=args.threads
     )
     outcome = replay.record["outcome"]
     title = (
-        f"{Path(args.run_dir).name} {replay.label}, trial {args.trial} "
-        f"({replay.object['name']}), trial fitness {float(outcome['fitness']):.4g}; "
-        f"{_hold_text(outcome)}"
+        f"{Path(args.run_dir).name} {replay.label}, trial {trial} ({replay.object['name']}): "
+        f"{_trial_score_text(float(outcome['fitness']), run.n_trials)}; {_hold_text(outcome)}"
     )
-    stem = _figs_dir(args) / f"replay_{replay.label}_t{args.trial:02d}"
+    stem = _figs_dir(args) / f"replay_{replay.label}_t{trial:02d}"
     for path in _write_replay(args, replay.record, stem, title, replay.config, replay.object_kind):
         print(f"wrote {path}")
     return 0
 
 
+def _trial_choice(text: str) -> Any:
+    from prehension_rs.trial_choice import parse_trial
+
+    try:
+        return parse_trial(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+_trial_choice.__name__ = "trial"
+
+
+def _trial_score_text(share: float, n_trials: int) -> str:
+    """A trial's score on its own 0..1 scale (1: grasped in every scored step) and, labelled,
+    its share of F (eq. 3 sums the shares of the ``n_trials`` trials)."""
+    return f"F of trial {share * n_trials:.3f} of 1 (share of F {share:.4g})"
+
+
 def _cmd_behaviour(args: argparse.Namespace) -> int:
-    from prehension_rs.analysis import open_run
+    from prehension_rs.analysis import best_replication, open_run
     from prehension_rs.behaviour import plot_behaviour, record_behaviour, write_behaviour_csv
 
     run = open_run(args.run_dir, args.overrides)
     if args.genome is not None:
         genome, label = run.genome_file(args.genome), Path(args.genome).stem
     else:
-        genome, label = run.best_genome(args.replication), f"r{args.replication:02d}"
+        rep = args.replication if args.replication is not None else best_replication(run)
+        genome, label = run.best_genome(rep), f"r{rep:02d}"
     rows = record_behaviour(run.config, genome, threads=args.threads)
     out = _figs_dir(args)
     out.mkdir(parents=True, exist_ok=True)
@@ -1169,11 +1259,12 @@ def _cmd_test_positions(args: argparse.Namespace) -> int:
     for rep, genome_rows in zip(reps, rows):
         csv_path = out / f"positions_rep_{rep:02d}.csv"
         write_positions_csv(csv_path, genome_rows)
-        png = plots.plot_positions(
+        figures = plots.plot_position_files(
             genome_rows,
             xs,
             ys,
-            out / f"positions_rep_{rep:02d}.png",
+            out,
+            f"positions_rep_{rep:02d}",
             title=f"{Path(args.run_dir).name} replication {rep}: {len(xs)} x {len(ys)} "
             f"positions, {genome_rows[0]['trials']} trials each",
         )
@@ -1183,7 +1274,8 @@ def _cmd_test_positions(args: argparse.Namespace) -> int:
             f"replication {rep}: grasp rate {rate:.3f}, held rate {held:.3f} "
             f"over {len(genome_rows)} conditions"
         )
-        print(f"wrote {csv_path}\nwrote {png}")
+        for path in [csv_path, *figures]:
+            print(f"wrote {path}")
     return 0
 
 

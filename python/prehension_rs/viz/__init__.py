@@ -15,6 +15,7 @@ from prehension_rs.viz.animation import animate_trial, plot_snapshots, snapshot_
 from prehension_rs.viz.figures import (
     plot_fitness,
     plot_objects,
+    plot_position_files,
     plot_positions,
     plot_study,
     plot_time_series,
@@ -28,6 +29,7 @@ __all__ = [
     "object_near",
     "plot_fitness",
     "plot_objects",
+    "plot_position_files",
     "plot_positions",
     "plot_snapshots",
     "plot_study",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Optional
@@ -36,6 +37,10 @@ from prehension_rs.viz.geometry import (
     skeleton,
 )
 
+#: The hand is in the animation's view while a hand link is this close to the object's
+#: centre (m).
+WORKSPACE_M = 0.06
+
 
 def trial_views(
     record: dict[str, Any], scene: dict[str, Any], obj: dict[str, Any]
@@ -43,7 +48,9 @@ def trial_views(
     """The (lo, hi) corners of the replay views of a trial: ``"arm"`` frames the robot
     (shoulder to fingertips, over the whole trial) and the table top, ``"hand"`` the hand
     over the trial and the table's height; both add the object while ``object_near`` and
-    near the table or hand."""
+    near the table or hand. ``"workspace"`` (the animation's) frames the object and the
+    hand only in the steps it is within ``WORKSPACE_M`` of the object (``"hand"`` if it
+    never is), so the grasp fills the view."""
     names = list(record["link_names"])
     poses = np.asarray(record["link_poses"])
     obj_poses = np.asarray(record["object_pose"])
@@ -67,7 +74,16 @@ def trial_views(
     arm = _limits(np.concatenate([robot, table, objects]), 0.03, 0.2)
     lo, hi = _limits(np.concatenate([hand, objects]), 0.02, 0.12)
     lo[2] = min(lo[2], table_z - 0.01)  # the table top in view, as the reference
-    return {"arm": arm, "hand": (lo, hi)}
+    views = {"arm": arm, "hand": (lo, hi), "workspace": (lo.copy(), hi.copy())}
+    with np.errstate(invalid="ignore"):
+        close = np.flatnonzero(_hand_distance(record) <= WORKSPACE_M)
+    if len(close) and len(objects):
+        # The hand only while it is at the object: the reach from afar is cut at the edge.
+        _, at_object = _skeleton_points(names, poses[close])
+        wlo, whi = _limits(np.concatenate([at_object, objects]), 0.01, 0.08)
+        wlo[2] = min(wlo[2], table_z - 0.005)
+        views["workspace"] = (wlo, whi)
+    return views
 
 
 def _nice_step(span: float, ticks: int) -> float:
@@ -247,6 +263,10 @@ def plot_snapshots(
     return _save_file(fig, out_file)
 
 
+#: Characters per line of the animation's title (9-point text on a 6-inch figure).
+_TITLE_CHARS = 78
+
+
 def animate_trial(
     record: dict[str, Any],
     out_file: PathLike,
@@ -258,7 +278,8 @@ def animate_trial(
     progress: bool = False,
 ) -> Path:
     """An animated GIF of the trial, every ``every``-th control step, played in real time,
-    in the "hand" view of ``trial_views``; the object is drawn only while ``object_near``."""
+    in the "workspace" view of ``trial_views`` (the hand at the object), the title wrapped
+    to the figure's width; the object is drawn only while ``object_near``."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     names = list(record["link_names"])
@@ -269,16 +290,20 @@ def animate_trial(
     near = object_near(record, float(scene["table_top_z_m"]))
     frames = list(range(0, len(t), max(every, 1)))
     grasp = np.asarray(record["grasp"])
-    fig = plt.figure(figsize=(6.0, 5.6), dpi=90)
+    fig = plt.figure(figsize=(6.0, 6.0), dpi=90)
     ax = fig.add_subplot(projection="3d")
-    _frame_axes(ax, trial_views(record, scene, obj)["hand"], scene, zoom=0.95)
+    _frame_axes(ax, trial_views(record, scene, obj)["workspace"], scene, zoom=1.1)
     ax.view_init(elev=_ELEV, azim=_AZIM)
     artists: list[Any] = []
-    text = fig.text(0.02, 0.95, "", fontsize=10, family="monospace")
-    away = fig.text(0.02, 0.02, "", fontsize=8, color="0.3")
+    # The title wrapped to the figure's width (a long one was cut at both edges), the clock
+    # under it, and the axes below both.
+    lines = textwrap.wrap(title, width=_TITLE_CHARS) or [""]
+    head = 0.012 + 0.034 * len(lines)
+    fig.text(0.5, 0.99, "\n".join(lines), ha="center", va="top", fontsize=9)
+    text = fig.text(0.03, 0.985 - head, "", va="top", fontsize=10, family="monospace")
+    away = fig.text(0.03, 0.015, "", fontsize=8, color="0.3")
     away_from = np.flatnonzero(~near)
-    fig.suptitle(title, fontsize=10, x=0.55, y=0.99)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.93, bottom=0.05)
+    fig.subplots_adjust(left=0.02, right=0.98, top=0.96 - head, bottom=0.05)
 
     bar = None
     if progress:

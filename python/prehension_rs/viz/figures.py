@@ -41,22 +41,53 @@ def plot_fitness(
     *,
     title: str = "Fitness per generation",
     formats: Sequence[str] = ("png", "svg"),
+    n_trials: Optional[int] = None,
 ) -> list[Path]:
-    """Best (solid) and mean (dashed) fitness per generation of every replication."""
-    fig, ax = plt.subplots(figsize=(8.0, 4.6), dpi=150)
+    """Best (solid) and mean (dashed) fitness per generation of every replication, and
+    below them the trials that each generation's best genome held (``best_held_trials`` of
+    history.csv; a run saved before that column has none to draw), up to ``n_trials``."""
+    fig, (ax, ax_held) = plt.subplots(
+        2,
+        1,
+        figsize=(8.0, 6.4),
+        dpi=150,
+        sharex=True,
+        gridspec_kw={"height_ratios": (2.0, 1.0)},
+    )
     cmap = plt.get_cmap("tab10")
+    drawn = False
     for i, (rep, h) in enumerate(sorted(histories.items())):
         colour = cmap(i % 10)
         gen = h.get("generation", np.arange(len(h.get("best", []))))
         ax.plot(gen, h["best"], color=colour, linewidth=1.8, label=f"replication {rep}")
         ax.plot(gen, h["mean"], color=colour, linewidth=1.0, linestyle="--", alpha=0.75)
-    ax.set_xlabel("generation")
+        held = np.asarray(h.get("best_held_trials", np.full(len(gen), np.nan)), dtype=float)
+        if len(held) and not np.all(np.isnan(held)):
+            ax_held.step(gen, held, where="post", color=colour, linewidth=1.4)
+            drawn = True
     ax.set_ylabel("fitness F (eq. 3)")
     ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax_held.set_xlabel("generation")
+    ax_held.set_ylabel("trials held\nby the best")
+    if not drawn:
+        ax_held.text(
+            0.5,
+            0.5,
+            "no held-trial counts in history.csv (a run saved before they were logged)",
+            ha="center",
+            va="center",
+            fontsize=8,
+            color="0.4",
+            transform=ax_held.transAxes,
+        )
+    for a in (ax, ax_held):
+        a.grid(True, alpha=0.3)
+        a.set_xlim(left=0)
+        a.set_ylim(bottom=0)
+        a.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    if n_trials:
+        ax_held.set_ylim(0, n_trials + 0.5)
+    ax_held.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     handles, labels = ax.get_legend_handles_labels()
     handles += [
         Line2D([], [], color="0.3", linewidth=1.8),
@@ -266,6 +297,13 @@ def _grasp_panel(
 # --- Figure 7 -------------------------------------------------------------------------------
 
 
+#: The default panels of the position maps: (column, colour-bar label).
+_POSITION_VALUES: tuple[tuple[str, str], ...] = (
+    ("grasp_rate", "fraction of trials with a grasp"),
+    ("held_rate", "fraction of trials that held the object"),
+)
+
+
 def plot_positions(
     rows: list[dict[str, Any]],
     xs: npt.NDArray[np.float64],
@@ -273,14 +311,36 @@ def plot_positions(
     out_file: PathLike,
     *,
     title: str,
-    values: Sequence[tuple[str, str]] = (
-        ("grasp_rate", "fraction of trials with a grasp"),
-        ("held_rate", "fraction of trials that held the object"),
-    ),
+    values: Sequence[tuple[str, str]] = _POSITION_VALUES,
 ) -> Path:
     """Per object, one heat map of each (column, label) of ``values`` (default: the grasp
     rate above the held rate): the column over the grid, left/right across and near/far up,
     seen from above as the robot sees the table (its right on the right)."""
+    return _save_file(_positions_figure(rows, xs, ys, title, values), out_file)
+
+
+def plot_position_files(
+    rows: list[dict[str, Any]],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    out: PathLike,
+    stem: str,
+    *,
+    title: str,
+    formats: Sequence[str] = ("png", "svg"),
+) -> list[Path]:
+    """The heat maps of :func:`plot_positions` as ``out/stem.<format>`` for each of
+    ``formats`` (default PNG and SVG, as ``plot_objects`` writes), drawn once."""
+    return _save(_positions_figure(rows, xs, ys, title, _POSITION_VALUES), Path(out), stem, formats)
+
+
+def _positions_figure(
+    rows: list[dict[str, Any]],
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    title: str,
+    values: Sequence[tuple[str, str]],
+) -> Any:
     objects = list(dict.fromkeys(r["object"] for r in rows))
     fig, axes = plt.subplots(
         len(values),
@@ -294,7 +354,7 @@ def plot_positions(
         _position_maps(row_axes, rows, objects, xs, ys, value, label)
     fig.supylabel("x (cm): near  <->  far", fontsize=10)
     fig.suptitle(title, fontsize=11)
-    return _save_file(fig, out_file)
+    return fig
 
 
 def _position_maps(
