@@ -149,3 +149,51 @@ def test_format_marks_the_replayed_trial() -> None:
     assert lines[2].split()[:3] == ["1", "sphere", "1"]
     assert lines[2].split()[8:10] == ["1.0", "0.50000"]
     assert lines[2].endswith("  cradled on the table  <- replayed")
+
+
+def test_the_titles_give_the_trials_score_and_its_share_of_f(
+    run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from prehension_rs import plots
+
+    titles: list[str] = []
+    draw = plots.plot_time_series
+
+    def spy(record: Any, out_file: Any, **kwargs: Any) -> Path:
+        titles.append(kwargs["title"])
+        return draw(record, out_file, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_time_series", spy)
+    argv = ["replay", str(run_dir), "--trial", "1", "--out", str(tmp_path), "--no-gif"]
+    assert main(argv) == 0
+    run = open_run(run_dir)
+    share = float(Evaluator(run.config, 1).evaluate_trials(run.best_genome(0)[None, :])[
+        "fitness"
+    ][0, 1])  # fmt: skip
+    (title,) = titles
+    assert f": F of trial {2 * share:.3f} of 1 (share of F {share:.4g}); grasp " in title
+
+
+def test_the_animation_shows_the_grasp_close_up_under_a_whole_title(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from prehension_rs import resolve_config_dict
+    from prehension_rs.viz.animation import _object_style, animate_trial, trial_views
+
+    best = champion()
+    record = Evaluator(best.config, 2).record(best.genome, 14)
+    scene = resolve_config_dict(best.config)["scene"]
+    views = trial_views(record, scene, _object_style("sphere", scene))
+    hand, near = (np.max(hi - lo) for lo, hi in (views["hand"], views["workspace"]))
+    assert near < 0.6 * hand  # zoomed onto the hand at the object
+    lo, hi = views["workspace"]
+    assert np.all((lo <= record["object_pose"][0, :3]) & (record["object_pose"][0, :3] <= hi))
+    title = "a title long enough to have been cut at both edges of the figure " * 2
+    gif = animate_trial(
+        record, tmp_path / "a.gif", object_kind="sphere", scene=scene, title=title, every=300
+    )
+    with Image.open(gif) as image:
+        frame = np.asarray(image.convert("L"), dtype=int)
+    band = frame[:40]  # the title's rows
+    assert band.min() < 128  # the title is drawn...
+    assert band[:, :3].min() > 200 and band[:, -3:].min() > 200  # ...inside the frame
