@@ -109,7 +109,7 @@ def test_replay_of_a_genome_file(run_dir: Path, tmp_path: Path) -> None:
     genome = tmp_path / "g.npy"
     np.save(genome, np.load(run_dir / "rep_00" / "best_genomes.npy")[-1])
     argv = ["replay", str(run_dir), "--genome", str(genome), "--out", str(tmp_path), "--no-gif"]
-    assert main(argv) == 0
+    assert main([*argv, "--trial", "0"]) == 0
     assert (tmp_path / "replay_g_t00_series.png").is_file()
     assert (tmp_path / "replay_g_t00.glb").read_bytes().startswith(b"glTF")
     assert not list(tmp_path.glob("*.gif"))
