@@ -36,7 +36,7 @@ def test_the_script_command_prints_and_writes_the_ceiling_table(
         rows = list(csv.DictReader(f))
     assert len(rows) == 18
     assert [r["object"] for r in rows[:2]] == ["sphere", "cylinder"]
-    total = sum(float(r["F_trial"]) for r in rows)
+    total = sum(float(r["f_share"]) for r in rows)
     assert total >= 0.8
     assert f"F = {total:.4f}" in text
 
