@@ -708,8 +708,9 @@ def _cmd_script(args: argparse.Namespace) -> int:
             return _fail(f"--trial {args.replay} is out of range: the config has trials 0..{n - 1}")
         record = record_ceiling(resolved, args.replay)
         r = rows[args.replay]
+        score = _trial_score_text(float(out["fitness"][args.replay]), n)
         title = (
-            f"scripted ceiling, trial {args.replay} ({r[1]}): {_trial_score_text(r[7], n)}; "
+            f"scripted ceiling, trial {args.replay} ({r[1]}): {score}; "
             f"grasp {r[3]} steps, longest run {r[4]}, held {'yes' if r[5] else 'no'}"
         )
         out_dir = make_dir(Path(args.out))
