@@ -12,6 +12,7 @@ import json
 import logging
 import math
 import os
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -403,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo.set_defaults(func=_cmd_demo)
     _add_analysis_commands(commands)
+    _add_report_command(commands)
     return parser
 
 
@@ -415,6 +417,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return _fail(str(exc))
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
+    args.command_line = shlex.join([PROG, *(sys.argv[1:] if argv is None else argv)])
     if args.command is None:
         return _fail(
             "a command is required (info, config, figure, bench, script, study, evolve, demo, "
@@ -755,6 +758,15 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         )
     if best.get("replication") is not None:
         _print_next_commands(args.out, int(best["replication"]), args.threads)
+    if summary.get("complete"):
+        from prehension_rs.report import run_report, write_report_quietly
+
+        written = write_report_quietly(
+            args.out,
+            lambda: run_report(args.out, threads=args.threads, command=args.command_line),
+        )
+        if written is not None:
+            print(f"wrote {written}")
     return 0
 
 
@@ -792,6 +804,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     stem = out / f"champion_t{trial:02d}"
     for path in _write_replay(args, record, stem, title, doc, trial_kind(doc, trial)):
         print(f"wrote {path}")
+    from prehension_rs.report import champion_report, write_report_quietly
+
+    report = write_report_quietly(
+        out, lambda: champion_report(trial=trial, threads=args.threads, command=args.command_line)
+    )
+    if report is not None:
+        print(f"wrote {report}")
     return 0
 
 
@@ -1004,6 +1023,50 @@ def _add_analysis_commands(commands: Any) -> None:
     _add_run_options(objects, replications=True)
     objects.set_defaults(func=_cmd_test_objects)
     test.set_defaults(func=_cmd_test_missing)
+
+
+def _add_report_command(commands: Any) -> None:
+    report = commands.add_parser(
+        "report",
+        help="one self-contained HTML report of a run (tables, figures, a 3-D trial viewer)",
+        description="Write one HTML file that needs no network: the table per replication "
+        "(as the table command prints it), Figure 5 with the held trials of each "
+        "generation's best, the champion's per-trial table, an interactive 3-D view of one "
+        "of its trials (play, pause, scrub, drag to rotate), the config's differences from "
+        "its nearest preset, and provenance (version, commit, command line, wall time, "
+        "machine).",
+    )
+    report.add_argument(
+        "run_dir", type=_nonempty, metavar="RUN_DIR", help="an evolve --out directory"
+    )
+    report.add_argument(
+        "--out", type=_nonempty, metavar="FILE", help="the HTML file (default: RUN_DIR/report.html)"
+    )
+    report.add_argument(
+        "--replication",
+        type=_int_at_least(0),
+        metavar="K",
+        help="the champion's replication (default: the one with the best F)",
+    )
+    report.add_argument(
+        "--trial",
+        type=_int_at_least(0),
+        metavar="I",
+        help="the trial shown in 3-D (default: the champion's held trial with the highest F)",
+    )
+    report.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    report.set_defaults(func=_cmd_report)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from prehension_rs.report import run_report, write_report
+
+    text = run_report(
+        args.run_dir, replication=args.replication, trial=args.trial, threads=args.threads
+    )
+    out = Path(args.out) if args.out else Path(args.run_dir) / "report.html"
+    print(f"wrote {write_report(out, text)} ({len(text.encode('utf-8')) // 1024} KB)")
+    return 0
 
 
 def _figs_dir(args: argparse.Namespace) -> Path:
