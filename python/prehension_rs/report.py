@@ -295,7 +295,8 @@ def trace_json(config: str, record: Mapping[str, Any], trial: int, title: str) -
         "object_pose": objects.tolist(),
         "table": table,
         "grasped": [int(g) for g in np.asarray(record["grasp"], dtype=bool)],
-        "view_centre_m": np.round((lo + hi) / 2, DECIMALS).tolist(),
+        # Between the middle of everything that moves and the object, where the hand goes.
+        "view_centre_m": np.round((lo + hi) / 4 + objects[0, :3] / 2, DECIMALS).tolist(),
         "view_span_m": round(1.15 * float(np.max(hi - lo)) + 0.05, DECIMALS),
     }
     # "</" would end the <script> element that holds the JSON.
@@ -306,8 +307,8 @@ def _viewer(trace: str, title: str) -> str:
     script = resources.files("prehension_rs").joinpath("report_viewer.js").read_text("utf-8")
     size_kb = len(trace.encode("utf-8")) / 1024
     return (
-        f"<h2>The trial, in 3-D</h2><p>{html.escape(title)}. Drag to rotate; the slider "
-        "scrubs. The links' collider shapes and the object as the simulation builds them, "
+        f"<h2>The trial, in 3-D</h2><p>{html.escape(title)}. Drag to rotate, scroll to zoom; "
+        "the slider scrubs. The links' collider shapes and the object as the simulation builds them, "
         f"posed at every control step (the embedded trace: {size_kb:.0f} KB).</p>"
         '<canvas id="viewer" width="640" height="480"></canvas>'
         '<div class="controls"><button id="play" type="button">play</button> '

@@ -1,5 +1,5 @@
 // The trial viewer of a prehension-rs report: one recorded trial drawn on a <canvas>, with
-// play, pause, a scrub slider and rotation by drag. Plain JavaScript, no library: every
+// play, pause, a scrub slider, rotation by drag and zoom by the mouse wheel. Plain JavaScript, no library: every
 // collider is a convex shape, so each is drawn as the filled convex hull of points on its
 // surface, projected orthographically, far shapes first. The report embeds the trace as
 // JSON in <script id="trace" type="application/json">; nothing is fetched.
@@ -15,7 +15,7 @@
   var label = document.getElementById("frame-label");
   var frames = trace.time_s.length;
   var nLinks = trace.links.length;
-  var view = { yaw: -2.2, pitch: 0.45 };
+  var view = { yaw: -2.2, pitch: 0.45, zoom: 1.4 };
   var frame = frames - 1;
   var playing = false;
   var timer = null;
@@ -128,7 +128,7 @@
     var forward = [cp * cy, cp * sy, -sp];
     var right = unit(cross(forward, [0, 0, 1]));
     var up = cross(right, forward);
-    var px = Math.min(canvas.width, canvas.height) / trace.view_span_m;
+    var px = view.zoom * Math.min(canvas.width, canvas.height) / trace.view_span_m;
     var centre = trace.view_centre_m;
     var drawn = parts.map(function (part) {
       var p = pose(part.body, frame), depth = 0;
@@ -139,13 +139,16 @@
         return [canvas.width / 2 + px * (d[0] * right[0] + d[1] * right[1] + d[2] * right[2]),
           canvas.height / 2 - px * (d[0] * up[0] + d[1] * up[1] + d[2] * up[2])];
       });
-      return { poly: hull(flat), depth: depth / flat.length, colour: part.colour };
+      // The table is drawn first when seen from above (everything of interest is on it).
+      var mean = part.body < 0 ? (view.pitch > 0 ? Infinity : -Infinity) : depth / flat.length;
+      return { poly: hull(flat), depth: mean, colour: part.colour };
     });
     drawn.sort(function (a, b) { return b.depth - a.depth; });
     ctx.fillStyle = "#f4f6f8";
     ctx.fillRect(0, 0, canvas.width, canvas.height);
     drawn.forEach(function (d) {
-      var shade = Math.max(0.55, Math.min(1.0, 0.8 - 2.0 * d.depth));
+      var near = isFinite(d.depth) ? d.depth : 0;
+      var shade = Math.max(0.55, Math.min(1.0, 0.8 - 2.0 * near));
       var c = d.colour.map(function (v) { return Math.round(v * shade); });
       ctx.beginPath();
       d.poly.forEach(function (q, k) { if (k) { ctx.lineTo(q[0], q[1]); } else { ctx.moveTo(q[0], q[1]); } });
@@ -196,6 +199,11 @@
     draw();
   });
   canvas.addEventListener("pointerup", function () { drag = null; });
+  canvas.addEventListener("wheel", function (e) {
+    e.preventDefault();
+    view.zoom = Math.max(0.5, Math.min(8, view.zoom * (e.deltaY < 0 ? 1.15 : 1 / 1.15)));
+    draw();
+  }, { passive: false });
   draw();
   var box = canvas.getBoundingClientRect();
   canvas.setAttribute("data-rect", [box.left + window.scrollX, box.top + window.scrollY,
