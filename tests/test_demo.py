@@ -52,4 +52,6 @@ def test_demo_prints_the_table_and_writes_the_replay(
     for name in ("champion_t03_series.png", "champion_t03_snapshots.png", "champion_t03.glb"):
         assert (tmp_path / "d" / name).stat().st_size > 1000
     assert not (tmp_path / "d" / "champion_t03.gif").exists()
+    report = (tmp_path / "d" / "report.html").read_text("utf-8")
+    assert "the champion, trial 3 (cylinder)" in report and 'id="viewer"' in report
     assert main(["demo", "--out", str(tmp_path / "d"), "--trial", "18"]) == 2

@@ -377,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
         "the project's campaign, with the config it evolved under) in every trial, print a "
         "table per trial (object, first grasp step, grasp steps, longest run, held, lift, "
         "the trial's F), and write the replay of one trial to --out: a time-series PNG, "
-        "snapshots, an animated GIF and a glTF file.",
+        "snapshots, an animated GIF, a glTF file and report.html (the report command's "
+        "page of the champion: its trials and a 3-D view of the replayed one).",
     )
     demo.add_argument(
         "--out",
@@ -807,7 +808,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from prehension_rs.report import champion_report, write_report_quietly
 
     report = write_report_quietly(
-        out, lambda: champion_report(trial=trial, threads=args.threads, command=args.command_line)
+        out,
+        lambda: champion_report(
+            trial=trial, threads=args.threads, command=args.command_line, rows=rows
+        ),
     )
     if report is not None:
         print(f"wrote {report}")

@@ -307,9 +307,9 @@ def _viewer(trace: str, title: str) -> str:
     script = resources.files("prehension_rs").joinpath("report_viewer.js").read_text("utf-8")
     size_kb = len(trace.encode("utf-8")) / 1024
     return (
-        f"<h2>The trial, in 3-D</h2><p>{html.escape(title)}. Drag to rotate, scroll to zoom; "
-        "the slider scrubs. The links' collider shapes and the object as the simulation builds them, "
-        f"posed at every control step (the embedded trace: {size_kb:.0f} KB).</p>"
+        f"<h2>The trial, in 3-D</h2><p>{html.escape(title)}. Drag to rotate, scroll to "
+        "zoom; the slider scrubs. The links' collider shapes and the object as the simulation "
+        f"builds them, posed at every control step (the embedded trace: {size_kb:.0f} KB).</p>"
         '<canvas id="viewer" width="640" height="480"></canvas>'
         '<div class="controls"><button id="play" type="button">play</button> '
         '<input id="scrub" type="range" min="0" max="0" value="0"> '
@@ -350,11 +350,14 @@ def _champion_sections(
     label: str,
     trial: Optional[int],
     threads: Optional[int],
+    rows: Optional[list[dict[str, Any]]] = None,
 ) -> list[str]:
-    """The per-trial table of ``genome`` and the 3-D view of one of its trials."""
+    """The per-trial table of ``genome`` (``rows`` of :func:`~prehension_rs.demo.trial_table`
+    if already computed) and the 3-D view of one of its trials."""
     from prehension_rs.demo import TRIAL_COLUMNS, trial_table
 
-    rows = trial_table(config, genome, threads)
+    if rows is None:
+        rows = trial_table(config, genome, threads)
     chosen = _pick_trial(rows, trial)
     held = sum(r["held"] == "yes" for r in rows)
     table = _table(
@@ -414,9 +417,10 @@ def run_report(
         raise RunDirError(f"--replication {rep} has no generation yet; allowed: {have}")
     histories = {r: run.history(r) for r in done}
     name = Path(run_dir).resolve().name
+    figure = _fitness_figure(histories, run.n_trials)
     sections = [
         "<h2>Replications</h2>" + _markdown_table(format_markdown(rows), "replications"),
-        f'<h2>Figure 5</h2><img alt="fitness per generation" src="{_fitness_figure(histories, run.n_trials)}">',
+        f'<h2>Figure 5</h2><img alt="fitness per generation" src="{figure}">',
         *_champion_sections(
             run.config, run.best_genome(rep), f"replication {rep}'s best genome", trial, threads
         ),
@@ -432,11 +436,16 @@ def run_report(
 
 
 def champion_report(
-    *, trial: Optional[int] = None, threads: Optional[int] = None, command: Optional[str] = None
+    *,
+    trial: Optional[int] = None,
+    threads: Optional[int] = None,
+    command: Optional[str] = None,
+    rows: Optional[list[dict[str, Any]]] = None,
 ) -> str:
     """The report of the champion shipped with the package (``prehension-rs demo``): its
-    per-trial table, the 3-D view of a trial, its config against the presets, provenance.
-    The champion ships without its run's history, so there is no Figure 5 here."""
+    per-trial table (``rows`` if the caller has them), the 3-D view of a trial, its config
+    against the presets, provenance. The champion ships without its run's history, so there
+    is no Figure 5 here."""
     from prehension_rs.demo import champion
 
     best = champion()
@@ -445,7 +454,7 @@ def champion_report(
         "(results/paper, replication 0), evaluated now from its genes. Its run's history and "
         "Figure 5 are in that run directory (<code>prehension-rs report results/paper</code>)."
         "</p>",
-        *_champion_sections(best.config, best.genome, "the champion", trial, threads),
+        *_champion_sections(best.config, best.genome, "the champion", trial, threads, rows),
         _config_section(best.config),
         "<h2>Provenance</h2>"
         + _provenance(command, [("evolution (not shipped with the champion)", None)]),
