@@ -115,6 +115,36 @@ def test_the_page_renders_its_tables_and_viewer_and_fetches_nothing(
     assert np.sum((r > 150) & (g > 50) & (g < 130) & (b < 40)) > 20  # object
 
 
+#: Run after the viewer: scrub to frame 10, drag, press play, and report on <body>.
+_DRIVE = """<script>
+var c = document.getElementById("viewer"), s = document.getElementById("scrub");
+s.value = "10"; s.dispatchEvent(new Event("input"));
+var scrubbed = c.getAttribute("data-frame"), before = c.toDataURL();
+c.dispatchEvent(new PointerEvent("pointerdown", {clientX: 100, clientY: 100, pointerId: 7}));
+c.dispatchEvent(new PointerEvent("pointermove", {clientX: 170, clientY: 120, pointerId: 7}));
+c.dispatchEvent(new PointerEvent("pointerup", {pointerId: 7}));
+var turned = c.toDataURL() !== before;
+document.getElementById("play").click();
+setTimeout(function () {
+  document.body.setAttribute("data-check", [scrubbed, turned, c.getAttribute("data-frame"),
+    document.getElementById("play").textContent].join(","));
+}, 150);
+</script></body>"""
+
+
+def test_the_viewer_scrubs_rotates_and_plays(report: Path, tmp_path: Path) -> None:
+    page = tmp_path / "driven.html"
+    page.write_text(report.read_text("utf-8").replace("</body>", _DRIVE), "utf-8")
+    dom = chromium(page, tmp_path, "--dump-dom").stdout
+    found = re.search(r'data-check="(\d+),(true|false),(\d+),(\w+)"', dom)
+    assert found is not None, dom[-500:]
+    scrubbed, turned, later, button = found.groups()
+    assert scrubbed == "10" and turned == "true"
+    # Playing from frame 10 at one frame per control step (10 ms): on, or at the end.
+    assert int(later) > 10 and button in ("pause", "play")
+    assert page_requests(tmp_path / "net.json") == []
+
+
 def test_the_net_log_sees_a_pages_requests(tmp_path: Path) -> None:
     page = tmp_path / "probe.html"
     page.write_text(

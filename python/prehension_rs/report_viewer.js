@@ -189,7 +189,11 @@
   var drag = null;
   canvas.addEventListener("pointerdown", function (e) {
     drag = [e.clientX, e.clientY];
-    canvas.setPointerCapture(e.pointerId);
+    try {
+      canvas.setPointerCapture(e.pointerId);
+    } catch (err) {
+      // A pointer that is not active (a synthetic event) cannot be captured: drag anyway.
+    }
   });
   canvas.addEventListener("pointermove", function (e) {
     if (!drag) { return; }
