@@ -467,7 +467,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.command is None:
         return _fail(
             "a command is required (info, config, figure, bench, script, study, evolve, demo, "
-            f"plot, replay, test); see {PROG} --help"
+            f"report, table, plot, replay, behaviour, test); see {PROG} --help"
         )
     handler = _StderrHandler()
     logger = logging.getLogger("prehension_rs")
