@@ -17,8 +17,9 @@ time the run's own ``wall_s`` at that row. That screens several budgets with one
 
 The wall time is what ``evolve`` logs (``history.csv``'s ``wall_s``); other processes on the
 machine slow it, so the load average and the CPU share this process got are printed too. A
-run directory that is already complete is reused, not run again (its CPU share is then
-unknown). Nothing is asserted: it is measured.
+run directory that is already complete is reused, not run again (with the CPU share and load
+saved in ``DIR/seed_XX.json`` when it ran, if that record is there). Nothing is asserted: it
+is measured.
 """
 
 from __future__ import annotations
@@ -101,6 +102,28 @@ def _measure(run_dir: Path, budgets: list[int], threads: Optional[int]) -> list[
     return out
 
 
+def _seed(args: argparse.Namespace, config: str, budgets: list[int], seed: int) -> dict[str, Any]:
+    """Run (or reuse) one seed and measure it; the record also saved as ``seed_XX.json``
+    (a reused run keeps the CPU share and load of the record saved when it ran)."""
+    run_dir = args.out / f"seed_{seed:02d}"
+    saved = args.out / f"seed_{seed:02d}.json"
+    load_before = _load()
+    share = _run_seed(config, run_dir, seed, args.threads)
+    record = {"seed": seed, "cpu_share": share, "load_before": load_before, "load_after": _load()}
+    if share is None and saved.is_file():
+        try:
+            old = json.loads(saved.read_text(encoding="utf-8"))
+            kept = ("cpu_share", "load_before", "load_after")
+            record.update({k: old[k] for k in kept if k in old})
+        except (OSError, ValueError, TypeError):
+            pass  # an unreadable record: the share is unknown, the load is now
+    record["rows"] = _measure(run_dir, budgets, args.threads)
+    atomic_write_text(saved, json.dumps(record) + "\n")
+    final = record["rows"][-1]
+    print(f"seed {seed} done: {final['held']}/{final['trials']} held", flush=True)
+    return record
+
+
 def _wall(seconds: float) -> str:
     minutes, secs = divmod(round(seconds), 60)
     return f"{minutes} min {secs:02d} s"
@@ -170,7 +193,7 @@ def _budgets(text: str, generations: int) -> list[int]:
         raise PrehensionError(f"--at must be comma-separated integers, got {text!r}") from None
     if any(not 1 <= g <= generations for g in extra):
         raise PrehensionError(f"--at values must be in 1..{generations}, got {text!r}")
-    return sorted(set(extra) - {generations}) + [generations]
+    return [*sorted(set(extra) - {generations}), generations]
 
 
 def main(argv: Optional[list[str]] = None) -> int:
@@ -181,31 +204,29 @@ def main(argv: Optional[list[str]] = None) -> int:
         config = load_config(args.preset, None, args.overrides)
         generations = EvolutionSettings.from_toml(config).generations
         budgets = _budgets(args.at, generations)
-        load_before, cpu_count = _load(), os.cpu_count()
         measured: list[tuple[int, list[dict[str, Any]], Optional[float]]] = []
+        loads: list[str] = []
         for seed in range(args.seeds):
-            run_dir = args.out / f"seed_{seed:02d}"
-            share = _run_seed(config, run_dir, seed, args.threads)
-            rows = _measure(run_dir, budgets, args.threads)
-            measured.append((seed, rows, share))
-            record = {"seed": seed, "cpu_share": share, "rows": rows}
-            atomic_write_text(args.out / f"seed_{seed:02d}.json", json.dumps(record) + "\n")
-            print(f"seed {seed} done: {rows[-1]['held']}/{rows[-1]['trials']} held", flush=True)
+            record = _seed(args, config, budgets, seed)
+            measured.append((seed, record["rows"], record["cpu_share"]))
+            loads += [record["load_before"], record["load_after"]]
     except PrehensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     overrides = " ".join(f"--set {o}" for o in args.overrides)
-    print(f"\npreset {args.preset} {overrides}".rstrip() + f", seeds 0-{args.seeds - 1}:\n")
-    print("\n".join(_table([(s, rows[-1], share) for s, rows, share in measured])))
-    print()
+    title = f"preset {args.preset} {overrides}".rstrip() + f", seeds 0-{args.seeds - 1}"
     for i, g in enumerate(budgets[:-1]):
-        print(_summary(f"after {g} generations: ", [rows[i] for _, rows, _ in measured]))
-    print(_summary("", [rows[-1] for _, rows, _ in measured]))
+        print(f"\n{title}, stopped after {g} generations (the first {g} of each run):\n")
+        print("\n".join(_table([(s, rows[i], share) for s, rows, share in measured])))
+        print(_summary(f"\nafter {g} generations: ", [rows[i] for _, rows, _ in measured]))
+    print(f"\n{title}, {generations} generations:\n")
+    print("\n".join(_table([(s, rows[-1], share) for s, rows, share in measured])))
+    print(_summary("\n", [rows[-1] for _, rows, _ in measured]))
     shares = [share for _, _, share in measured if share is not None]
     share_text = f"; the runs got {min(shares):.0%}-{max(shares):.0%} of them" if shares else ""
     print(
-        f"load: 1-min load average {load_before} before the runs, {_load()} after, on "
-        f"{cpu_count} cores{share_text} (below 100%: other processes ran beside them)"
+        f"load: 1-min load average {loads[0]} before the first run, {loads[-1]} after the last, "
+        f"on {os.cpu_count()} cores{share_text} (below 100%: other processes ran beside them)"
     )
     return 0
 

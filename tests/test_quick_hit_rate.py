@@ -1,4 +1,4 @@
-"""benches/quick_hit_rate.py: a preset's hit rate over seeds, from its runs' re-evaluated champions."""
+"""benches/quick_hit_rate.py: a preset's hit rate over seeds, its champions re-evaluated."""
 
 from __future__ import annotations
 
@@ -81,15 +81,19 @@ def test_complete_runs_are_reused(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert bench.main(_argv(out)) == 0
     again = capsys.readouterr().out
     assert (out / "seed_00" / "rep_00" / "history.csv").read_bytes() == before
-    assert "| ? |" in again and "| ? |" not in first
+    assert again == first  # the CPU share and load of the records saved when they ran
+    (out / "seed_01.json").unlink()
+    assert bench.main(_argv(out)) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.endswith("| ? |") for line in lines if line.startswith("| 1 |")] == [True]
+    assert "| ? |" not in first
 
 
 def test_hit_rate_counts_champions_that_hold() -> None:
     bench = _bench()
     rows = [{"held": h, "wall_s": w} for h, w in ((1, 60.0), (0, 240.0), (3, 125.0))]
     assert bench._summary("", rows) == (
-        "hit rate: 2/3 held >= 1 trial; median wall time 2 min 05 s "
-        "(range 1 min 00 s - 4 min 00 s)"
+        "hit rate: 2/3 held >= 1 trial; median wall time 2 min 05 s (range 1 min 00 s - 4 min 00 s)"
     )
 
 
