@@ -110,13 +110,14 @@ def _seed(args: argparse.Namespace, config: str, budgets: list[int], seed: int) 
     load_before = _load()
     share = _run_seed(config, run_dir, seed, args.threads)
     record = {"seed": seed, "cpu_share": share, "load_before": load_before, "load_after": _load()}
-    if share is None and saved.is_file():
+    if share is None:  # reused: the load now says nothing about the run
+        record.update(load_before="?", load_after="?")
         try:
-            old = json.loads(saved.read_text(encoding="utf-8"))
+            old = json.loads(saved.read_text(encoding="utf-8")) if saved.is_file() else {}
             kept = ("cpu_share", "load_before", "load_after")
             record.update({k: old[k] for k in kept if k in old})
         except (OSError, ValueError, TypeError):
-            pass  # an unreadable record: the share is unknown, the load is now
+            pass  # an unreadable record: the share and the load are unknown
     record["rows"] = _measure(run_dir, budgets, args.threads)
     atomic_write_text(saved, json.dumps(record) + "\n")
     final = record["rows"][-1]
