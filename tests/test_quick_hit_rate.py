@@ -114,3 +114,19 @@ def test_bad_input_is_one_line_and_exit_2(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
     assert not (tmp_path / "bad" / "seed_00").exists()
+
+
+def test_the_first_generations_of_a_longer_run_are_the_shorter_run(tmp_path: Path) -> None:
+    """What --at relies on: a run of G generations is the first G of a longer one."""
+    bench = _bench()
+    short, long = tmp_path / "short", tmp_path / "long"
+    assert bench.main(_argv(short)) == 0
+    assert bench.main([*_argv(long), "--set", "evolution.generations=5", "--at", "3"]) == 0
+    for seed in (0, 1):
+        a = np.load(short / f"seed_{seed:02d}" / "rep_00" / "best_genomes.npy")
+        b = np.load(long / f"seed_{seed:02d}" / "rep_00" / "best_genomes.npy")
+        assert a.shape[0] == 3 and b.shape[0] == 5
+        assert np.array_equal(a, b[:3])
+        short_row = json.loads((short / f"seed_{seed:02d}.json").read_text(encoding="utf-8"))
+        long_rows = json.loads((long / f"seed_{seed:02d}.json").read_text(encoding="utf-8"))
+        assert short_row["rows"][-1]["fitness"] == long_rows["rows"][0]["fitness"]
