@@ -128,7 +128,8 @@ def _add_config_options(
             default=None,
             metavar="NAME",
             help=f"base config: {' or '.join(PRESETS)} (default: paper, the paper's budget: "
-            "100 genomes, 400 generations, 10 replications)"
+            "100 genomes, 400 generations, 10 replications; quick: a smoke run of a few "
+            "minutes, which rarely evolves a hold)"
             + ("; on --resume, the run's saved config" if resume else ""),
         )
     parser.add_argument(
