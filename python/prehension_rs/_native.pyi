@@ -62,6 +62,18 @@ def resolve_config_dict(toml_text: str) -> dict[str, Any]:
     Raises ConfigError naming the offending key and its allowed values.
     """
 
+def config_schema() -> list[dict[str, str]]:
+    """Every config key, sections in config order, as a dict of strings: ``section``,
+    ``section_meaning``, ``key`` (dotted), ``name``, ``unit`` (``""`` for none),
+    ``default`` (TOML; ``""`` for the keys of an object table, which have none),
+    ``allowed`` (the values validation accepts, with any rule tying the key to others) and
+    ``meaning`` (one line). The same table the core's validators check against.
+    """
+
+def max_genomes(n_params: int) -> int:
+    """The most genomes of ``n_params`` genes one population or batch may hold: their
+    decoded parameters (8-byte floats) take at most 2 GiB."""
+
 def model_info(toml_text: str) -> dict[str, Any]:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the

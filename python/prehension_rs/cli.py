@@ -26,6 +26,7 @@ from prehension_rs._native import (
     PrehensionError,
     __version__,
     hill_muscle_force,
+    max_genomes,
     model_info,
     resolve_config_dict,
 )
@@ -187,6 +188,16 @@ def build_parser() -> argparse.ArgumentParser:
         "TOML that a run would save as config.toml.",
     )
     _add_config_options(config, preset=True)
+    config.add_argument(
+        "--doc",
+        action="store_true",
+        help="print every key with its unit, default, allowed values and meaning instead",
+    )
+    config.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print that reference as Markdown (the text of docs/config.md); implies --doc",
+    )
     config.set_defaults(func=_cmd_config)
 
     figure = commands.add_parser(
@@ -469,6 +480,11 @@ def _fail(message: str) -> int:
 
 
 def _cmd_config(args: argparse.Namespace) -> int:
+    if args.doc or args.markdown:
+        from prehension_rs.config_doc import render_markdown, render_text
+
+        sys.stdout.write(render_markdown() if args.markdown else render_text())
+        return 0
     sys.stdout.write(load_config(args.preset or "paper", _path(args.config), args.overrides))
     return 0
 
@@ -565,6 +581,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     trials = resolve_config_dict(resolved)["trials"]
     evaluator = Evaluator(resolved, args.threads)
     genomes = args.genomes or max(2, 2 * evaluator.threads)
+    if genomes > max_genomes(evaluator.n_params):
+        raise ConfigError(
+            f"--genomes {genomes}: genomes x {evaluator.n_params} genes x 8 bytes must be at "
+            f"most 2 GiB: at most {max_genomes(evaluator.n_params)} with this network"
+        )
     rng = np.random.default_rng(args.seed)
     genes = rng.integers(0, 1 << 16, size=(genomes, evaluator.n_params), dtype=np.uint16)
     # Timed in Rust around the evaluation itself, without Python's overhead.

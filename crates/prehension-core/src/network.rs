@@ -84,13 +84,14 @@ pub const N_MOTORS: usize = 16;
 /// The largest gene: each parameter is one 16-bit gene (SPEC.md section 6).
 pub const GENE_MAX: u16 = 65535;
 
-const N_VISION: usize = 3;
-const N_ARM_PROPRIO: usize = 7;
-const N_HAND_PROPRIO: usize = 5;
+// The group sizes are defined once, by `Group::size` (config/network.rs).
+const N_VISION: usize = Group::Vision.size(0);
+const N_ARM_PROPRIO: usize = Group::ArmProprio.size(0);
+const N_HAND_PROPRIO: usize = Group::HandProprio.size(0);
 /// Number of touch sensors: the five digits, then palm + wrist.
-pub const N_TOUCH: usize = 6;
-const N_ARM: usize = 14;
-const N_HAND: usize = 2;
+pub const N_TOUCH: usize = Group::Touch.size(0);
+const N_ARM: usize = Group::ArmMotors.size(0);
+const N_HAND: usize = Group::HandMotors.size(0);
 /// The sensor vector's groups in order, each with its number of values (paper, "The
 /// sensors"; SPEC.md section 4): the layout [`Network::step`] reads.
 pub const SENSOR_GROUPS: [(&str, usize); 4] = [

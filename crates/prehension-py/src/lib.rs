@@ -8,6 +8,7 @@ mod args;
 mod arrays;
 mod errors;
 mod evaluator;
+mod schema;
 mod script;
 
 use numpy::ndarray::{ArrayD, Zip};
@@ -262,6 +263,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_info, m)?)?;
     m.add_function(wrap_pyfunction!(hill_muscle_force, m)?)?;
     m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
+    m.add_function(wrap_pyfunction!(schema::config_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(schema::max_genomes, m)?)?;
     m.add_function(wrap_pyfunction!(script::record_ceiling, m)?)?;
     m.add_class::<evaluator::PyEvaluator>()?;
     Ok(())
