@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from prehension_rs import _native
 from prehension_rs.cli import main
 from prehension_rs.config_doc import render_markdown, render_text
@@ -50,7 +52,9 @@ def test_size_m_says_what_each_element_is() -> None:
     assert size["allowed"].startswith("[0.003, 0.3]"), size
 
 
-def test_config_doc_prints_every_key_with_unit_default_and_range(capsys) -> None:  # noqa: ANN001
+def test_config_doc_prints_every_key_with_unit_default_and_range(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["config", "--doc"]) == 0
     out = capsys.readouterr().out
     assert out == render_text()
