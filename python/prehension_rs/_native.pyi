@@ -21,8 +21,10 @@ __all__ = [
     "GenomeError",
     "PrehensionError",
     "__version__",
+    "config_schema",
     "default_config_toml",
     "hill_muscle_force",
+    "max_genomes",
     "model_info",
     "record_ceiling",
     "resolve_config",
@@ -67,6 +69,18 @@ def resolve_config_dict(toml_text: _ConfigArg) -> dict[str, Any]:
 
     Raises ConfigError naming the offending key and its allowed values.
     """
+
+def config_schema() -> list[dict[str, str]]:
+    """Every config key, sections in config order, as a dict of strings: ``section``,
+    ``section_meaning``, ``key`` (dotted), ``name``, ``unit`` (``""`` for none),
+    ``default`` (TOML; ``""`` for the keys of an object table, which have none),
+    ``allowed`` (the values validation accepts, with any rule tying the key to others) and
+    ``meaning`` (one line). The same table the core's validators check against.
+    """
+
+def max_genomes(n_params: int) -> int:
+    """The most genomes of ``n_params`` genes one population or batch may hold: their
+    decoded parameters (8-byte floats) take at most 2 GiB."""
 
 def model_info(toml_text: _ConfigArg) -> dict[str, Any]:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
