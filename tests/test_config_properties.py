@@ -141,7 +141,6 @@ def test_any_value_of_any_key_is_accepted_and_runs_or_refused_naming_the_key(
 
 @pytest.mark.parametrize(("section", "key", "default"), KEYS, ids=lambda v: str(v)[:30])
 def test_every_key_takes_its_own_default(section: str, key: str, default: Any) -> None:
-    """The schema's walk above covers every key: each one's default is accepted as given."""
-    doc = {s: dict(t) for s, t in BASE.items()}
-    doc.setdefault(section, {})[key] = default
-    assert resolve_config_dict(doc)[section][key] == default
+    """The walk above covers every key: each one's default, given alone, is accepted as it is
+    and comes back unchanged."""
+    assert resolve_config_dict({section: {key: default}})[section][key] == default

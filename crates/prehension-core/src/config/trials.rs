@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::schema::{Allowed::*, FieldSpec as F, SectionSpec};
-use crate::error::{config_err, Result};
+use crate::error::{config_err, CoreError, Result};
 
 /// Which training object a trial uses (`trials.objects`): the name of one of the scene's
 /// two training objects, whose spec is [`super::SceneConfig::training_object`].
@@ -143,14 +143,20 @@ impl TrialConfig {
             return Err(config_err(
                 "trials.count",
                 self.count,
-                &format!("must be <= the number of postures ({})", self.postures_deg.len()),
+                &format!(
+                    "must be <= the number of postures in trials.postures_deg ({})",
+                    self.postures_deg.len()
+                ),
             ));
         }
         for (i, pst) in self.postures_deg.iter().enumerate() {
             for (j, v) in pst.iter().enumerate() {
                 let [lo, hi] = arm_ranges_deg[j];
                 let joint = F::new("postures_deg", "deg", Within(lo, hi), "");
-                joint.check_f64(&format!("trials.postures_deg[{i}][{j}]"), *v)?;
+                // The range is another key's: say which, so that narrowing it explains itself.
+                joint.check_f64(&format!("trials.postures_deg[{i}][{j}]"), *v).map_err(|e| {
+                    CoreError::Config(format!("{e} (joint {j}'s range: body.arm_ranges_deg[{j}])"))
+                })?;
             }
         }
         if self.objects.is_empty() {
