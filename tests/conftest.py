@@ -53,3 +53,18 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Any:
     out = tmp_path_factory.mktemp("reference") / "run"
     evolve(tiny_config(generations=2), out, progress=False, threads=1)
     return out
+
+
+def spy_replay_titles(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """The titles ``replay`` gives its time-series figures, collected as it draws them."""
+    from prehension_rs import plots
+
+    titles: list[str] = []
+    draw = plots.plot_time_series
+
+    def spy(record: Any, out_file: Any, **kwargs: Any) -> Path:
+        titles.append(kwargs["title"])
+        return draw(record, out_file, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_time_series", spy)
+    return titles

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import tiny_config
+from conftest import spy_replay_titles, tiny_config
 from prehension_rs import Evaluator, evolve, model_info, resolve_config
 from prehension_rs._toml import dumps, loads
 from prehension_rs.analysis import (
@@ -553,16 +553,7 @@ def test_stiff_fingers_are_the_stiff_servo() -> None:
 def test_replay_title_gives_the_trials_grasp_steps_longest_run_and_held(
     run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from prehension_rs import plots
-
-    titles: list[str] = []
-    draw = plots.plot_time_series
-
-    def spy(record: Any, out_file: Any, **kwargs: Any) -> Path:
-        titles.append(kwargs["title"])
-        return draw(record, out_file, **kwargs)
-
-    monkeypatch.setattr(plots, "plot_time_series", spy)
+    titles = spy_replay_titles(monkeypatch)
     argv = ["replay", str(run_dir), "--replication", "1", "--trial", "1", "--out", str(tmp_path)]
     assert main([*argv, "--no-gif"]) == 0
     run = open_run(run_dir)

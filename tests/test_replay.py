@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import one_error_line, spy_replay_titles, tiny_config
 from prehension_rs import Evaluator, evolve
 from prehension_rs.analysis import open_run
 from prehension_rs.cli import main
@@ -154,16 +154,7 @@ def test_format_marks_the_replayed_trial() -> None:
 def test_the_titles_give_the_trials_score_and_its_share_of_f(
     run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from prehension_rs import plots
-
-    titles: list[str] = []
-    draw = plots.plot_time_series
-
-    def spy(record: Any, out_file: Any, **kwargs: Any) -> Path:
-        titles.append(kwargs["title"])
-        return draw(record, out_file, **kwargs)
-
-    monkeypatch.setattr(plots, "plot_time_series", spy)
+    titles = spy_replay_titles(monkeypatch)
     argv = ["replay", str(run_dir), "--trial", "1", "--out", str(tmp_path), "--no-gif"]
     assert main(argv) == 0
     run = open_run(run_dir)
