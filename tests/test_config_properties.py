@@ -111,7 +111,13 @@ def _cheap(doc: dict[str, Any]) -> bool:
     )
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=300,
+    deadline=None,
+    derandomize=True,  # the same 300 examples on every run: CI is deterministic
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(_one_key())
 def test_any_value_of_any_key_is_accepted_and_runs_or_refused_naming_the_key(
     case: tuple[str, str, Any],
