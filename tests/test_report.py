@@ -98,6 +98,19 @@ def test_cli_report_writes_the_file(run_dir: Path, tmp_path: Path, capsys) -> No
     assert embedded_trace(text)["trial"] == 0
 
 
+def test_cli_report_set_re_evaluates_under_the_override(
+    run_dir: Path, tmp_path: Path, capsys
+) -> None:
+    """``--set`` is ``table --set``: the tables and the config section use the override."""
+    out = tmp_path / "r.html"
+    argv = ["report", str(run_dir), "--out", str(out), "--threads", "1"]
+    assert main([*argv, "--set", "trials.grasp_rule=with_hand"]) == 0
+    text = out.read_text("utf-8")
+    assert "trials.grasp_rule" in text and "with_hand" in text
+    assert main([*argv, "--set", "trials.grasp_rule=nonsense"]) == 2
+    assert "trials.grasp_rule" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "needles"),
     [

@@ -1136,7 +1136,12 @@ def _add_report_command(commands: Any) -> None:
         metavar="I",
         help="the trial shown in 3-D (default: the champion's held trial with the highest F)",
     )
-    report.add_argument("--threads", type=_int_at_least(1), metavar="N", help=_THREADS_HELP)
+    _add_set_option(
+        report,
+        "override one key of the run's config.toml for the re-evaluations (e.g. "
+        "trials.grasp_rule=with_hand); repeatable",
+    )
+    _add_threads_option(report)
     report.set_defaults(func=_cmd_report)
 
 
@@ -1144,7 +1149,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from prehension_rs.report import run_report, write_report
 
     text = run_report(
-        args.run_dir, replication=args.replication, trial=args.trial, threads=args.threads
+        args.run_dir,
+        replication=args.replication,
+        trial=args.trial,
+        threads=args.threads,
+        overrides=args.overrides,
     )
     out = Path(args.out) if args.out else Path(args.run_dir) / "report.html"
     print(f"wrote {write_report(out, text)} ({len(text.encode('utf-8')) // 1024} KB)")

@@ -397,16 +397,19 @@ def run_report(
     trial: Optional[int] = None,
     threads: Optional[int] = None,
     command: Optional[str] = None,
+    overrides: Sequence[str] = (),
 ) -> str:
     """The report of a run directory as HTML text. ``replication`` is the champion's
     replication (default: the best one), ``trial`` the trial shown in 3-D (default: the
-    champion's best), ``command`` the command line if the run's files do not hold one.
+    champion's best), ``command`` the command line if the run's files do not hold one,
+    ``overrides`` (``section.key=value``) keys set over the run's config for the
+    re-evaluations, as ``table --set`` does.
     RunDirError for a missing or incomplete run directory or a bad replication or trial."""
     from prehension_rs.analysis import best_replication, open_run
     from prehension_rs.campaign import format_markdown, replication_table
     from prehension_rs.errors import RunDirError
 
-    run = open_run(run_dir)
+    run = open_run(run_dir, overrides)
     rows = replication_table(run, threads)
     if not rows:
         raise RunDirError(f"{os.fspath(run_dir)!r} has no replication with a generation yet")
