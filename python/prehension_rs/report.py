@@ -173,25 +173,18 @@ def config_differences(config: str) -> tuple[str, list[tuple[str, Any, Any]]]:
 
 def _git_commit() -> str:
     """The commit of the package's source tree, if it is a git checkout (best effort)."""
+    here = Path(__file__).resolve().parent
+
+    def git(*args: str) -> subprocess.CompletedProcess[str]:
+        command = ["git", "-C", str(here), *args]
+        return subprocess.run(command, capture_output=True, text=True, timeout=5, check=False)
+
     try:
-        here = Path(__file__).resolve().parent
-        done = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "--short=12", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
+        done = git("rev-parse", "--short=12", "HEAD")
         commit = done.stdout.strip()
         if done.returncode != 0 or not commit:
             return "unknown (not a git checkout)"
-        dirty = subprocess.run(
-            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        ).stdout.strip()
+        dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
         return commit + (" (with uncommitted changes)" if dirty else "")
     except (OSError, subprocess.SubprocessError, ValueError):
         return "unknown (no git)"
