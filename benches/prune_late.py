@@ -39,7 +39,7 @@ from prehension_rs.ga import TruncationGA, make_rng, rank
 def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str) -> TruncationGA:
     """The run's GA restored from its checkpoint as ``evolve --resume`` restores it (the same
     identity check, reader and settings), with the next generation bred."""
-    settings = EvolutionSettings.from_toml(resolved)
+    settings = EvolutionSettings.from_config(resolved)
     ga = TruncationGA(
         evaluator.n_params,
         population=settings.population,

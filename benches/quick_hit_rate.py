@@ -60,7 +60,7 @@ def _load() -> str:
 def _run_seed(config: str, run_dir: Path, seed: int, threads: Optional[int]) -> Optional[float]:
     """Run (or finish) one seed's evolution; the CPU share it got of the cores (None if the
     run directory was already complete and nothing ran)."""
-    generations = EvolutionSettings.from_toml(config).generations
+    generations = EvolutionSettings.from_config(config).generations
     rep_history = run_dir / "rep_00" / "history.csv"
     if rep_history.is_file() and len(read_history(rep_history)) >= generations:
         return None
@@ -203,7 +203,7 @@ def main(argv: Optional[list[str]] = None) -> int:
         if args.seeds < 1:
             raise PrehensionError(f"--seeds must be an integer >= 1, got {args.seeds}")
         config = load_config(args.preset, None, args.overrides)
-        generations = EvolutionSettings.from_toml(config).generations
+        generations = EvolutionSettings.from_config(config).generations
         budgets = _budgets(args.at, generations)
         measured: list[tuple[int, list[dict[str, Any]], Optional[float]]] = []
         loads: list[str] = []

@@ -68,7 +68,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import Evaluator
-from prehension_rs._native import hill_muscle_force, model_info, resolve_config_dict
+from prehension_rs._native import hill_muscle_force, model_info
 from prehension_rs.config import load_config
 
 ARM = "ABCDEFG"
@@ -414,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
         "trials.score_from_step=" + str(min(args.steps - 1, 200)),
     ]
     resolved = load_config("paper", Path(args.config), overrides + steps)
-    doc = resolve_config_dict(resolved)
+    doc = resolved.to_dict()
     print(f"config {args.config}" + "".join(f" --set {o}" for o in overrides))
     print(f"{args.steps} control steps of {doc['physics']['control_dt_s']} s per run")
     ev = Evaluator(resolved, threads=1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 # First: limits numpy's OpenBLAS threads before anything imports numpy.
 from prehension_rs import _threads as _threads
 from prehension_rs._native import (
+    Config,
     ConfigError,
     Evaluator,
     GenomeError,
@@ -34,6 +35,7 @@ from prehension_rs.ga import TruncationGA
 
 __all__ = [
     "CheckpointError",
+    "Config",
     "ConfigError",
     "Evaluator",
     "GAError",

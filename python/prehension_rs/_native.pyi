@@ -1,10 +1,11 @@
 """Type stubs for the compiled core, ``prehension_rs._native`` (Rust, PyO3).
 
 Every physics step, every genome loop and every fitness sum happens in Rust; these
-functions release the GIL while they run. Configs cross the boundary as TOML text:
-Rust owns the schema (unknown keys, ranges and types are checked there). Every config
-argument is TOML text (a ``str``), a TOML file (an ``os.PathLike``,
-read by Python) or nested mappings; anything else raises ConfigError naming its type.
+functions release the GIL while they run. A config crosses the boundary as one
+:class:`Config`, parsed and validated once in Rust (unknown keys, ranges and types are
+checked there). Every config argument is a ``Config`` (used as it is), TOML text (a
+``str``), a TOML file (an ``os.PathLike``, read by Python) or nested mappings; anything
+else raises ConfigError naming its type.
 """
 
 import os
@@ -16,6 +17,7 @@ import numpy.typing as npt
 
 __all__ = [
     "HELD_MIN_RUN_STEPS",
+    "Config",
     "ConfigError",
     "Evaluator",
     "GenomeError",
@@ -34,8 +36,8 @@ __all__ = [
 
 __version__: str
 
-#: What a config argument may be: TOML text, a TOML file's path, or nested mappings.
-_ConfigArg = Union[str, os.PathLike[str], Mapping[str, Any]]
+#: What a config argument may be: a Config, TOML text, a TOML file's path, or nested mappings.
+_ConfigArg = Union["Config", str, os.PathLike[str], Mapping[str, Any]]
 
 #: Consecutive scored grasp steps a trial needs, with a grasp at its last step, to count as
 #: ``held`` in ``Evaluator.evaluate_trials`` (100: a hold, not a flick).
@@ -53,6 +55,36 @@ class GenomeError(PrehensionError):
     Also raised for a trial index out of range (the core's ``Index`` error): like a bad
     genome, it is a bad argument to an ``Evaluator`` call.
     """
+
+@final
+class Config:
+    """The experiment config, complete and validated: every key of every section, the
+    paper's value where no layer set one. Immutable; equal configs have equal text."""
+
+    def __init__(self, source: Optional[_ConfigArg] = None) -> None:
+        """A config from ``source``: ``None`` (the paper's defaults), TOML text, another
+        ``Config``, a path or a mapping. Raises ConfigError naming the offending key."""
+    @staticmethod
+    def from_layers(
+        layers: Sequence[tuple[str, Union[str, Mapping[str, Any]]]],
+        overrides: Sequence[str] = ...,
+    ) -> Config:
+        """Layers merged in order (tables key by key), then ``section.key=value`` overrides
+        (the value a TOML literal, or else a string). Each layer is ``(origin, data)``:
+        TOML text or nested dicts and lists of str, int, float and bool; ``origin`` names
+        it in errors."""
+    def to_toml(self) -> str:
+        """The complete config as TOML text, every key written: what a run saves."""
+    def to_dict(self) -> dict[str, Any]:
+        """The complete config as nested dicts (keys of a table sorted)."""
+    def get(self, key: str) -> Any:
+        """One section (``"trials"``) or key (``"trials.steps"``) as Python data;
+        ConfigError naming the sections or keys there are, for an unknown name."""
+    def digest(self) -> str:
+        """SHA-256 (hex) of :meth:`to_toml`: equal for equal configs."""
+    def __eq__(self, other: object) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> tuple[type[Config], tuple[str]]: ...
 
 def default_config_toml() -> str:
     """The paper's defaults as a complete TOML document (every key present)."""

@@ -67,7 +67,8 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs._files import naming
-from prehension_rs._native import Evaluator, model_info, resolve_config_dict
+from prehension_rs._native import Config, Evaluator, model_info
+from prehension_rs.config import ConfigSource
 from prehension_rs.viz._mesh import rotation_matrices
 
 __all__ = [
@@ -188,11 +189,12 @@ class TrialGeometry:
     score_from_step: int
 
 
-def trial_geometry(config: str, trial: int) -> TrialGeometry:
+def trial_geometry(config: ConfigSource, trial: int) -> TrialGeometry:
     """The geometry of trial ``trial`` under the resolved ``config``, from the core's model
     (``model_info``): link tree with shapes, scene, the trial's object."""
+    config = Config(config)
     info = model_info(config)
-    doc = resolve_config_dict(config)
+    doc = config.to_dict()
     links = info["links"]
     names = [str(link["name"]) for link in links]
     scene = info["scene"]
@@ -518,7 +520,7 @@ def strategy(
 
 
 def record_behaviour(
-    config: str,
+    config: ConfigSource,
     genome: npt.NDArray[Any],
     *,
     threads: Optional[int] = None,

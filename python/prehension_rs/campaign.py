@@ -9,7 +9,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from prehension_rs._native import Evaluator, resolve_config_dict
+from prehension_rs._native import Config, Evaluator
 from prehension_rs.analysis import RunData
 from prehension_rs.behaviour import record_behaviour
 
@@ -31,7 +31,7 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     from their traces), ``wall_h`` (hours of evolution), ``success`` (F >=
     GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are evaluated in one
     call."""
-    budget = int(resolve_config_dict(run.config)["evolution"]["generations"])
+    budget = int(Config(run.config).get("evolution.generations"))
     reps, histories = [], []
     for rep in run.replications:
         if not (run.rep_dir(rep) / "history.csv").is_file():

@@ -16,8 +16,9 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs._native import Evaluator, resolve_config_dict
+from prehension_rs._native import Config, Evaluator
 from prehension_rs.analysis import trial_objects
+from prehension_rs.config import ConfigSource
 
 __all__ = ["TRIAL_COLUMNS", "Champion", "champion", "format_table", "trial_table"]
 
@@ -26,7 +27,7 @@ __all__ = ["TRIAL_COLUMNS", "Champion", "champion", "format_table", "trial_table
 class Champion:
     """A genome and the resolved config text it is evaluated under."""
 
-    config: str
+    config: ConfigSource
     genome: npt.NDArray[np.uint16]
 
 
@@ -53,7 +54,7 @@ TRIAL_COLUMNS: tuple[tuple[str, str], ...] = (
 
 
 def trial_table(
-    config: str, genome: npt.NDArray[np.uint16], threads: Optional[int] = None
+    config: ConfigSource, genome: npt.NDArray[np.uint16], threads: Optional[int] = None
 ) -> list[dict[str, Any]]:
     """One row per trial of ``genome`` under ``config`` (resolved TOML text), from one
     evaluation of its trials: the object, the first grasp step (-1: never), the grasp steps
@@ -67,9 +68,8 @@ def trial_table(
     strategies = [row["strategy"] for row in record_behaviour(config, genome, threads=threads)]
     objects = trial_objects(config)
     n = len(objects)
-    scored = int(resolve_config_dict(config)["trials"]["steps"]) - int(
-        resolve_config_dict(config)["trials"]["score_from_step"]
-    )
+    trials = Config(config).get("trials")
+    scored = int(trials["steps"]) - int(trials["score_from_step"])
     rows = []
     for i in range(n):
         rows.append(

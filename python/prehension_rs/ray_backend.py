@@ -49,8 +49,7 @@ from prehension_rs._native import (
     PrehensionError,
     __version__,
 )
-from prehension_rs._native import resolve_config as _resolve_config
-from prehension_rs.config import config_digest
+from prehension_rs.config import ConfigSource, as_config
 
 __all__ = [
     "INSTALL_HINT",
@@ -61,7 +60,6 @@ __all__ = [
     "check_plan",
     "check_worker_reports",
     "chunk_bounds",
-    "config_digest",
     "import_ray",
 ]
 
@@ -124,9 +122,10 @@ class ChunkWorker:
     return what they return; ``report`` is how the driver checks the worker's build.
     """
 
-    def __init__(self, config_toml: str, threads: int) -> None:
-        self._evaluator = Evaluator(config_toml, threads)
-        self._digest = config_digest(_resolve_config(config_toml))
+    def __init__(self, config: ConfigSource, threads: int) -> None:
+        config = as_config(config)
+        self._evaluator = Evaluator(config, threads)
+        self._digest = config.digest()
 
     def report(self) -> dict[str, Any]:
         return {
@@ -229,7 +228,7 @@ def check_plan(threads: Optional[int], actors: Optional[int]) -> None:
 
 
 class RayEvaluator:
-    """Evaluates populations on Ray actors; same results as ``Evaluator(config_toml)``.
+    """Evaluates populations on Ray actors; same results as ``Evaluator(config)``.
 
     ``address``: ``None`` (connect to the cluster in ``RAY_ADDRESS`` or started on this
     machine, else start a local one), ``"auto"`` (an existing cluster only) or
@@ -249,7 +248,7 @@ class RayEvaluator:
 
     def __init__(
         self,
-        config_toml: str,
+        config: ConfigSource,
         threads: Optional[int] = None,
         *,
         address: Optional[str] = None,
@@ -260,8 +259,8 @@ class RayEvaluator:
     ) -> None:
         check_plan(threads, actors)
         self._ray = import_ray()
-        self._config = _resolve_config(config_toml)
-        self._digest = config_digest(self._config)
+        self._config = as_config(config)
+        self._digest = self._config.digest()
         self._start_timeout_s = start_timeout_s
         self._max_attempts = max(1, max_chunk_attempts)
         self._owns_ray = _connect(self._ray, address, connect_timeout_s)

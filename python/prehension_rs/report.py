@@ -27,8 +27,8 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs._files import atomic_write_text
-from prehension_rs._native import Evaluator, __version__, model_info, resolve_config_dict
-from prehension_rs.config import PRESETS, preset_text
+from prehension_rs._native import Config, Evaluator, __version__, model_info
+from prehension_rs.config import PRESETS, ConfigSource, preset_text
 
 __all__ = [
     "CSP",
@@ -151,15 +151,15 @@ def _flatten(doc: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def config_differences(config: str) -> tuple[str, list[tuple[str, Any, Any]]]:
+def config_differences(config: ConfigSource) -> tuple[str, list[tuple[str, Any, Any]]]:
     """The preset ``config`` (resolved TOML text) is nearest to, and the keys where they
     differ as ``(key, config's value, preset's value)``, sorted by key (a key the one lacks
     shows ``-``). The nearest preset is the one with the fewest differences, the paper's on
     a tie: the run's saved config does not record which preset it started from."""
-    mine = _flatten(resolve_config_dict(config))
+    mine = _flatten(Config(config).to_dict())
     best: Optional[tuple[str, list[tuple[str, Any, Any]]]] = None
     for name in PRESETS:
-        theirs = _flatten(resolve_config_dict(preset_text(name)))
+        theirs = _flatten(Config(preset_text(name)).to_dict())
         diff = [
             (key, mine.get(key, "-"), theirs.get(key, "-"))
             for key in sorted(set(mine) | set(theirs))
@@ -251,7 +251,7 @@ def _local(shape: Mapping[str, Any], anchor: Sequence[float]) -> dict[str, Any]:
     return out
 
 
-def trace_json(config: str, record: Mapping[str, Any], trial: int, title: str) -> str:
+def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, title: str) -> str:
     """The viewer's data for one recorded trial (``Evaluator.record``) as JSON: times, link
     and object poses per step rounded to :data:`DECIMALS`, the links' real collider shapes,
     the trial's object and the table, the grasp per step and a view that frames them."""
@@ -338,7 +338,7 @@ def _pick_trial(rows: Sequence[Mapping[str, Any]], trial: Optional[int]) -> int:
 
 
 def _champion_sections(
-    config: str,
+    config: ConfigSource,
     genome: npt.NDArray[np.uint16],
     label: str,
     trial: Optional[int],
@@ -371,7 +371,7 @@ def _champion_sections(
     ]
 
 
-def _config_section(config: str) -> str:
+def _config_section(config: ConfigSource) -> str:
     preset, diff = config_differences(config)
     if not diff:
         return f"<h2>Config</h2><p>Identical to the <code>{preset}</code> preset.</p>"

@@ -16,7 +16,8 @@ from typing import Any, Optional, Union
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs._native import Evaluator, resolve_config_dict
+from prehension_rs._native import Config, Evaluator
+from prehension_rs.config import ConfigSource
 from prehension_rs.errors import TrialDivergedError
 
 __all__ = [
@@ -67,7 +68,7 @@ def parse_trial(text: str) -> Union[int, str]:
 
 
 def trial_rows(
-    config: str, genome: npt.NDArray[np.uint16], threads: Optional[int] = None
+    config: ConfigSource, genome: npt.NDArray[np.uint16], threads: Optional[int] = None
 ) -> list[dict[str, Any]]:
     """The rows of :func:`prehension_rs.demo.trial_table` for ``genome`` under the resolved
     ``config``, each with ``posture`` (the index of its starting posture in
@@ -90,7 +91,7 @@ def trial_rows(
             )
     rows = trial_table(config, genome, threads)
     shares = out["fitness"]
-    postures = len(resolve_config_dict(config)["trials"]["postures_deg"])
+    postures = len(Config(config).get("trials.postures_deg"))
     for row in rows:
         row["posture"] = int(row["trial"]) % postures
         row["f_share"] = float(shares[0, int(row["trial"])])

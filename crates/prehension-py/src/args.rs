@@ -6,7 +6,7 @@
 //! (Rust cannot recover from a failed allocation); each is one of the package's errors here.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyString};
+use pyo3::types::PyBool;
 
 /// At most this many bytes of input values are copied out of numpy per call (2 GiB: 2**30
 /// uint16 genes, 2**28 float64 parameters, i.e. 2.8 million genomes of 381 genes, weeks of
@@ -25,16 +25,6 @@ pub fn max_threads() -> usize {
 /// The number of CPUs that [`max_threads`] counts.
 pub fn cpus() -> usize {
     std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
-}
-
-/// A config argument as TOML text: a `str` is the text itself; a path (`os.PathLike`) or a
-/// mapping is turned into text by `prehension_rs.config.source_text` (Python reads the file:
-/// Rust does no I/O); anything else is a `ConfigError` naming its type.
-pub fn config_text(obj: &Bound<'_, PyAny>) -> PyResult<String> {
-    if let Ok(text) = obj.cast::<PyString>() {
-        return text.extract();
-    }
-    obj.py().import("prehension_rs.config")?.getattr("source_text")?.call1((obj,))?.extract()
 }
 
 /// `obj` as an integer in `[lo, hi]`; otherwise `make_err` of a one-line message naming

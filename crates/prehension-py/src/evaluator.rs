@@ -15,6 +15,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::args::{self, int_in, max_threads};
 use crate::arrays::{genomes, shape_str, Genomes, Values};
+use crate::config::config_arg;
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
 /// Fitness and stopped flags of a bounded evaluation.
@@ -158,7 +159,7 @@ impl PyEvaluator {
         config_toml: &Bound<'_, PyAny>,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let config_toml = args::config_text(config_toml)?;
+        let cfg = config_arg(config_toml)?;
         let threads = match threads {
             None => None,
             Some(t) => {
@@ -172,8 +173,7 @@ impl PyEvaluator {
                 Some(usize::try_from(t).map_err(|_| ConfigError::new_err(allowed))?)
             }
         };
-        let cfg = Config::from_toml(&config_toml).map_err(to_py)?;
-        let inner = py.detach(move || Evaluator::new(cfg, threads)).map_err(to_py)?;
+        let inner = py.detach(move || Evaluator::new((*cfg).clone(), threads)).map_err(to_py)?;
         Ok(Self { inner, pid: std::process::id() })
     }
 
@@ -426,10 +426,11 @@ fn condition_configs(configs: &Bound<'_, PyAny>) -> PyResult<Vec<Config>> {
     }
     let mut out = Vec::new();
     for (i, item) in configs.try_iter()?.enumerate() {
-        let text = args::config_text(&item?)?;
-        let cfg = Config::from_toml(&text)
-            .map_err(|e| ConfigError::new_err(format!("configs[{i}]: {e}")))?;
-        out.push(cfg);
+        let cfg = config_arg(&item?).map_err(|e| {
+            let py = configs.py();
+            ConfigError::new_err(format!("configs[{i}]: {}", e.value(py)))
+        })?;
+        out.push((*cfg).clone());
     }
     Ok(out)
 }

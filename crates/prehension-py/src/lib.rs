@@ -1,11 +1,12 @@
 //! The Python module `prehension_rs._native`: thin PyO3 wrappers over `prehension-core`.
 //!
 //! Its contract is `python/prehension_rs/_native.pyi`. Every wrapper copies its inputs out
-//! of Python, releases the GIL around the core call and builds Python values after; configs
-//! cross the boundary as TOML text so that the core owns the schema.
+//! of Python, releases the GIL around the core call and builds Python values after. A config
+//! crosses as one [`config::PyConfig`] object, parsed and validated once by the core.
 
 mod args;
 mod arrays;
+mod config;
 mod errors;
 mod evaluator;
 mod schema;
@@ -33,9 +34,8 @@ fn default_config_toml() -> String {
 
 /// Validate a (partial) TOML config, fill the defaults, return the complete TOML.
 #[pyfunction]
-fn resolve_config(py: Python<'_>, toml_text: &Bound<'_, PyAny>) -> PyResult<String> {
-    let text = args::config_text(toml_text)?;
-    py.detach(move || Config::from_toml(&text).map(|c| c.to_toml())).map_err(to_py)
+fn resolve_config(toml_text: &Bound<'_, PyAny>) -> PyResult<String> {
+    Ok(config::config_arg(toml_text)?.to_toml())
 }
 
 /// Validate a (partial) TOML config, fill the defaults, return the complete config as
@@ -45,36 +45,10 @@ fn resolve_config_dict<'py>(
     py: Python<'py>,
     toml_text: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let text = args::config_text(toml_text)?;
-    let cfg = py.detach(move || Config::from_toml(&text)).map_err(to_py)?;
-    let value = toml::Value::try_from(&cfg)
+    let cfg = config::config_arg(toml_text)?;
+    let value = toml::Value::try_from(&*cfg)
         .map_err(|e| PrehensionError::new_err(format!("internal: config as data: {e}")))?;
-    to_python(py, &value)
-}
-
-/// A TOML value as Python data: tables as dicts (keys sorted), arrays as lists.
-fn to_python<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match value {
-        toml::Value::String(s) => s.into_pyobject(py)?.into_any(),
-        toml::Value::Integer(i) => i.into_pyobject(py)?.into_any(),
-        toml::Value::Float(f) => f.into_pyobject(py)?.into_any(),
-        toml::Value::Boolean(b) => b.into_pyobject(py)?.to_owned().into_any(),
-        toml::Value::Datetime(d) => d.to_string().into_pyobject(py)?.into_any(),
-        toml::Value::Array(items) => {
-            let list = PyList::empty(py);
-            for item in items {
-                list.append(to_python(py, item)?)?;
-            }
-            list.into_any()
-        }
-        toml::Value::Table(table) => {
-            let dict = PyDict::new(py);
-            for (key, item) in table {
-                dict.set_item(key, to_python(py, item)?)?;
-            }
-            dict.into_any()
-        }
-    })
+    config::to_python(py, &value)
 }
 
 fn dof_kind(role: DofRole) -> &'static str {
@@ -125,7 +99,7 @@ fn shape_dict<'py>(py: Python<'py>, shape: &Shape) -> PyResult<Bound<'py, PyDict
 /// shapes), the sensor layout, the scene's geometry and each trial's object, and the counts.
 #[pyfunction]
 fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(&args::config_text(toml_text)?).map_err(to_py)?;
+    let cfg = config::config_arg(toml_text)?;
     let body = ArmHand::new(&cfg);
     let network = Network::new(&cfg.network).map_err(to_py)?;
     let dofs = PyList::empty(py);
@@ -224,8 +198,8 @@ fn hill_muscle_force<'py>(
     config_toml: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let cfg = match config_toml {
-        Some(source) => Config::from_toml(&args::config_text(source)?).map_err(to_py)?,
-        None => Config::default(),
+        Some(source) => config::config_arg(source)?,
+        None => std::sync::Arc::new(Config::default()),
     };
     let muscle = HillMuscle::new(&cfg.muscle);
     // Before any copy: the inputs may be broadcast views, and so may be the output's shape.
@@ -276,6 +250,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schema::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(schema::max_genomes, m)?)?;
     m.add_function(wrap_pyfunction!(script::record_ceiling, m)?)?;
+    m.add_class::<config::PyConfig>()?;
     m.add_class::<evaluator::PyEvaluator>()?;
     Ok(())
 }

@@ -5,11 +5,11 @@ use prehension_core::script::{
     record_ceiling as core_record_ceiling, run_ceiling as core_run_ceiling,
 };
 use prehension_core::trial::TrialOutcome;
-use prehension_core::Config;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::args;
+use crate::config::config_arg;
 use crate::errors::{to_py, GenomeError};
 use crate::evaluator::trace_dict;
 
@@ -20,7 +20,7 @@ pub fn run_ceiling<'py>(
     py: Python<'py>,
     config_toml: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(&args::config_text(config_toml)?).map_err(to_py)?;
+    let cfg = config_arg(config_toml)?;
     let trials: Vec<TrialOutcome> = py.detach(move || core_run_ceiling(&cfg)).map_err(to_py)?;
     let out = PyDict::new(py);
     let col = |f: &dyn Fn(&TrialOutcome) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
@@ -50,7 +50,7 @@ pub fn record_ceiling<'py>(
     config_toml: &Bound<'py, PyAny>,
     trial: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = Config::from_toml(&args::config_text(config_toml)?).map_err(to_py)?;
+    let cfg = config_arg(config_toml)?;
     let allowed = "must be an integer >= 0";
     let trial = args::int_in(trial, "trial", (0, i64::MAX), allowed, GenomeError::new_err)?;
     let trial = usize::try_from(trial).map_err(|_| GenomeError::new_err(allowed))?;

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from prehension_rs._files import atomic_write_figure, make_dir
-from prehension_rs._native import default_config_toml, model_info
+from prehension_rs._native import Config, model_info
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -38,14 +38,14 @@ def _sensor_group(name: str) -> slice:
 
 @functools.lru_cache(maxsize=1)
 def _sensor_layout() -> tuple[dict[str, Any], ...]:
-    return tuple(model_info(default_config_toml())["sensors"])
+    return tuple(model_info(Config())["sensors"])
 
 
 @functools.lru_cache(maxsize=1)
 def link_tree() -> tuple[dict[str, Any], ...]:
     """The paper's body's link tree (``model_info``'s ``links``: names, parents, touch
     sensors, ...), parents before children."""
-    return tuple(model_info(default_config_toml())["links"])
+    return tuple(model_info(Config())["links"])
 
 
 def link_parents(

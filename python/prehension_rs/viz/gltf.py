@@ -25,11 +25,10 @@ from typing import Any, Optional, Union
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs import _toml
 from prehension_rs._files import make_dir, naming
 from prehension_rs._native import __version__, model_info
 from prehension_rs.analysis import trial_object
-from prehension_rs.config import ConfigSource, resolved_dict
+from prehension_rs.config import ConfigSource, as_config
 from prehension_rs.errors import GltfError
 from prehension_rs.viz._common import link_parents
 from prehension_rs.viz._mesh import Mesh, box, capsule, object_mesh, rotation_matrices
@@ -91,13 +90,14 @@ def write_glb(
     kind unknown; ConfigError if ``config`` is not TOML.
     """
     names, time_s, poses, object_pose = _checked(record)
-    doc = resolved_dict(config)
+    resolved = as_config(config)
+    doc = resolved.to_dict()
     scene = doc["scene"]
     gltf = _Builder()
     materials = {key: gltf.material(key, rgb) for key, rgb in _COLOURS.items()}
 
     # The link tree, the palm and the table's thickness as the core builds them.
-    info = model_info(_toml.dumps(doc))
+    info = model_info(resolved)
     palm_name = info["scene"]["palm_link"]
     palm = names.index(palm_name) if palm_name in names else len(names) - 1
     meshes = _link_meshes(names, poses[0], doc["body"], palm, link_parents(names, info["links"]))
