@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import spy_replay_titles, tiny_config
-from prehension_rs import Evaluator, evolve, model_info, resolve_config
+from prehension_rs import Config, Evaluator, evolve, model_info
 from prehension_rs._toml import dumps, loads
 from prehension_rs.analysis import (
     OBJECT_COLUMNS,
@@ -176,13 +176,13 @@ TEST_OBJECT_NAMES = [
 
 def paper_or_test_object(name: str) -> dict[str, Any]:
     """The paper's sphere or cylinder (as the scene sizes them), or a default test object."""
-    scene = loads(resolve_config(""))["scene"]
+    scene = loads(Config().to_toml())["scene"]
     if name == "sphere":
         return {"name": name, "shape": name, "size_m": [scene["sphere_radius_m"]]}
     if name == "cylinder":
         size = [scene["cylinder_radius_m"], scene["cylinder_height_m"]]
         return {"name": name, "shape": name, "size_m": size}
-    return next(o for o in object_specs(resolve_config("")) if o["name"] == name)
+    return next(o for o in object_specs(Config().to_toml()) if o["name"] == name)
 
 
 @pytest.mark.parametrize("name", ["sphere", "cylinder", *TEST_OBJECT_NAMES])
@@ -199,7 +199,7 @@ def test_replay_draws_each_object_resting_on_the_table(name: str) -> None:
     scene: dict[str, Any] = {}
     if name not in ("sphere", "cylinder"):
         scene["test_object"] = obj
-    config = resolve_config(dumps({"trials": trials, "scene": scene}))
+    config = Config({"trials": trials, "scene": scene}).to_toml()
     trial = 1 if obj["name"] == "cylinder" else 0
     evaluator = Evaluator(config, 1)
     record = evaluator.record(np.zeros(evaluator.n_params, dtype=np.uint16), trial)
@@ -228,7 +228,7 @@ def test_replay_frames_the_robot_when_the_object_falls_off_the_table() -> None:
     from prehension_rs.viz.animation import _object_style
 
     trials = {"count": 2, "steps": 40, "score_from_step": 20}
-    config = resolve_config(dumps({"trials": trials}))
+    config = Config({"trials": trials}).to_toml()
     scene = loads(config)["scene"]
     evaluator = Evaluator(config, 1)
     record = evaluator.record(np.zeros(evaluator.n_params, dtype=np.uint16), 0)
@@ -305,7 +305,7 @@ def test_position_condition_matches_a_direct_evaluation(run_dir: Path) -> None:
     assert len(rows) == 4
     xs, ys = position_grid(run.config)
     details = Evaluator(
-        resolve_config(
+        Config(
             dumps(
                 {
                     **tiny_config(),
@@ -318,7 +318,7 @@ def test_position_condition_matches_a_direct_evaluation(run_dir: Path) -> None:
                     },
                 }
             )
-        )
+        ).to_toml()
     ).evaluate_trials(genome[None, :])
     row = next(r for r in rows if r["ix"] == 1 and r["object"] == "cylinder")
     assert row["fitness"] == details["total"][0]
@@ -388,7 +388,7 @@ def test_object_rows_match_a_direct_evaluation(run_dir: Path) -> None:
     assert [len(r) for r in rows] == [4, 4]  # 1 object x 2 trials + 2 training trials
     doc = loads(run.config)
     doc["scene"]["test_object"] = {"name": "cube", "shape": "box", "size_m": [0.04] * 3}
-    direct = Evaluator(resolve_config(dumps(doc)), 1).evaluate_trials(genomes)
+    direct = Evaluator(Config(doc), 1).evaluate_trials(genomes)
     own = Evaluator(run.config, 1).evaluate_trials(genomes)
     for k in range(2):
         assert [r["group"] for r in rows[k]] == ["test", "test", "training", "training"]
@@ -492,7 +492,7 @@ def test_every_analysis_command_has_help(capsys: pytest.CaptureFixture[str]) -> 
 def _config(**sections: dict[str, Any]) -> str:
     doc: dict[str, Any] = {"trials": {"count": 2, "steps": 60, "score_from_step": 30}}
     doc.update(sections)
-    return resolve_config(dumps(doc))
+    return Config(doc).to_toml()
 
 
 def _record(config: str, seed: int = 3, trial: int = 0) -> dict[str, Any]:

@@ -143,7 +143,7 @@ def test_a_config_given_as_a_path_a_mapping_or_with_numpy_values_is_read(tmp_pat
     path.write_text(TINY)
     assert Evaluator(path, threads=1).n_trials == Evaluator(TINY, threads=1).n_trials
     assert model_info({"trials": {"count": np.int64(3)}})["n_trials"] == 3
-    assert "count = 3\n" in load_config("paper", {"trials": {"count": np.int64(3)}})
+    assert load_config("paper", {"trials": {"count": np.int64(3)}}).get("trials.count") == 3
     same = {"network": {"weight_range": np.float64(5.0)}, "trials": {"count": np.int32(2)}}
     assert load_config("paper", same) == load_config(
         "paper", "[network]\nweight_range = 5.0\n[trials]\ncount = 2\n"
@@ -357,8 +357,8 @@ def test_a_str_path_to_load_config_says_to_pass_a_path(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"pathlib.Path\('runs/missing.toml'\)"):
         evolve("runs/missing.toml", tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()
-    assert "count = 2" in load_config("paper", path)
-    assert "count = 2" in load_config("paper", "[trials]\ncount = 2\n")
+    assert load_config("paper", path).get("trials.count") == 2
+    assert load_config("paper", "[trials]\ncount = 2\n").get("trials.count") == 2
 
 
 # --- standard output that cannot be written (U11) --------------------------------------------

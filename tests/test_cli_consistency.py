@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import tiny_config
-from prehension_rs import evolve, load_config, model_info, resolve_config_dict
+from prehension_rs import Config, evolve, load_config, model_info
 from prehension_rs.cli import _tidy_floats, build_parser, main
 
 
@@ -88,7 +88,7 @@ def test_commands_that_build_a_config_take_a_preset(
     elif command == "script":
         assert f"over {n} trials" in out
     else:
-        steps = resolve_config_dict(load_config("quick"))["trials"]["steps"]
+        steps = Config(load_config("quick")).to_dict()["trials"]["steps"]
         assert json.loads(out)["control_steps"] == n * steps
     assert main([command, "--preset", "fast"]) == 2
     assert "unknown preset 'fast'; allowed: paper, quick" in capsys.readouterr().err

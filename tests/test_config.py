@@ -7,15 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from prehension_rs import ConfigError, default_config_toml, resolve_config
+from prehension_rs import Config, ConfigError
+from prehension_rs._native import merge_layers
 from prehension_rs._toml import dumps, loads
 from prehension_rs.config import (
     PRESETS,
     EvolutionSettings,
-    apply_overrides,
     load_config,
     merge,
-    parse_override,
     preset_text,
 )
 
@@ -44,9 +43,9 @@ def test_writer_round_trips_tricky_documents() -> None:
 
 
 def test_writer_round_trips_the_complete_default_config() -> None:
-    default = loads(default_config_toml())
+    default = loads(Config().to_toml())
     assert loads(dumps(default)) == default
-    assert loads(resolve_config(dumps(default))) == default
+    assert loads(Config(default).to_toml()) == default
 
 
 def test_writer_refuses_unknown_types() -> None:
@@ -68,21 +67,24 @@ def test_writer_refuses_unknown_types() -> None:
     ],
 )
 def test_parse_override(item: str, path: list[str], value: object) -> None:
-    assert parse_override(item) == (path, value)
+    want: object = value
+    for part in reversed(path):
+        want = {part: want}
+    assert merge_layers([], [item]) == want
 
 
 @pytest.mark.parametrize("item", ["no_equals", "=3", "a..b=1", ".a=1"])
 def test_parse_override_rejects_malformed(item: str) -> None:
     with pytest.raises(ConfigError, match=r"section\.key=value"):
-        parse_override(item)
+        merge_layers([], [item])
 
 
 def test_overrides_and_merge_are_deep_and_do_not_mutate() -> None:
     base = {"evolution": {"population": 20, "parents": 4}, "x": {"y": {"z": 1}}}
-    out = apply_overrides(base, ["evolution.parents=5", "x.y.w=2", "new.key=true"])
+    out = merge_layers([("base", base)], ["evolution.parents=5", "x.y.w=2", "new.key=true"])
     assert out == {
         "evolution": {"population": 20, "parents": 5},
-        "x": {"y": {"z": 1, "w": 2}},
+        "x": {"y": {"w": 2, "z": 1}},
         "new": {"key": True},
     }
     assert base["evolution"]["parents"] == 4
@@ -91,17 +93,38 @@ def test_overrides_and_merge_are_deep_and_do_not_mutate() -> None:
         "x": {"y": {"z": 9}},
     }
     with pytest.raises(ConfigError, match="not a section"):
-        apply_overrides(base, ["evolution.population.x=1"])
+        merge_layers([("base", base)], ["evolution.population.x=1"])
+    # Layers of text and of data merge the same way, in order.
+    text = "[evolution]\npopulation = 30\n[x.y]\nz = 2\n"
+    assert merge_layers([("a", base), ("b", text)])["x"] == {"y": {"z": 2}}
+
+
+def test_a_config_object_is_parsed_once_and_travels_as_it_is() -> None:
+    import pickle
+
+    config = load_config("quick", None, ["evolution.seed=6"])
+    assert isinstance(config, Config)
+    assert config.get("evolution.seed") == 6
+    assert config.get("evolution")["seed"] == 6
+    assert config.to_dict()["evolution"]["seed"] == 6
+    assert Config(config) == config and Config(config.to_toml()) == config
+    assert pickle.loads(pickle.dumps(config)) == config
+    assert config.digest() == Config(config.to_dict()).digest() != Config().digest()
+    assert len(config.digest()) == 64 and hash(config) == hash(Config(config.to_toml()))
+    with pytest.raises(ConfigError, match=r"unknown config key 'evolution\.sed'.*seed"):
+        config.get("evolution.sed")
+    with pytest.raises(ConfigError, match="the sections: analysis, arm, body"):
+        config.get("evolutions")
 
 
 def test_paper_preset_is_the_default_config() -> None:
-    assert loads(load_config("paper")) == loads(default_config_toml())
-    evolution = EvolutionSettings.from_toml(load_config("paper"))
+    assert load_config("paper") == Config()
+    evolution = EvolutionSettings.from_config(load_config("paper"))
     assert evolution == EvolutionSettings(100, 20, 5, 0.015, 400, 10, 1)
 
 
 def test_quick_preset_is_small_and_runnable() -> None:
-    quick = EvolutionSettings.from_toml(load_config("quick"))
+    quick = EvolutionSettings.from_config(load_config("quick"))
     assert quick.population == quick.parents * quick.copies_per_parent
     assert quick.population * quick.generations * quick.replications <= 1000
     assert quick.mutation_rate == pytest.approx(0.015, rel=0, abs=0)
@@ -117,7 +140,7 @@ def test_unknown_preset_names_the_allowed_values() -> None:
 def test_layers_apply_in_order(tmp_path: Path) -> None:
     user = tmp_path / "user.toml"
     user.write_text("[evolution]\ngenerations = 30\nseed = 5\n")
-    resolved = loads(load_config("quick", user, ["evolution.seed=6"]))
+    resolved = load_config("quick", user, ["evolution.seed=6"]).to_dict()
     assert resolved["evolution"]["generations"] == 30  # file over preset
     assert resolved["evolution"]["seed"] == 6  # --set over file
     assert resolved["evolution"]["population"] == 20  # preset kept
@@ -129,7 +152,7 @@ def test_config_may_be_text_or_dict() -> None:
     from_text = load_config("paper", "[evolution]\nseed = 3\n")
     from_dict = load_config("paper", {"evolution": {"seed": 3}})
     assert from_text == from_dict
-    assert loads(from_text)["evolution"]["seed"] == 3
+    assert from_text.get("evolution.seed") == 3
 
 
 def test_bad_configs_raise_config_error(tmp_path: Path) -> None:
@@ -146,6 +169,5 @@ def test_bad_configs_raise_config_error(tmp_path: Path) -> None:
 
 
 def test_population_must_match_parents_times_copies() -> None:
-    # Rust may refuse it itself; otherwise the Python check does.
     with pytest.raises(ConfigError, match=r"population|parents"):
-        EvolutionSettings.from_toml(load_config("paper", None, ["evolution.population=90"]))
+        EvolutionSettings.from_config(load_config("paper", None, ["evolution.population=90"]))

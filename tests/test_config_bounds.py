@@ -47,7 +47,7 @@ def test_evolve_refuses_a_population_whose_genomes_exceed_2_gib(tmp_path: Path) 
 def test_the_population_bound_is_a_config_error_from_the_api() -> None:
     text = "[network]\ninternal = 1000\n[evolution]\npopulation = 1000\nparents = 200\n"
     with pytest.raises(_native.ConfigError, match=r"^evolution\.population = 1000: .*2 GiB"):
-        _native.resolve_config(text)
+        _native.Config(text)
     # The default genome (381 genes) allows far more than the population's own bound.
     assert _native.max_genomes(381) == (1 << 31) // (8 * 381)
 
@@ -70,5 +70,5 @@ def test_scene_geometry_near_the_largest_float_is_refused_naming_the_key(
 
 
 def test_a_table_of_ten_metres_is_still_accepted() -> None:
-    text = _native.resolve_config("[scene]\ntable_half_extents_m = [10.0, 10.0]\n")
+    text = _native.Config("[scene]\ntable_half_extents_m = [10.0, 10.0]\n").to_toml()
     assert "table_half_extents_m = [10.0, 10.0]" in text

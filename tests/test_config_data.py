@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from conftest import TESTS_DIR, tiny_config
-from prehension_rs import ConfigError, load_config, resolve_config, resolve_config_dict
+from prehension_rs import Config, ConfigError, load_config
 from prehension_rs._toml import dumps, loads
 from prehension_rs.config import resolved_dict
 
@@ -23,19 +23,19 @@ PACKAGE = TESTS_DIR.parent / "python" / "prehension_rs"
     ids=["empty", "paper", "quick", "tiny"],
 )
 def test_the_dict_is_the_resolved_text_parsed(text: str) -> None:
-    got = resolve_config_dict(text)
-    assert got == loads(resolve_config(text))
+    got = Config(text).to_dict()
+    assert got == loads(Config(text).to_toml())
     assert got["trials"]["steps"] > got["trials"]["score_from_step"]
 
 
 def test_resolved_dict_takes_every_config_source(tmp_path: Path) -> None:
     path = tmp_path / "c.toml"
     path.write_text(dumps(tiny_config()))
-    want = resolve_config_dict(dumps(tiny_config()))
+    want = Config(tiny_config()).to_dict()
     assert resolved_dict(tiny_config()) == want
     assert resolved_dict(path) == want
     assert resolved_dict(dumps(tiny_config())) == want
-    assert resolved_dict(None) == resolve_config_dict("")
+    assert resolved_dict(None) == Config().to_dict()
     with pytest.raises(ConfigError, match=r"trials\.steps"):
         resolved_dict({"trials": {"steps": -1}})
 

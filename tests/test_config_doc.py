@@ -18,7 +18,7 @@ RUN_CLI = str(Path(__file__).with_name("run_cli.py"))
 
 
 def _resolved_keys() -> list[str]:
-    resolved = _native.resolve_config_dict(_native.default_config_toml())
+    resolved = _native.Config().to_dict()
     return [f"{section}.{key}" for section, table in resolved.items() for key in table]
 
 

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from prehension_rs import ConfigError, Evaluator, resolve_config_dict
+from prehension_rs import Config, ConfigError, Evaluator
 
 #: The trial every accepted config runs: one short trial on one thread.
 BASE: dict[str, dict[str, Any]] = {"trials": {"count": 1, "steps": 40, "score_from_step": 20}}
@@ -34,7 +34,7 @@ def _keys() -> list[tuple[str, str, Any]]:
     """(section, key, default) of every scalar or array key of the resolved defaults (the
     arrays of tables, network.blocks and analysis.test_objects, are left out)."""
     out = []
-    for section, table in resolve_config_dict("").items():
+    for section, table in Config().to_dict().items():
         for key, value in table.items():
             if isinstance(value, list) and value and isinstance(value[0], dict):
                 continue
@@ -104,7 +104,7 @@ def _one_key(draw: st.DrawFn) -> tuple[str, str, Any]:
 
 
 def _cheap(doc: dict[str, Any]) -> bool:
-    resolved = resolve_config_dict(doc)
+    resolved = Config(doc).to_dict()
     return all(
         not isinstance(resolved[s][k], int) or resolved[s][k] <= limit
         for (s, k), limit in COST_LIMITS.items()
@@ -149,4 +149,4 @@ def test_any_value_of_any_key_is_accepted_and_runs_or_refused_naming_the_key(
 def test_every_key_takes_its_own_default(section: str, key: str, default: Any) -> None:
     """The walk above covers every key: each one's default, given alone, is accepted as it is
     and comes back unchanged."""
-    assert resolve_config_dict({section: {key: default}})[section][key] == default
+    assert Config({section: {key: default}}).to_dict()[section][key] == default

@@ -19,11 +19,11 @@ import pytest
 from conftest import TESTS_DIR, tiny_config
 from prehension_rs import (
     CheckpointError,
+    Config,
     ConfigError,
     Evaluator,
     RunDirError,
     evolve,
-    resolve_config,
 )
 from prehension_rs._toml import dumps, loads
 from prehension_rs.cli import main
@@ -47,7 +47,7 @@ def test_short_run_writes_everything_and_improves(tmp_path: Path) -> None:
 
     assert summary["complete"] and not summary["interrupted"]
     assert json.loads((out / "summary.json").read_text()) == summary
-    assert (out / "config.toml").read_text() == resolve_config(dumps(config))
+    assert (out / "config.toml").read_text() == Config(config).to_toml()
 
     rows = history(out)
     with open(rep / "history.csv", newline="") as handle:
@@ -335,7 +335,7 @@ def test_a_stopped_run_resumes_with_replications_at_different_generations(
     sequential_run: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "run"
-    first = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=6)
+    first = _CtrlCAfter(Config(CONCURRENT_CONFIG).to_toml(), None, calls=6)
     summary = evolve(CONCURRENT_CONFIG, out, progress=False, backend=lambda r, t: first)
     # One after the other: replication 0 has its 4 generations, replication 1 two.
     assert summary["interrupted"]
@@ -343,7 +343,7 @@ def test_a_stopped_run_resumes_with_replications_at_different_generations(
     assert not (out / "rep_02").exists()
 
     # Together: 1 (at generation 2) and 2 (new) share a batch, then 2 goes on alone.
-    second = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=0)
+    second = _CtrlCAfter(Config(CONCURRENT_CONFIG).to_toml(), None, calls=0)
     summary = evolve(
         CONCURRENT_CONFIG,
         out,
@@ -361,7 +361,7 @@ def test_a_concurrent_run_stopped_part_way_resumes_to_the_same_run(
     sequential_run: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "run"
-    first = _CtrlCAfter(resolve_config(dumps(CONCURRENT_CONFIG)), None, calls=2)
+    first = _CtrlCAfter(Config(CONCURRENT_CONFIG).to_toml(), None, calls=2)
     summary = evolve(
         CONCURRENT_CONFIG, out, progress=False, concurrent=3, backend=lambda r, t: first
     )
@@ -379,7 +379,7 @@ def test_best_genomes_are_never_evaluated_again_also_after_a_resume(
     """The history's best-genome columns come from the outcomes of the evaluation that gave
     the fitness (issue 14): one evaluate_trials per generation, of the new genomes only, and
     no second simulation of the best genome, also after a resume."""
-    resolved = resolve_config(dumps(CONCURRENT_CONFIG))
+    resolved = Config(CONCURRENT_CONFIG).to_toml()
     bests = [np.load(sequential_run / f"rep_{rep:02d}" / "best_genomes.npy") for rep in range(3)]
     # Stop replication 1 or 2 after k of its 4 generations where its best genome at the resume
     # is the one its checkpoint holds: its metrics are in the history. Which stop point keeps
@@ -536,7 +536,7 @@ def test_a_checkpoint_without_the_hold_columns_resumes(tmp_path: Path) -> None:
     reference = tmp_path / "reference"
     evolve(config, reference, progress=False)
     out = tmp_path / "run"
-    stopper = _CtrlCAfter(resolve_config(dumps(config)), None, calls=2)
+    stopper = _CtrlCAfter(Config(config).to_toml(), None, calls=2)
     evolve(config, out, progress=False, backend=lambda r, t: stopper)
     assert len(history(out)) == 2
     # Back to the first layout: no hold columns in the checkpoint or in history.csv.
@@ -578,7 +578,7 @@ def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
     reference = tmp_path / "reference"
     evolve(config, reference, progress=False)
     out = tmp_path / "run"
-    stopper = _CtrlCAfter(resolve_config(dumps(config)), None, calls=2)
+    stopper = _CtrlCAfter(Config(config).to_toml(), None, calls=2)
     evolve(config, out, progress=False, backend=lambda r, t: stopper)
     saved = out / "config.toml"
     old = "".join(
@@ -682,7 +682,7 @@ def test_evolve_ends_with_a_plain_summary_per_replication(
     # Then the next commands, with the best genome's best trial (evaluated again) filled in.
     best = summary["best"]["replication"]
     genome = np.load(out / f"rep_{best:02d}" / "best_genomes.npy")[-1]
-    per_trial = Evaluator(resolve_config(dumps(tiny_config())), 1).evaluate_trials(genome[None, :])[
+    per_trial = Evaluator(Config(tiny_config()), 1).evaluate_trials(genome[None, :])[
         "fitness"
     ][0]
     trial = int(np.argmax(per_trial))
@@ -751,7 +751,7 @@ class _Counting:
 
 
 def _counted_run(config: dict[str, Any], out: Path, **kwargs: Any) -> _Counting:
-    counting = _Counting(resolve_config(dumps(config)), 2, stop_at=kwargs.pop("stop_at", 0))
+    counting = _Counting(Config(config).to_toml(), 2, stop_at=kwargs.pop("stop_at", 0))
     evolve(config, out, progress=False, backend=lambda r, t: counting, **kwargs)
     return counting
 
@@ -838,8 +838,8 @@ def test_a_checkpoint_without_trial_fitness_resumes_in_trial_order_first(tmp_pat
 def test_trial_order_defaults_to_trial_and_needs_early_stop_to_matter(tmp_path: Path) -> None:
     from prehension_rs.config import EvolutionSettings
 
-    assert EvolutionSettings.from_toml(resolve_config("")).trial_order == "trial"
-    assert 'trial_order = "trial"' in resolve_config("")
+    assert EvolutionSettings.from_config(Config().to_toml()).trial_order == "trial"
+    assert 'trial_order = "trial"' in Config().to_toml()
     # The default keeps no per-trial fitness: its checkpoint is today's.
     _counted_run(ordered_config("trial", generations=2), tmp_path / "trial")
     with np.load(tmp_path / "trial" / "rep_00" / "checkpoint.npz") as data:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import one_error_line, tiny_config, without_wall
-from prehension_rs import ConfigError, Evaluator, RunDirError, evolve, resolve_config
+from prehension_rs import Config, ConfigError, Evaluator, RunDirError, evolve
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
 from prehension_rs.evolve import read_history
@@ -59,7 +59,7 @@ class _StopAt:
 
 
 def _stopped_run(out: Path, source: Path, stop_at: int) -> None:
-    stopper = _StopAt(resolve_config(dumps(SEEDED)), stop_at)
+    stopper = _StopAt(Config(SEEDED).to_toml(), stop_at)
     evolve(SEEDED, out, progress=False, from_run=source, backend=lambda r, t: stopper)
 
 
@@ -74,7 +74,7 @@ def test_generation_0_is_the_source_population_and_the_origin_is_recorded(
     assert json.loads((reference / "summary.json").read_text())["from"] == record
     # Generation 0's best is the source's best genome, evaluated under the new config.
     best0 = np.load(reference / "rep_00" / "best_genomes.npy")[0]
-    ours = Evaluator(resolve_config(dumps(SEEDED)), 1).evaluate(final)
+    ours = Evaluator(Config(SEEDED), 1).evaluate(final)
     assert history(reference)[0]["best"] == ours.max()
     np.testing.assert_array_equal(best0, final[int(np.argmax(ours))])
 

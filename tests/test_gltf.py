@@ -11,13 +11,13 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from prehension_rs import Evaluator, PrehensionError, resolve_config
-from prehension_rs._toml import dumps, loads
+from prehension_rs import Config, Evaluator, PrehensionError
+from prehension_rs._toml import loads
 from prehension_rs.errors import GltfError
 from prehension_rs.viz.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
 
 STEPS = 12
-CONFIG = resolve_config(dumps({"trials": {"count": 2, "steps": STEPS, "score_from_step": 6}}))
+CONFIG = Config({"trials": {"count": 2, "steps": STEPS, "score_from_step": 6}}).to_toml()
 DTYPES = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}
 WIDTHS = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from prehension_rs import default_config_toml, model_info
+from prehension_rs import Config, model_info
 from prehension_rs.viz._common import _sensor_group, link_parents
 
 
 def test_the_link_tree_has_parents_before_children_and_shapes() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     links = info["links"]
     assert [link["name"] for link in links] == [d["name"] for d in info["dofs"]]
     for i, link in enumerate(links):
@@ -26,7 +26,7 @@ def test_the_link_tree_has_parents_before_children_and_shapes() -> None:
 
 
 def test_each_digit_hangs_on_the_palm() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     names = [link["name"] for link in info["links"]]
     palm = names.index(info["scene"]["palm_link"])
     parents = link_parents(names, info["links"])
@@ -38,7 +38,7 @@ def test_each_digit_hangs_on_the_palm() -> None:
 
 
 def test_the_sensor_layout_is_the_networks() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     groups = info["sensors"]
     assert [g["name"] for g in groups] == ["vision", "arm_proprio", "hand_proprio", "touch"]
     assert sum(g["size"] for g in groups) == info["n_sensors"] == 21
@@ -47,7 +47,7 @@ def test_the_sensor_layout_is_the_networks() -> None:
 
 
 def test_the_scene_geometry() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     scene = info["scene"]
     assert scene["palm_link"] == "wrist_abduction"
     assert scene["table_half_thickness_m"] > 0
@@ -58,21 +58,21 @@ def test_each_trials_object_is_the_cores() -> None:
     """Issue 14 (one object vocabulary): the training sphere and cylinder are object specs
     made from the scene's keys, cycled by ``trials.objects``; a ``scene.test_object``
     replaces them in every trial. Python reads them, it does not re-derive them."""
-    from prehension_rs import resolve_config
+    from prehension_rs import Config
     from prehension_rs.analysis import trial_object, trial_objects
 
-    text = resolve_config(
+    text = Config(
         '[scene]\nsphere_radius_m = 0.025\n[trials]\nobjects = ["cylinder", "sphere", "sphere"]\n'
-    )
+    ).to_toml()
     objects = trial_objects(text)
     assert len(objects) == model_info(text)["n_trials"] == 18
     cylinder = {"name": "cylinder", "shape": "cylinder", "size_m": [0.02, 0.06]}
     sphere = {"name": "sphere", "shape": "sphere", "size_m": [0.025]}
     assert objects[:4] == [cylinder, sphere, sphere, cylinder]
     cube = {"name": "cube", "shape": "box", "size_m": [0.04, 0.04, 0.04]}
-    boxed = resolve_config(
+    boxed = Config(
         '[scene]\ntest_object = { name = "cube", shape = "box", size_m = [0.04, 0.04, 0.04] }\n'
-    )
+    ).to_toml()
     assert trial_objects(boxed) == [cube] * 18
     scene = {"sphere_radius_m": 0.025, "cylinder_height_m": 0.07}
     assert trial_object(scene, "cylinder") == {**cylinder, "size_m": [0.02, 0.07]}
@@ -87,7 +87,7 @@ def test_the_skeleton_follows_the_cores_link_tree() -> None:
 
     from prehension_rs.viz.geometry import skeleton
 
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     links = [dict(link) for link in info["links"]]
     names = [link["name"] for link in links]
     # Spread the zero posture's origins so that no two links share one.

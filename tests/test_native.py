@@ -11,14 +11,13 @@ import pytest
 
 from conftest import tiny_config
 from prehension_rs import (
+    Config,
     ConfigError,
     Evaluator,
     GenomeError,
     PrehensionError,
-    default_config_toml,
     hill_muscle_force,
     model_info,
-    resolve_config,
 )
 from prehension_rs._native import HELD_MIN_RUN_STEPS
 from prehension_rs._toml import dumps, loads
@@ -41,7 +40,7 @@ def test_errors_form_one_tree() -> None:
 
 
 def test_default_config_has_the_keys_python_reads() -> None:
-    doc = loads(default_config_toml())
+    doc = loads(Config().to_toml())
     assert set(doc["evolution"]) >= {
         "population",
         "parents",
@@ -52,7 +51,7 @@ def test_default_config_has_the_keys_python_reads() -> None:
         "seed",
     }
     assert {"steps", "score_from_step", "count"} <= set(doc["trials"])
-    assert loads(resolve_config("")) == doc
+    assert loads(Config().to_toml()) == doc
 
 
 @pytest.mark.parametrize("x", [1.3, 2.5, 3.7])
@@ -89,7 +88,7 @@ def test_hill_muscle_force_broadcasts_like_numpy() -> None:
 
 
 def test_model_info_counts() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     assert (info["n_sensors"], info["n_motors"], info["n_params"], info["n_trials"]) == (
         21,
         16,
@@ -354,7 +353,7 @@ def test_an_evaluator_refuses_to_run_after_a_fork(population: np.ndarray) -> Non
 
 
 def test_model_info_describes_the_body() -> None:
-    info = model_info(default_config_toml())
+    info = model_info(Config().to_toml())
     dofs = info["dofs"]
     kinds = [d["kind"] for d in dofs]
     assert (kinds.count("arm"), kinds.count("finger"), kinds.count("thumb")) == (7, 16, 4)

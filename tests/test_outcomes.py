@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import tiny_config
-from prehension_rs import Evaluator, resolve_config
+from prehension_rs import Config, Evaluator
 from prehension_rs._toml import dumps
 
 FIELDS = (
@@ -81,14 +81,14 @@ def test_one_call_evaluates_a_grid_of_conditions_bit_for_bit(genes: np.ndarray) 
         for obj in ("sphere", "cylinder"):
             c = {**doc, "scene": {"object_xy_m": [x, 0.02]}}
             c["trials"] = {**doc["trials"], "objects": [obj]}
-            conditions.append(resolve_config(dumps(c)))
+            conditions.append(Config(c).to_toml())
     evaluator = Evaluator(conditions[0], 2)
     got = evaluator.evaluate_conditions(conditions, genes)
     assert len(got) == len(conditions)
     for config, result in zip(conditions, got):
         _same(result, Evaluator(config, 1).evaluate_trials(genes))
     # Conditions with other trial counts, and none at all.
-    three = resolve_config(_config(count=3))
+    three = Config(_config(count=3)).to_toml()
     (result,) = evaluator.evaluate_conditions([three], genes)
     assert result["fitness"].shape == (5, 3)
     assert evaluator.evaluate_conditions([], genes) == []
@@ -98,6 +98,6 @@ def test_a_condition_with_another_network_is_refused(genes: np.ndarray) -> None:
     from prehension_rs import ConfigError
 
     doc = tiny_config()
-    other = resolve_config(dumps({**doc, "network": {"internal": 4}}))
+    other = Config({**doc, "network": {"internal": 4}}).to_toml()
     with pytest.raises(ConfigError, match="condition 0"):
         Evaluator(_config(), 1).evaluate_conditions([other], genes)

@@ -306,9 +306,9 @@ def test_an_address_that_accepts_but_never_answers_fails_in_bounded_time() -> No
         port = silent.getsockname()[1]
         script = (
             "from prehension_rs.ray_backend import RayEvaluator, RayBackendError\n"
-            "from prehension_rs import resolve_config\n"
+            "from prehension_rs import Config\n"
             "try:\n"
-            f"    RayEvaluator(resolve_config(''), address='127.0.0.1:{port}',"
+            f"    RayEvaluator(Config(), address='127.0.0.1:{port}',"
             " connect_timeout_s=3)\n"
             "except RayBackendError as exc:\n"
             "    print('refused:', exc)\n"

@@ -168,12 +168,12 @@ def test_the_titles_give_the_trials_score_and_its_share_of_f(
 def test_the_animation_shows_the_grasp_close_up_under_a_whole_title(tmp_path: Path) -> None:
     from PIL import Image
 
-    from prehension_rs import resolve_config_dict
+    from prehension_rs import Config
     from prehension_rs.viz.animation import _object_style, animate_trial, trial_views
 
     best = champion()
     record = Evaluator(best.config, 2).record(best.genome, 14)
-    scene = resolve_config_dict(best.config)["scene"]
+    scene = Config(best.config).to_dict()["scene"]
     views = trial_views(record, scene, _object_style("sphere", scene))
     hand, near = (np.max(hi - lo) for lo, hi in (views["hand"], views["workspace"]))
     assert near < 0.6 * hand  # zoomed onto the hand at the object

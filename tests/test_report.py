@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import one_error_line, tiny_config
-from prehension_rs import Evaluator, evolve, model_info, resolve_config
+from prehension_rs import Config, Evaluator, evolve, model_info
 from prehension_rs._toml import dumps
 from prehension_rs.analysis import best_replication, open_run
 from prehension_rs.campaign import format_markdown, replication_table
@@ -85,7 +85,7 @@ def test_config_differences_name_the_keys_against_the_nearest_preset(run_dir: Pa
     assert keys["evolution.population"] == (10, 100)
     assert keys["trials.count"] == (2, 18)
     assert "physics.control_dt_s" not in keys
-    assert config_differences(resolve_config(preset_text("quick"))) == ("quick", [])
+    assert config_differences(Config(preset_text("quick")).to_toml()) == ("quick", [])
 
 
 def test_cli_report_writes_the_file(run_dir: Path, tmp_path: Path, capsys) -> None:

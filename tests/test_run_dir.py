@@ -18,10 +18,10 @@ import pytest
 from conftest import TESTS_DIR, one_error_line, tiny_config, without_wall
 from prehension_rs import (
     CheckpointError,
+    Config,
     Evaluator,
     RunDirError,
     evolve,
-    resolve_config,
 )
 from prehension_rs._files import remove_stale_temporaries
 from prehension_rs._toml import dumps
@@ -186,7 +186,7 @@ def test_a_replication_directory_without_a_checkpoint_is_not_results(tmp_path: P
     out = tmp_path / "run"
     (out / "rep_00").mkdir(parents=True)
     (out / "rep_01").mkdir()
-    (out / "config.toml").write_text(resolve_config(dumps(tiny_config(seed=99))))
+    (out / "config.toml").write_text(Config(tiny_config(seed=99)).to_toml())
     evolve(tiny_config(generations=2), out, progress=False, threads=1)
     assert "seed = 7" in (out / "config.toml").read_text()
     # A history without its checkpoint is still refused: its checkpoint was lost.

@@ -13,7 +13,7 @@ from prehension_rs.cli import main
 
 
 def test_the_ceiling_holds_both_objects_and_scores_at_least_0_8() -> None:
-    out = _native.run_ceiling(_native.default_config_toml())
+    out = _native.run_ceiling(_native.Config().to_toml())
     assert out["fitness"].shape == (18,)
     assert float(np.sum(out["fitness"])) >= 0.8
     held = out["held"]
@@ -51,9 +51,9 @@ def test_the_script_replays_a_trial(tmp_path: Path) -> None:
     assert main(["script", "--replay", "2", "--out", str(tmp_path), "--no-gif"]) == 0
     for suffix in ("_series.png", "_snapshots.png", ".glb"):
         assert (tmp_path / f"script_t02{suffix}").stat().st_size > 0
-    record = _native.record_ceiling(_native.default_config_toml(), 2)
+    record = _native.record_ceiling(_native.Config().to_toml(), 2)
     assert record["grasp"].shape == (400,)
-    scored = _native.run_ceiling(_native.default_config_toml())["grasp_steps"][2]
+    scored = _native.run_ceiling(_native.Config().to_toml())["grasp_steps"][2]
     assert int(record["grasp"][200:].sum()) == int(scored)
 
 

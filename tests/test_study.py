@@ -12,7 +12,7 @@ import pytest
 from conftest import TESTS_DIR, one_error_line
 from prehension_rs import ConfigError, Evaluator, _native, load_config
 from prehension_rs.cli import main
-from prehension_rs.config import dump_partial, merge
+from prehension_rs.config import merge
 from prehension_rs.study import COLUMNS, load_study
 
 #: The best genome of generation 5 of the first campaign (results/paper_one, rep 0): under
@@ -63,7 +63,7 @@ def test_the_ceiling_holds_as_well_under_the_with_hand_rule() -> None:
 
 
 def test_the_default_rule_is_the_papers_and_a_bad_slip_is_refused() -> None:
-    text = _native.default_config_toml()
+    text = _native.Config().to_toml()
     assert 'grasp_rule = "contact"' in text
     with pytest.raises(ConfigError, match=r"trials\.grasp_max_slip_m_s"):
         _rule("with_hand", 0.0)
@@ -117,7 +117,7 @@ def test_a_study_runs_every_condition_measures_them_and_resumes(
     # The measured fitness is the best genome's F under the condition's config + measure.
     study = load_study(spec)
     cond = study.conditions[1]
-    config = _native.resolve_config(dump_partial(merge(cond.config, study.measure)))
+    config = _native.Config(merge(cond.config, study.measure))
     genome = np.load(out / "with_hand" / "rep_01" / "best_genomes.npy")[-1]
     expected = Evaluator(config, 1).evaluate(genome[None, :])[0]
     assert float(rows[3]["measured_fitness"]) == pytest.approx(expected, rel=0, abs=1e-15)

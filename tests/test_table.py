@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import tiny_config
-from prehension_rs import Evaluator, evolve, resolve_config
-from prehension_rs._toml import dumps
+from prehension_rs import Config, Evaluator, evolve
 from prehension_rs.analysis import open_run
 from prehension_rs.behaviour import record_behaviour
 from prehension_rs.campaign import format_markdown, replication_table
@@ -32,7 +31,7 @@ def run_config(run_dir: Path) -> str:
 
 def test_rows_come_from_the_history_and_a_new_evaluation(run_dir: Path) -> None:
     rows = replication_table(open_run(run_dir), threads=1)
-    evaluator = Evaluator(resolve_config(dumps(tiny_config(generations=3, replications=2))), 1)
+    evaluator = Evaluator(Config(tiny_config(generations=3, replications=2)), 1)
     assert [r["replication"] for r in rows] == [0, 1]
     for row in rows:
         rep = row["replication"]

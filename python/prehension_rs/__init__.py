@@ -16,11 +16,8 @@ from prehension_rs._native import (
     GenomeError,
     PrehensionError,
     __version__,
-    default_config_toml,
     hill_muscle_force,
     model_info,
-    resolve_config,
-    resolve_config_dict,
 )
 from prehension_rs.config import load_config
 from prehension_rs.errors import (
@@ -46,11 +43,8 @@ __all__ = [
     "TrialDivergedError",
     "TruncationGA",
     "__version__",
-    "default_config_toml",
     "evolve",
     "hill_muscle_force",
     "load_config",
     "model_info",
-    "resolve_config",
-    "resolve_config_dict",
 ]

@@ -28,8 +28,8 @@ from prehension_rs import _toml
 from prehension_rs._files import atomic_write
 from prehension_rs._history import COLUMN, HISTORY_COLUMNS, current_layout
 from prehension_rs._inputs import load_npz, read_text
-from prehension_rs._native import ConfigError, resolve_config_dict
-from prehension_rs.config import BUDGET_KEYS, complete_absent, dump_partial
+from prehension_rs._native import Config, ConfigError
+from prehension_rs.config import BUDGET_KEYS, ConfigSource
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
 
@@ -242,29 +242,28 @@ def _rng_state_problem(value: Any, *, depth: int) -> Optional[str]:
     return None
 
 
-def resume_identity(saved_path: Path, resolved: str) -> str:
+def resume_identity(saved_path: Path, resolved: ConfigSource) -> str:
     """The config text that identifies a resumed run in its checkpoints: the one saved at
     ``saved_path`` (the run directory's ``config.toml``), when it asks for what ``resolved``
     (the config of the resume) asks for.
 
     A config saved by an older version that lacks keys added since resumes when the current
-    schema's defaults for them (which keep the old behaviour) are what is asked for now, or,
-    for a key in ``ABSENT_MEANS`` (its default has changed), that key's old value.
+    schema's defaults for them (which keep the old behaviour) are what is asked for now.
     RunDirError is the caller's (no saved config); CheckpointError if it cannot be read as
     TOML, ConfigError if it is no longer valid or differs (naming the first difference).
     """
     try:
         saved = read_text(saved_path, what="config", error=CheckpointError)
-        doc = _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
+        _toml.loads(saved)  # not TOML: a CheckpointError here, not a ConfigError below
     except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
         raise CheckpointError(f"cannot read {os.fspath(saved_path)!r}: {exc}") from None
     try:
-        completed = resolve_config_dict(dump_partial(doc) if complete_absent(doc) else saved)
+        completed = Config(saved).to_dict()
     except ConfigError as exc:
         raise ConfigError(
             f"the config saved in {os.fspath(saved_path)!r} is not valid for this version: {exc}"
         ) from None
-    now = resolve_config_dict(resolved)
+    now = Config(resolved).to_dict()
     difference = _first_difference(_without_budget(completed), _without_budget(now))
     if difference is not None:
         raise ConfigError(
@@ -280,10 +279,10 @@ def resume_identity(saved_path: Path, resolved: str) -> str:
     return saved
 
 
-def with_budget(saved: str, resolved: str) -> str:
+def with_budget(saved: str, resolved: ConfigSource) -> str:
     """``saved`` (a run's config text) with the ``BUDGET_KEYS`` of ``resolved``: the config of
     an extended run (``saved`` itself where the budget is the same)."""
-    doc, now = _toml.loads(saved), resolve_config_dict(resolved)["evolution"]
+    doc, now = _toml.loads(saved), Config(resolved).get("evolution")
     evolution = doc.setdefault("evolution", {})
     changed = {k: now[k] for k in BUDGET_KEYS if evolution.get(k) != now[k]}
     if not changed:

@@ -24,13 +24,11 @@ __all__ = [
     "PrehensionError",
     "__version__",
     "config_schema",
-    "default_config_toml",
     "hill_muscle_force",
     "max_genomes",
+    "merge_layers",
     "model_info",
     "record_ceiling",
-    "resolve_config",
-    "resolve_config_dict",
     "run_ceiling",
 ]
 
@@ -86,21 +84,13 @@ class Config:
     def __hash__(self) -> int: ...
     def __reduce__(self) -> tuple[type[Config], tuple[str]]: ...
 
-def default_config_toml() -> str:
-    """The paper's defaults as a complete TOML document (every key present)."""
-
-def resolve_config(toml_text: _ConfigArg) -> str:
-    """Validate a (partial) TOML config, fill the defaults, return the complete TOML.
-
-    Raises ConfigError naming the offending key and its allowed values.
-    """
-
-def resolve_config_dict(toml_text: _ConfigArg) -> dict[str, Any]:
-    """``resolve_config`` as data: the complete config as nested dicts (every key present,
-    keys of a table sorted), what the resolved text parses to.
-
-    Raises ConfigError naming the offending key and its allowed values.
-    """
+def merge_layers(
+    layers: Sequence[tuple[str, Union[str, Mapping[str, Any]]]],
+    overrides: Sequence[str] = ...,
+) -> dict[str, Any]:
+    """:meth:`Config.from_layers`'s merge, not resolved: the partial config the layers and
+    overrides say, as nested dicts (no default filled). Raises ConfigError for text that is
+    not TOML or a malformed override."""
 
 def config_schema() -> list[dict[str, str]]:
     """Every config key, sections in config order, as a dict of strings: ``section``,

@@ -1,8 +1,8 @@
 """Reading TOML (stdlib ``tomllib`` or ``tomli``) and writing it (``tomli-w``).
 
-The writer exists only to hand a merged partial config to Rust's ``resolve_config``; the
-complete, canonical config text always comes back from Rust and is what gets saved, and a
-resolved config is read as data from Rust (``resolve_config_dict``), not parsed here.
+Configs are parsed by Rust (:class:`prehension_rs.Config`). What is left here is the
+digests of a saved ``config.toml`` (of its values as saved, so that an older run keeps its
+identity) and the budget a resume writes into it.
 """
 
 from __future__ import annotations

@@ -24,22 +24,9 @@ import numpy.typing as npt
 from prehension_rs import _toml
 from prehension_rs._files import atomic_write_text
 from prehension_rs._inputs import load_npy, load_npz, read_text
-from prehension_rs._native import (
-    ConfigError,
-    Evaluator,
-    model_info,
-    resolve_config,
-    resolve_config_dict,
-)
+from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._origin import identity_digest, recorded_population_sha256
-from prehension_rs.config import (
-    apply_overrides,
-    complete_absent,
-    config_digest,
-    dump_partial,
-    merge,
-    run_digest,
-)
+from prehension_rs.config import ConfigSource, config_digest, merge, run_digest
 from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import read_history
 
@@ -131,7 +118,7 @@ class RunData:
 
     path: Path
     #: The resolved config (``config.toml`` with any ``--set`` overrides applied).
-    config: str
+    config: Config
     #: Indices of the replications with a ``rep_XX`` directory, ascending.
     replications: tuple[int, ...]
     #: Genes per genome under :attr:`config`.
@@ -203,7 +190,7 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
         raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
     try:
         text = read_text(saved, what="config", error=RunDirError)
-        doc = _toml.loads(text)
+        _toml.loads(text)  # the checkpoints' digests are of the saved values
     except UnicodeDecodeError as exc:
         raise RunDirError(
             f"{os.fspath(saved)!r} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
@@ -212,13 +199,7 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
     except _toml.TOMLDecodeError as exc:
         raise RunDirError(f"{os.fspath(saved)!r} is not valid TOML: {exc}") from None
     _check_against_checkpoints(path, text)
-    added = complete_absent(doc)
-    overrides = list(overrides)
-    if overrides:
-        text = dump_partial(apply_overrides(doc, overrides))
-    elif added:
-        text = dump_partial(doc)
-    config = resolve_config(text)
+    config = Config.from_layers([(os.fspath(saved), text)], list(overrides))
     reps = sorted(
         int(m.group(1))
         for entry in path.iterdir()
@@ -313,7 +294,7 @@ def replay_trial(
         genome = run.best_genome(rep)
         label = f"r{rep:02d}"
     record = Evaluator(run.config, threads).record(genome, trial)
-    doc = resolve_config_dict(run.config)
+    doc = run.config.to_dict()
     return TrialReplay(
         record=record,
         label=label,
@@ -348,9 +329,11 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
     return np.ascontiguousarray(array)
 
 
-def position_grid(config: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+def position_grid(
+    config: ConfigSource,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """The x values (near to far) and y values (right to left) of the position test."""
-    return _position_grid(resolve_config_dict(config))
+    return _position_grid(Config(config).to_dict())
 
 
 def _position_grid(
@@ -368,7 +351,7 @@ _CONDITIONS_PER_CALL = 12
 
 
 def _evaluate_conditions(
-    configs: Sequence[str],
+    configs: Sequence[Config],
     genomes: npt.NDArray[np.uint16],
     *,
     threads: Optional[int],
@@ -395,7 +378,7 @@ def _evaluate_conditions(
 
 
 def position_test(
-    config: str,
+    config: ConfigSource,
     genomes: npt.NDArray[np.uint16],
     *,
     threads: Optional[int] = None,
@@ -406,7 +389,7 @@ def position_test(
 
     Returns, per genome, one row per condition (POSITION_COLUMNS), x-major then object.
     """
-    doc = resolve_config_dict(config)
+    doc = Config(config).to_dict()
     xs, ys = _position_grid(doc)
     objects: Sequence[str] = doc["trials"]["objects"]
     scored = max(int(doc["trials"]["steps"]) - int(doc["trials"]["score_from_step"]), 1)
@@ -414,7 +397,7 @@ def position_test(
         (ix, iy, obj) for ix in range(len(xs)) for iy in range(len(ys)) for obj in objects
     ]
     configs = [
-        _resolved(
+        Config(
             merge(
                 doc,
                 {
@@ -457,10 +440,6 @@ def position_test(
     return rows
 
 
-def _resolved(doc: Mapping[str, Any]) -> str:
-    return resolve_config(dump_partial(doc))
-
-
 def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str, Any]]) -> None:
     """Write one genome's position-test rows as CSV (header POSITION_COLUMNS)."""
     handle = io.StringIO(newline="")
@@ -470,13 +449,13 @@ def write_positions_csv(path: Union[str, os.PathLike[str]], rows: list[dict[str,
     atomic_write_text(Path(path), handle.getvalue())
 
 
-def object_specs(config: str) -> list[dict[str, Any]]:
+def object_specs(config: ConfigSource) -> list[dict[str, Any]]:
     """The objects of the object test (``[analysis] test_objects``), in config order: each a
     dict of ``name``, ``shape`` and ``size_m`` (a list of floats).
 
     ConfigError if there is none or two share a name (the name labels the CSV and figure).
     """
-    return _object_specs(resolve_config_dict(config))
+    return _object_specs(Config(config).to_dict())
 
 
 def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -494,7 +473,7 @@ def _object_specs(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def trial_objects(config: str) -> list[dict[str, Any]]:
+def trial_objects(config: ConfigSource) -> list[dict[str, Any]]:
     """Each trial's object (a dict of name, shape, size_m) under ``config`` (TOML text), as
     the core simulates it (``model_info``'s ``scene.trial_objects``): the scene's
     ``test_object`` in every trial if it has one, else the training sphere or cylinder of
@@ -510,7 +489,7 @@ def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any
         "scene": dict(scene),
         "trials": {"objects": ["cylinder" if kind == "cylinder" else "sphere"]},
     }
-    return trial_objects(dump_partial(doc))[0]
+    return trial_objects(doc)[0]
 
 
 def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
@@ -529,7 +508,7 @@ def _spec(table: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def object_test(
-    config: str,
+    config: ConfigSource,
     genomes: npt.NDArray[np.uint16],
     *,
     threads: Optional[int] = None,
@@ -544,7 +523,7 @@ def object_test(
     ``size_m`` list instead of SIZE_COLUMNS): the test objects in
     config order, trials in order, then the training group's trials.
     """
-    base = resolve_config_dict(config)
+    base = Config(config).to_dict()
     # The test objects, then None: the training trials.
     specs: list[Optional[dict[str, Any]]] = [*_object_specs(base), None]
     # Per spec, ``config`` with it as the scene's test object (None: without one).
@@ -554,7 +533,7 @@ def object_test(
         doc["scene"].pop("test_object", None)
         if spec is not None:
             doc["scene"]["test_object"] = dict(spec)
-        conditions.append(_resolved(doc))
+        conditions.append(Config(doc))
     results = _evaluate_conditions(
         conditions, genomes, threads=threads, desc="objects", progress=progress
     )

@@ -23,6 +23,7 @@ import numpy as np
 from prehension_rs._files import atomic_write_figure, atomic_write_text, make_dir
 from prehension_rs._native import (
     HELD_MIN_RUN_STEPS,
+    Config,
     ConfigError,
     Evaluator,
     PrehensionError,
@@ -30,7 +31,6 @@ from prehension_rs._native import (
     hill_muscle_force,
     max_genomes,
     model_info,
-    resolve_config_dict,
 )
 from prehension_rs.config import PRESETS, load_config, merge_layers
 from prehension_rs.errors import RunDirError
@@ -581,7 +581,9 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
         sys.stdout.write(render_markdown() if args.markdown else render_text())
         return 0
-    sys.stdout.write(load_config(args.preset or "paper", _path(args.config), args.overrides))
+    sys.stdout.write(
+        load_config(args.preset or "paper", _path(args.config), args.overrides).to_toml()
+    )
     return 0
 
 
@@ -686,7 +688,7 @@ def _cmd_figure_muscle(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     resolved = load_config(args.preset or "paper", _path(args.config), args.overrides)
-    trials = resolve_config_dict(resolved)["trials"]
+    trials = resolved.get("trials")
     evaluator = Evaluator(resolved, args.threads)
     genomes = args.genomes or max(2, 2 * evaluator.threads)
     if genomes > max_genomes(evaluator.n_params):
@@ -731,7 +733,7 @@ def _cmd_script(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import trial_kind
 
     resolved = load_config(args.preset or "paper", _path(args.config), args.overrides)
-    doc = resolve_config_dict(resolved)
+    doc = resolved.to_dict()
     out = run_ceiling(resolved)
     n = len(out["fitness"])
     header = [
@@ -878,7 +880,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     else:
         trial = args.trial
     record = Evaluator(best.config, args.threads).record(best.genome, trial)
-    doc = resolve_config_dict(best.config)
+    doc = Config(best.config).to_dict()
     obj = trial_objects(best.config)[trial]["name"]
     title = (
         f"champion, trial {trial} ({obj}), trial F {n * float(record['outcome']['fitness']):.3f}"
@@ -1283,7 +1285,7 @@ def _cmd_behaviour(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / f"behaviour_{label}.csv"
     write_behaviour_csv(csv_path, rows)
-    doc = resolve_config_dict(run.config)
+    doc = run.config.to_dict()
     score_from_s = float(doc["physics"]["control_dt_s"]) * int(doc["trials"]["score_from_step"])
     held = sum(bool(r["held"]) for r in rows)
     written = plot_behaviour(

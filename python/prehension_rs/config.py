@@ -22,20 +22,21 @@ import numpy as np
 from prehension_rs import _toml
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError
+from prehension_rs._native import merge_layers as _merge_layers
 
 __all__ = [
-    "ABSENT_MEANS",
     "BUDGET_KEYS",
     "PRESETS",
     "Config",
     "ConfigSource",
     "EvolutionSettings",
     "as_config",
-    "complete_absent",
     "config_digest",
+    "config_layer",
     "dump_partial",
     "load_config",
     "merge",
+    "merge_layers",
     "preset_text",
     "resolved_dict",
     "run_digest",
@@ -91,8 +92,9 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _layer(source: ConfigSource, origin: str = "config") -> tuple[str, Any]:
-    """One layer of :meth:`Config.from_layers`: its name in errors and its TOML text or data."""
+def config_layer(source: ConfigSource, origin: str = "config") -> tuple[str, Any]:
+    """One layer of :meth:`Config.from_layers`: its name in errors and its TOML text or data
+    (a file read, numpy values made Python's)."""
     if isinstance(source, Config):
         return origin, source.to_toml()
     if isinstance(source, str):
@@ -106,7 +108,7 @@ def _layer(source: ConfigSource, origin: str = "config") -> tuple[str, Any]:
     if isinstance(source, os.PathLike):
         return os.fspath(source), _read_file(source)
     raise ConfigError(
-        f"config must be TOML text (a str), a path (os.PathLike) or a mapping, "
+        "config must be TOML text (a str), a path (os.PathLike), a mapping or a Config, "
         f"got a {type(source).__name__}"
     )
 
@@ -128,7 +130,7 @@ def load_config(
     """
     layers = [] if preset is None else [(f"preset {preset!r}", preset_text(preset))]
     if config is not None:
-        layers.append(_layer(config))
+        layers.append(config_layer(config))
     try:
         return Config.from_layers(layers, list(overrides))
     except ConfigError as exc:
@@ -156,13 +158,23 @@ def as_config(source: ConfigSource | None) -> Config:
 def to_dict(source: ConfigSource) -> dict[str, Any]:
     """A partial config source as nested dicts, unresolved (what a layer says, no default
     filled): a deep copy for mappings."""
-    _, data = _layer(source)
-    if isinstance(data, str):
-        try:
-            return _toml.loads(data)
-        except _toml.TOMLDecodeError as exc:
-            raise ConfigError(f"config: invalid TOML: {exc}") from None
-    return merge({}, data)
+    doc: dict[str, Any] = _merge_layers([config_layer(source)])
+    return doc
+
+
+def merge_layers(
+    preset: Optional[str] = "paper",
+    config: ConfigSource | None = None,
+    overrides: Iterable[str] = (),
+) -> dict[str, Any]:
+    """The partial config of a preset (none: ``None``), then a user config, then
+    ``section.key=value`` strings, merged by Rust but not resolved: only what they say (what
+    a resume applies over a run's saved config)."""
+    layers = [] if preset is None else [(f"preset {preset!r}", preset_text(preset))]
+    if config is not None:
+        layers.append(config_layer(config))
+    doc: dict[str, Any] = _merge_layers(layers, list(overrides))
+    return doc
 
 
 def dump_partial(doc: Mapping[str, Any]) -> str:
@@ -247,25 +259,3 @@ class EvolutionSettings:
         population is parents x copies, every count >= 1)."""
         section = as_config(config).get("evolution")
         return cls(**{name: section[name] for name in cls.__dataclass_fields__})
-
-
-#: Keys added to the schema after runs were saved without them, whose default has changed
-#: since: the value such a saved run ran with. A saved config that lacks one of these is
-#: completed with this value, not with today's default, so that it is resumed and analysed
-#: under the physics it ran with.
-ABSENT_MEANS: dict[tuple[str, str], Any] = {
-    # Rapier's own default before issue 15's second round made it true.
-    ("physics", "friction_in_bias_pass"): False,
-}
-
-
-def complete_absent(doc: dict[str, Any]) -> bool:
-    """Sets in ``doc`` (a parsed config.toml) every key of ``ABSENT_MEANS`` it lacks to the
-    value it ran with; whether it set any."""
-    added = False
-    for (section, key), value in ABSENT_MEANS.items():
-        table = doc.setdefault(section, {})
-        if isinstance(table, dict) and key not in table:
-            table[key] = value
-            added = True
-    return added

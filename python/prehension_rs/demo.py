@@ -25,9 +25,9 @@ __all__ = ["TRIAL_COLUMNS", "Champion", "champion", "format_table", "trial_table
 
 @dataclass(frozen=True)
 class Champion:
-    """A genome and the resolved config text it is evaluated under."""
+    """A genome and the config it is evaluated under."""
 
-    config: ConfigSource
+    config: Config
     genome: npt.NDArray[np.uint16]
 
 
@@ -36,7 +36,7 @@ def champion() -> Champion:
     folder = resources.files("prehension_rs").joinpath("champion")
     config = folder.joinpath("config.toml").read_text("utf-8")
     genome = np.load(io.BytesIO(folder.joinpath("genome.npy").read_bytes()), allow_pickle=False)
-    return Champion(config=config, genome=np.asarray(genome, dtype=np.uint16))
+    return Champion(config=Config(config), genome=np.asarray(genome, dtype=np.uint16))
 
 
 #: The columns of :func:`trial_table`, with their headings.

@@ -43,7 +43,6 @@ from typing import Any, Callable, Optional, Protocol, Union
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs import _toml
 from prehension_rs._checkpoint import (
     CHECKPOINT_FORMAT,
     RepState,
@@ -69,14 +68,7 @@ from prehension_rs._history import (
     trial_metrics,
 )
 from prehension_rs._inputs import read_text
-from prehension_rs._native import (
-    ConfigError,
-    Evaluator,
-    __version__,
-    model_info,
-    resolve_config,
-    resolve_config_dict,
-)
+from prehension_rs._native import Config, ConfigError, Evaluator, __version__, model_info
 from prehension_rs._origin import (
     Origin,
     identity_digest,
@@ -89,12 +81,10 @@ from prehension_rs._progress import LOG, Progress, StopOnSigint, describe_budget
 from prehension_rs.config import (
     ConfigSource,
     EvolutionSettings,
-    complete_absent,
     config_digest,
-    dump_partial,
-    merge,
+    config_layer,
+    load_config,
     run_digest,
-    to_dict,
 )
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import TruncationGA, make_rng
@@ -119,14 +109,11 @@ def resolve_run_config(
     replications: Optional[int] = None,
     generations: Optional[int] = None,
     seed: Optional[int] = None,
-    base: Optional[Mapping[str, Any]] = None,
-) -> str:
+    base: Optional[str] = None,
+) -> Config:
     """The resolved config text of a run: ``config`` (over ``base``, a partial config: a
     resumed run's saved one) with the keyword overrides applied."""
-    doc = {} if config is None else to_dict(config)
-    if base is not None:
-        doc = merge(base, doc)
-    evolution = dict(doc.get("evolution", {}))
+    evolution: dict[str, int] = {}
     for key, value in (
         ("replications", replications),
         ("generations", generations),
@@ -136,9 +123,26 @@ def resolve_run_config(
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"evolution.{key} must be an integer, got {value!r}")
             evolution[key] = value
-    if evolution:
-        doc["evolution"] = evolution
-    return resolve_config(dump_partial(doc))
+    if base is None:
+        return load_config(None, config, _budget(evolution))
+    # A resume: the saved config, then only what the call sets.
+    layers = [(_SAVED, base)]
+    if config is not None:
+        layers.append(config_layer(config))
+    try:
+        return Config.from_layers(layers, _budget(evolution))
+    except ConfigError as exc:
+        if str(exc).startswith(f"{_SAVED}: invalid TOML"):
+            raise CheckpointError(f"cannot read the saved config.toml: {exc}") from None
+        raise
+
+
+#: How a resume's errors name the run's saved config.toml.
+_SAVED = "the saved config"
+
+
+def _budget(evolution: Mapping[str, int]) -> list[str]:
+    return [f"evolution.{key}={value}" for key, value in evolution.items()]
 
 
 def evolve(
@@ -176,7 +180,7 @@ def evolve(
     ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
     ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
     ``address``, ``actors`` actors of ``threads`` threads each), or a callable
-    ``(resolved_config_toml, threads) -> evaluator`` with ``n_params`` and
+    ``(resolved_config, threads) -> evaluator`` with ``n_params`` and
     ``evaluate_trials`` (its ``total`` is the fitness; with ``evolution.early_stop`` it also
     has ``evaluate_bounded`` and takes ``bounds=``, and with ``evolution.trial_order =
     "parent_weakest_first"`` also ``orders=``), and optionally ``close``. Results do not
@@ -213,7 +217,7 @@ def evolve(
         seed=seed,
         base=_saved_config(out) if resume else None,
     )
-    settings = EvolutionSettings.from_toml(resolved)
+    settings = EvolutionSettings.from_config(resolved)
     if out.exists() and not out.is_dir():
         raise RunDirError(f"--out {os.fspath(out)!r} exists and is not a directory")
     if from_run is None and from_replication != 0:
@@ -272,7 +276,7 @@ def evolve(
     raise AssertionError("unreachable")  # pragma: no cover - for type checkers
 
 
-def _n_params(resolved: str) -> int:
+def _n_params(resolved: Config) -> int:
     """The genes per genome of a resolved config (before any evaluator exists)."""
     return int(model_info(resolved)["n_params"])
 
@@ -301,7 +305,7 @@ def _check_resumed_origin(
 
 def _evolve(
     out: Path,
-    resolved: str,
+    resolved: Config,
     identity: str,
     saved: str,
     origin: Optional[Origin],
@@ -312,7 +316,7 @@ def _evolve(
     progress: bool,
     concurrent: int,
 ) -> dict[str, Any]:
-    trials = resolve_config_dict(resolved)["trials"]
+    trials = resolved.get("trials")
     scored_steps = int(trials["steps"]) - int(trials["score_from_step"])
     run = _Run(
         out=out,
@@ -364,7 +368,7 @@ class PopulationEvaluator(Protocol):
 
 
 #: Makes the evaluator of a run from its resolved config text and ``threads``.
-BackendFactory = Callable[[str, Optional[int]], PopulationEvaluator]
+BackendFactory = Callable[[Config, Optional[int]], PopulationEvaluator]
 
 #: Names accepted by ``backend``.
 BACKENDS: tuple[str, ...] = ("local", "ray")
@@ -390,7 +394,7 @@ def _backend_factory(
         check_plan(threads, actors)
         import_ray()  # before anything is written: a missing Ray is a one-line error
 
-        def make(resolved: str, threads: Optional[int]) -> PopulationEvaluator:
+        def make(resolved: Config, threads: Optional[int]) -> PopulationEvaluator:
             return RayEvaluator(resolved, threads, address=address, actors=actors)
 
         return make
@@ -468,20 +472,18 @@ def _undo_fresh_start(out: Path, *, created: bool) -> None:
             out.rmdir()
 
 
-def _saved_config(out: Path) -> dict[str, Any]:
-    """The partial config saved in a run directory, keys it lacks (saved by an older
-    version) meaning what it ran with: what a resume's config and options apply to."""
+def _saved_config(out: Path) -> str:
+    """The config text saved in a run directory: what a resume's config and options apply
+    to."""
     path = out / "config.toml"
     try:
-        doc = _toml.loads(read_text(path, what="config", error=CheckpointError))
-    except (OSError, UnicodeDecodeError, _toml.TOMLDecodeError) as exc:
+        return read_text(path, what="config", error=CheckpointError)
+    except (OSError, UnicodeDecodeError) as exc:
         raise CheckpointError(f"cannot read {os.fspath(path)!r}: {exc}") from None
-    complete_absent(doc)
-    return doc
 
 
 def _prepare_out_dir(
-    out: Path, resolved: str, *, resume: bool, origin: Optional[Origin]
+    out: Path, resolved: Config, *, resume: bool, origin: Optional[Origin]
 ) -> tuple[str, str]:
     """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills.
 
@@ -511,8 +513,9 @@ def _prepare_out_dir(
         remove_origin(out)
     else:
         write_origin(out, origin)
-    atomic_write_text(saved_path, resolved)
-    return resolved, resolved
+    text = resolved.to_toml()
+    atomic_write_text(saved_path, text)
+    return text, text
 
 
 # --- the replications -------------------------------------------------------------------

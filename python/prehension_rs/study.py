@@ -36,18 +36,12 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from prehension_rs import _toml
 from prehension_rs._files import atomic_write_text, make_dir
 from prehension_rs._inputs import read_text
-from prehension_rs._native import (
-    ConfigError,
-    Evaluator,
-    model_info,
-    resolve_config,
-    resolve_config_dict,
-)
+from prehension_rs._native import Config, ConfigError, Evaluator, model_info
+from prehension_rs._native import merge_layers as _merge_layers
 from prehension_rs.analysis import open_run
-from prehension_rs.config import PRESETS, dump_partial, merge, preset_text
+from prehension_rs.config import PRESETS, merge, merge_layers
 from prehension_rs.evolve import evolve
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
@@ -96,13 +90,12 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
     """
     shown = os.fspath(path)
     try:
-        doc = _toml.loads(read_text(path, what="study file", error=ConfigError))
+        text = read_text(path, what="study file", error=ConfigError)
     except OSError as exc:
         raise ConfigError(f"study file {shown!r} cannot be read: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"study file {shown!r} is not UTF-8 text") from None
-    except _toml.TOMLDecodeError as exc:
-        raise ConfigError(f"study file {shown!r}: invalid TOML: {exc}") from None
+    doc: dict[str, Any] = _merge_layers([(f"study file {shown!r}", text)])
     unknown = sorted(set(doc) - {"study", "conditions"})
     if unknown:
         raise ConfigError(
@@ -140,7 +133,7 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
         raise ConfigError(
             f"study file {shown!r}: conditions must hold at least one [conditions.NAME] table"
         )
-    base = merge(_toml.loads(preset_text(preset)), tables["base"])
+    base = merge_layers(preset, tables["base"])
     base = merge(base, {"evolution": {"replications": reps}})
     out = []
     for name, overlay in conditions.items():
@@ -170,8 +163,8 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
     return Study(replications=reps, conditions=tuple(out), measure=tables["measure"])
 
 
-def _resolve(doc: Mapping[str, Any]) -> str:
-    return resolve_config(dump_partial(doc))
+def _resolve(doc: Mapping[str, Any]) -> Config:
+    return Config(doc)
 
 
 def run_study(
@@ -207,7 +200,7 @@ def measure_study(
     rows = []
     for cond in study.conditions:
         run = open_run(Path(out_dir) / cond.name)
-        config = _resolve(merge(resolve_config_dict(run.config), study.measure))
+        config = _resolve(merge(run.config.to_dict(), study.measure))
         evaluator = Evaluator(config, threads)
         for rep in run.replications:
             history = run.history(rep)

@@ -74,6 +74,7 @@
 
 use std::ops::Range;
 
+use crate::body::ARM_JOINT_NAMES;
 use crate::config::{Group, NetworkConfig};
 use crate::error::{config_err, CoreError, Result};
 
@@ -92,16 +93,55 @@ const N_HAND_PROPRIO: usize = Group::HandProprio.size(0);
 pub const N_TOUCH: usize = Group::Touch.size(0);
 const N_ARM: usize = Group::ArmMotors.size(0);
 const N_HAND: usize = Group::HandMotors.size(0);
-/// The sensor vector's groups in order, each with its number of values (paper, "The
-/// sensors"; SPEC.md section 4): the layout [`Network::step`] reads.
-pub const SENSOR_GROUPS: [(&str, usize); 4] = [
-    ("vision", N_VISION),
-    ("arm_proprio", N_ARM_PROPRIO),
-    ("hand_proprio", N_HAND_PROPRIO),
-    ("touch", N_TOUCH),
+/// One group of the sensor vector: its name, where it starts and what each of its values
+/// reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SensorGroup {
+    /// `vision`, `arm_proprio`, `hand_proprio` or `touch`.
+    pub name: &'static str,
+    /// Index of its first value in the sensor vector.
+    pub offset: usize,
+    /// The name of each of its values, in order.
+    pub channels: &'static [&'static str],
+}
+
+impl SensorGroup {
+    /// Its values' indices in the sensor vector.
+    pub const fn range(&self) -> Range<usize> {
+        self.offset..self.offset + self.channels.len()
+    }
+}
+
+/// Offset of the arm proprioceptors (the 7 arm DOFs, shoulder to wrist).
+pub const ARM_PROPRIO_AT: usize = N_VISION;
+/// Offset of the hand proprioceptors (thumb MP-B, then the PIP of index to pinky).
+pub const HAND_PROPRIO_AT: usize = ARM_PROPRIO_AT + N_ARM_PROPRIO;
+/// Offset of the touch readings (the five digits, then palm + wrist).
+pub const TOUCH_AT: usize = HAND_PROPRIO_AT + N_HAND_PROPRIO;
+
+/// The sensor vector's groups in order (paper, "The sensors"; SPEC.md section 4): the
+/// layout [`Network::step`] reads, [`crate::sensors::read`] writes and the bindings export.
+pub const SENSOR_GROUPS: [SensorGroup; 4] = [
+    SensorGroup { name: "vision", offset: 0, channels: &["dx", "dy", "dz"] },
+    SensorGroup { name: "arm_proprio", offset: ARM_PROPRIO_AT, channels: &ARM_JOINT_NAMES },
+    SensorGroup {
+        name: "hand_proprio",
+        offset: HAND_PROPRIO_AT,
+        channels: &["thumb", "index", "middle", "ring", "pinky"],
+    },
+    SensorGroup {
+        name: "touch",
+        offset: TOUCH_AT,
+        channels: &["thumb", "index", "middle", "ring", "pinky", "palm+wrist"],
+    },
 ];
-/// Offset of the touch readings in the sensor vector.
-const TOUCH_AT: usize = N_VISION + N_ARM_PROPRIO + N_HAND_PROPRIO;
+const _: () = {
+    assert!(SENSOR_GROUPS[0].channels.len() == N_VISION);
+    assert!(SENSOR_GROUPS[1].channels.len() == N_ARM_PROPRIO);
+    assert!(SENSOR_GROUPS[2].channels.len() == N_HAND_PROPRIO);
+    assert!(SENSOR_GROUPS[3].channels.len() == N_TOUCH);
+    assert!(TOUCH_AT + N_TOUCH == N_SENSORS);
+};
 /// Guards against configs whose parameter vector could not be allocated.
 const MAX_PARAMS: usize = 1 << 24;
 

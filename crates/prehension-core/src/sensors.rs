@@ -6,7 +6,7 @@
 
 use crate::body::{DofRole, N_DOFS};
 use crate::config::SensorConfig;
-use crate::network::N_SENSORS;
+use crate::network::{ARM_PROPRIO_AT, HAND_PROPRIO_AT, N_SENSORS, TOUCH_AT};
 use crate::world::{ContactReadings, World, N_TOUCH};
 
 /// Touch reading of `n` contact points: `2 * logistic(slope * n) - 1`, so no contact gives
@@ -63,14 +63,14 @@ pub fn read(
     }
     for j in 0..7 {
         let r = world.body.links[j].range;
-        out[3 + j] = proprio_value(q[j], r[0], r[1]);
+        out[ARM_PROPRIO_AT + j] = proprio_value(q[j], r[0], r[1]);
     }
     for (k, &i) in hand_dofs.iter().enumerate() {
         let r = world.body.links[i].range;
-        out[10 + k] = flexion_value(q[i], r[0], r[1]);
+        out[HAND_PROPRIO_AT + k] = flexion_value(q[i], r[0], r[1]);
     }
     for k in 0..N_TOUCH {
-        out[15 + k] =
+        out[TOUCH_AT + k] =
             if cfg.touch { touch_value(contacts.counts[k], cfg.touch_slope) } else { 0.0 };
     }
 }

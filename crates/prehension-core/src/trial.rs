@@ -127,6 +127,48 @@ impl Default for TrialOutcome {
     }
 }
 
+/// How one [`TrialOutcome`] field is read: as a number, a count or a flag.
+#[derive(Debug, Clone, Copy)]
+pub enum OutcomeGetter {
+    /// A float64 field.
+    Float(fn(&TrialOutcome) -> f64),
+    /// An integer field (`first_grasp_step` is -1 for a trial with no grasp).
+    Int(fn(&TrialOutcome) -> i64),
+    /// A bool field.
+    Bool(fn(&TrialOutcome) -> bool),
+}
+
+/// One field of [`TrialOutcome`] as the bindings export it.
+#[derive(Debug, Clone, Copy)]
+pub struct OutcomeField {
+    /// The key of its array (the struct field's name).
+    pub name: &'static str,
+    /// How to read it.
+    pub get: OutcomeGetter,
+}
+
+/// Every field of [`TrialOutcome`], in the struct's order: the one list the bindings build
+/// their arrays from and export (`OUTCOME_FIELDS`), so that no field list is restated.
+pub const OUTCOME_FIELDS: [OutcomeField; 11] = {
+    use OutcomeGetter::{Bool, Float, Int};
+    const fn f(name: &'static str, get: OutcomeGetter) -> OutcomeField {
+        OutcomeField { name, get }
+    }
+    [
+        f("fitness", Float(|o| o.fitness)),
+        f("reach", Float(|o| o.reach)),
+        f("grasp_steps", Int(|o| i64::from(o.grasp_steps))),
+        f("longest_grasp_run", Int(|o| i64::from(o.longest_grasp_run))),
+        f("first_grasp_step", Int(|o| o.first_grasp_step.map_or(-1, i64::from))),
+        f("grasped_at_end", Bool(|o| o.grasped_at_end)),
+        f("held", Bool(|o| o.held)),
+        f("min_distance_m", Float(|o| o.min_distance_m)),
+        f("final_height_m", Float(|o| o.final_height_m)),
+        f("fell", Bool(|o| o.fell)),
+        f("diverged", Bool(|o| o.diverged)),
+    ]
+};
+
 /// Every control step of one trial, for analysis and replay. Arrays are step-major.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {

@@ -53,6 +53,10 @@ impl PyConfig {
     }
 }
 
+/// What a config argument may be, as errors say it.
+const WRONG_TYPE: &str =
+    "config must be TOML text (a str), a path (os.PathLike), a mapping or a Config";
+
 /// A config argument of the native API as the core's config: a `Config` as it is (no
 /// parsing), a `str` as TOML text; a path or a mapping through `prehension_rs.config`
 /// (Python reads the file); a `ConfigError` naming the type of anything else.
@@ -62,6 +66,9 @@ pub fn config_arg(obj: &Bound<'_, PyAny>) -> PyResult<Arc<Config>> {
     }
     if let Ok(text) = obj.cast::<PyString>() {
         return Ok(PyConfig::from_text(&text.to_cow()?)?.inner);
+    }
+    if obj.is_none() {
+        return Err(ConfigError::new_err(format!("{WRONG_TYPE}, got a NoneType")));
     }
     let made = obj.py().import("prehension_rs.config")?.getattr("as_config")?.call1((obj,))?;
     let cfg = made.cast::<PyConfig>().map_err(PyErr::from)?;
@@ -96,27 +103,7 @@ impl PyConfig {
         layers: Vec<(String, Bound<'_, PyAny>)>,
         overrides: Vec<String>,
     ) -> PyResult<Self> {
-        let mut doc = toml::Table::new();
-        for (origin, data) in &layers {
-            let layer = if let Ok(text) = data.cast::<PyString>() {
-                parse_layer(origin, &text.to_cow()?)?
-            } else {
-                match plain_value(data, "", 1)
-                    .map_err(|e| ConfigError::new_err(format!("{origin}: {e}")))?
-                {
-                    toml::Value::Table(t) => t,
-                    _ => {
-                        return Err(ConfigError::new_err(format!(
-                            "{origin}: a config is a table of sections"
-                        )))
-                    }
-                }
-            };
-            merge(&mut doc, layer);
-        }
-        for item in &overrides {
-            apply_override(py, &mut doc, item)?;
-        }
+        let doc = merged(py, &layers, &overrides)?;
         py.detach(move || Self::resolve(&doc))
     }
 
@@ -142,7 +129,7 @@ impl PyConfig {
                 toml::Value::Table(t) => t,
                 _ => {
                     return Err(ConfigError::new_err(format!(
-                        "config key {key:?}: {path} is a value, not a section"
+                        "config key '{key}': {path} is a value, not a section"
                     )))
                 }
             };
@@ -152,7 +139,7 @@ impl PyConfig {
                 let at =
                     if path.is_empty() { "sections".to_owned() } else { format!("keys of {path}") };
                 return Err(ConfigError::new_err(format!(
-                    "unknown config key {key:?}; the {at}: {allowed}"
+                    "unknown config key '{key}'; the {at}: {allowed}"
                 )));
             };
             path = if path.is_empty() { part.to_owned() } else { format!("{path}.{part}") };
@@ -189,6 +176,48 @@ impl PyConfig {
     }
 }
 
+/// Layers merged in order, then overrides, not resolved: the partial config they say, as
+/// nested dicts (what a resume applies over a run's saved config).
+#[pyfunction]
+#[pyo3(signature = (layers, overrides=Vec::new()))]
+pub fn merge_layers<'py>(
+    py: Python<'py>,
+    layers: Vec<(String, Bound<'py, PyAny>)>,
+    overrides: Vec<String>,
+) -> PyResult<Bound<'py, PyAny>> {
+    to_python(py, &toml::Value::Table(merged(py, &layers, &overrides)?))
+}
+
+/// [`merge_layers`] as a table.
+fn merged(
+    py: Python<'_>,
+    layers: &[(String, Bound<'_, PyAny>)],
+    overrides: &[String],
+) -> PyResult<toml::Table> {
+    let mut doc = toml::Table::new();
+    for (origin, data) in layers {
+        let layer = if let Ok(text) = data.cast::<PyString>() {
+            parse_layer(origin, &text.to_cow()?)?
+        } else {
+            match plain_value(data, "", 1)
+                .map_err(|e| ConfigError::new_err(format!("{origin}: {e}")))?
+            {
+                toml::Value::Table(t) => t,
+                _ => {
+                    return Err(ConfigError::new_err(format!(
+                        "{origin}: a config is a table of sections"
+                    )))
+                }
+            }
+        };
+        merge(&mut doc, layer);
+    }
+    for item in overrides {
+        apply_override(py, &mut doc, item)?;
+    }
+    Ok(doc)
+}
+
 /// One layer's TOML text as a table; a `ConfigError` `{origin}: invalid TOML: ...`.
 fn parse_layer(origin: &str, text: &str) -> PyResult<toml::Table> {
     let invalid = |msg: String| ConfigError::new_err(format!("{origin}: invalid TOML: {msg}"));
@@ -196,10 +225,39 @@ fn parse_layer(origin: &str, text: &str) -> PyResult<toml::Table> {
         let msg = one_line(e.message());
         invalid(if msg.contains("recursion") { too_deep() } else { msg })
     })?;
-    if depth_exceeds(&toml::Value::Table(table.clone())) {
+    let value = toml::Value::Table(table);
+    if depth_exceeds(&value) {
         return Err(invalid(too_deep()));
     }
-    Ok(table)
+    refuse_dates(origin, "", &value)?;
+    match value {
+        toml::Value::Table(table) => Ok(table),
+        _ => unreachable!("built as a table above"),
+    }
+}
+
+/// A `ConfigError` naming the first date or time in `value` (at `path`): TOML has them,
+/// no config key takes one.
+fn refuse_dates(origin: &str, path: &str, value: &toml::Value) -> PyResult<()> {
+    let mut stack = vec![(path.to_owned(), value)];
+    while let Some((at, v)) = stack.pop() {
+        match v {
+            toml::Value::Datetime(d) => {
+                let at = if at.is_empty() { origin.to_owned() } else { format!("{origin}: {at}") };
+                return Err(ConfigError::new_err(format!(
+                    "{at}: {d} is a date or time, and no config key takes one; config values \
+                     are numbers, booleans, strings, arrays and tables"
+                )));
+            }
+            toml::Value::Table(t) => stack
+                .extend(t.iter().map(|(k, v)| {
+                    (if at.is_empty() { k.clone() } else { format!("{at}.{k}") }, v)
+                })),
+            toml::Value::Array(a) => stack.extend(a.iter().map(|v| (at.clone(), v))),
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// Whether `value` nests deeper than [`MAX_DEPTH`]; walked without recursion.
@@ -234,7 +292,7 @@ fn plain_value(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> Result<toml:
         return obj
             .extract::<i64>()
             .map(toml::Value::Integer)
-            .map_err(|_| format!("{path}: {} does not fit a TOML integer (64 bits)", text(obj)));
+            .map_err(|_| too_big(path, &text(obj)));
     }
     if let Ok(f) = obj.cast::<PyFloat>() {
         return Ok(toml::Value::Float(f.value()));
@@ -296,8 +354,14 @@ fn apply_override(py: Python<'_>, doc: &mut toml::Table, item: &str) -> PyResult
         return Err(ConfigError::new_err(format!("--set expects section.key=value, got {quoted}")));
     }
     let raw = raw.trim();
+    let dotted = path.join(".");
+    let is_integer = {
+        let digits = raw.strip_prefix(['+', '-']).unwrap_or(raw);
+        !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit() || c == '_')
+    };
     let value = match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_owned())),
+        Err(_) if is_integer => return Err(ConfigError::new_err(too_big(&dotted, raw))),
         Err(e) if e.message().contains("recursion") => {
             return Err(ConfigError::new_err(format!(
                 "--set {}: the value is {}",
@@ -314,6 +378,7 @@ fn apply_override(py: Python<'_>, doc: &mut toml::Table, item: &str) -> PyResult
             too_deep()
         )));
     }
+    refuse_dates("--set", &dotted, &value)?;
     let (last, parents) = path.split_last().expect("a split has one part");
     let mut table = doc;
     for (depth, part) in parents.iter().enumerate() {
@@ -332,6 +397,19 @@ fn apply_override(py: Python<'_>, doc: &mut toml::Table, item: &str) -> PyResult
     }
     table.insert((*last).to_owned(), value);
     Ok(())
+}
+
+/// The message for an integer beyond TOML's 64 bits at the key `path`: the key's allowed
+/// values where the schema has the key.
+fn too_big(path: &str, raw: &str) -> String {
+    let allowed = prehension_core::config::schema()
+        .into_iter()
+        .find(|k| format!("{}.{}", k.section, k.name) == path)
+        .map(|k| k.allowed);
+    match allowed {
+        Some(allowed) => format!("{path} = {raw}: must be an {allowed}"),
+        None => format!("{path} = {raw}: does not fit a TOML integer (64 bits)"),
+    }
 }
 
 fn one_line(s: &str) -> String {

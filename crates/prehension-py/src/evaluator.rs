@@ -7,7 +7,7 @@ use numpy::{Element, IntoPyArray, PyArray1, PyArrayDyn};
 use prehension_core::body::N_DOFS;
 use prehension_core::evaluate::{total_fitness, Evaluator};
 use prehension_core::network::{N_MOTORS, N_SENSORS};
-use prehension_core::trial::{Trace, TrialOutcome};
+use prehension_core::trial::{OutcomeGetter, Trace, TrialOutcome, OUTCOME_FIELDS};
 use prehension_core::world::N_TOUCH;
 use prehension_core::{Config, Result as CoreResult};
 use pyo3::prelude::*;
@@ -48,44 +48,40 @@ fn table<'py, T: Element>(
     })
 }
 
-/// One field of every outcome as an (n, n_trials) array.
-fn per_trial<'py, T: Element>(
+/// Every field of `outcomes` ([`OUTCOME_FIELDS`], genome-major) as an array of `shape`
+/// (`rows x n_trials` values). `first_grasp_step` is -1 for a trial with no grasp.
+pub(crate) fn outcome_arrays<'py>(
     py: Python<'py>,
     outcomes: &[TrialOutcome],
-    shape: (usize, usize),
-    field: impl Fn(&TrialOutcome) -> T,
-) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
-    table(py, outcomes.iter().map(field).collect(), &[shape.0, shape.1])
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    for field in OUTCOME_FIELDS {
+        let array = match field.get {
+            OutcomeGetter::Float(get) => {
+                table(py, outcomes.iter().map(get).collect(), shape)?.into_any()
+            }
+            OutcomeGetter::Int(get) => {
+                table(py, outcomes.iter().map(get).collect(), shape)?.into_any()
+            }
+            OutcomeGetter::Bool(get) => {
+                table(py, outcomes.iter().map(get).collect(), shape)?.into_any()
+            }
+        };
+        out.set_item(field.name, array)?;
+    }
+    Ok(out)
 }
 
-/// Every field of `outcomes` (genome-major, `rows x n_trials`) as an (rows, n_trials)
-/// array, plus `total` (rows,): each genome's fitness, the sum of its trials' shares in
-/// trial order. `first_grasp_step` is -1 for a trial with no grasp.
+/// [`outcome_arrays`] as (rows, n_trials) arrays, plus `total` (rows,): each genome's
+/// fitness, the sum of its trials' shares in trial order.
 fn outcomes_dict<'py>(
     py: Python<'py>,
     outcomes: &[TrialOutcome],
     rows: usize,
     n_trials: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let shape = (rows, n_trials);
-    let out = PyDict::new(py);
-    out.set_item("fitness", per_trial(py, outcomes, shape, |o| o.fitness)?)?;
-    out.set_item("reach", per_trial(py, outcomes, shape, |o| o.reach)?)?;
-    out.set_item("grasp_steps", per_trial(py, outcomes, shape, |o| i64::from(o.grasp_steps))?)?;
-    out.set_item(
-        "longest_grasp_run",
-        per_trial(py, outcomes, shape, |o| i64::from(o.longest_grasp_run))?,
-    )?;
-    out.set_item(
-        "first_grasp_step",
-        per_trial(py, outcomes, shape, |o| o.first_grasp_step.map_or(-1, i64::from))?,
-    )?;
-    out.set_item("grasped_at_end", per_trial(py, outcomes, shape, |o| o.grasped_at_end)?)?;
-    out.set_item("held", per_trial(py, outcomes, shape, |o| o.held)?)?;
-    out.set_item("min_distance_m", per_trial(py, outcomes, shape, |o| o.min_distance_m)?)?;
-    out.set_item("final_height_m", per_trial(py, outcomes, shape, |o| o.final_height_m)?)?;
-    out.set_item("fell", per_trial(py, outcomes, shape, |o| o.fell)?)?;
-    out.set_item("diverged", per_trial(py, outcomes, shape, |o| o.diverged)?)?;
+    let out = outcome_arrays(py, outcomes, &[rows, n_trials])?;
     out.set_item("total", total_fitness(outcomes, n_trials).into_pyarray(py))?;
     Ok(out)
 }

@@ -26,31 +26,6 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
-/// The paper's defaults as a complete TOML document (every key present).
-#[pyfunction]
-fn default_config_toml() -> String {
-    Config::default().to_toml()
-}
-
-/// Validate a (partial) TOML config, fill the defaults, return the complete TOML.
-#[pyfunction]
-fn resolve_config(toml_text: &Bound<'_, PyAny>) -> PyResult<String> {
-    Ok(config::config_arg(toml_text)?.to_toml())
-}
-
-/// Validate a (partial) TOML config, fill the defaults, return the complete config as
-/// nested dicts: what `resolve_config`'s text parses to, with no TOML in between.
-#[pyfunction]
-fn resolve_config_dict<'py>(
-    py: Python<'py>,
-    toml_text: &Bound<'py, PyAny>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let cfg = config::config_arg(toml_text)?;
-    let value = toml::Value::try_from(&*cfg)
-        .map_err(|e| PrehensionError::new_err(format!("internal: config as data: {e}")))?;
-    config::to_python(py, &value)
-}
-
 fn dof_kind(role: DofRole) -> &'static str {
     match role {
         DofRole::Arm(_) => "arm",
@@ -138,14 +113,13 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
         }
     }
     let sensors = PyList::empty(py);
-    let mut offset = 0;
-    for (name, size) in SENSOR_GROUPS {
-        let group = PyDict::new(py);
-        group.set_item("name", name)?;
-        group.set_item("offset", offset)?;
-        group.set_item("size", size)?;
-        sensors.append(group)?;
-        offset += size;
+    for group in SENSOR_GROUPS {
+        let entry = PyDict::new(py);
+        entry.set_item("name", group.name)?;
+        entry.set_item("offset", group.offset)?;
+        entry.set_item("size", group.channels.len())?;
+        entry.set_item("channels", group.channels.to_vec())?;
+        sensors.append(entry)?;
     }
     let palm = body.links.iter().find(|l| l.role == DofRole::Arm(6)).map(|l| l.name.clone());
     let scene = PyDict::new(py);
@@ -232,18 +206,27 @@ fn hill_muscle_force<'py>(
     Ok(force.into_pyarray(py))
 }
 
+/// `OUTCOME_FIELDS`: each outcome array's key and numpy dtype, in the core's order.
+fn outcome_fields() -> Vec<(&'static str, &'static str)> {
+    use prehension_core::trial::{OutcomeGetter, OUTCOME_FIELDS};
+    let dtype = |get: &OutcomeGetter| match get {
+        OutcomeGetter::Float(_) => "float64",
+        OutcomeGetter::Int(_) => "int64",
+        OutcomeGetter::Bool(_) => "bool",
+    };
+    OUTCOME_FIELDS.iter().map(|f| (f.name, dtype(&f.get))).collect()
+}
+
 /// The compiled core of prehension_rs.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("HELD_MIN_RUN_STEPS", prehension_core::trial::HELD_MIN_RUN_STEPS)?;
+    m.add("OUTCOME_FIELDS", outcome_fields())?;
     m.add("PrehensionError", py.get_type::<PrehensionError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("GenomeError", py.get_type::<GenomeError>())?;
-    m.add_function(wrap_pyfunction!(default_config_toml, m)?)?;
-    m.add_function(wrap_pyfunction!(resolve_config, m)?)?;
-    m.add_function(wrap_pyfunction!(resolve_config_dict, m)?)?;
     m.add_function(wrap_pyfunction!(model_info, m)?)?;
     m.add_function(wrap_pyfunction!(hill_muscle_force, m)?)?;
     m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
@@ -251,6 +234,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schema::max_genomes, m)?)?;
     m.add_function(wrap_pyfunction!(script::record_ceiling, m)?)?;
     m.add_class::<config::PyConfig>()?;
+    m.add_function(wrap_pyfunction!(config::merge_layers, m)?)?;
     m.add_class::<evaluator::PyEvaluator>()?;
     Ok(())
 }

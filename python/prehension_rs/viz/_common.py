@@ -21,12 +21,6 @@ from prehension_rs._native import Config, model_info
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-#: Touch sensor order (paper): the five digits, then palm + wrist.
-TOUCH_NAMES: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky", "palm+wrist")
-#: Hand proprioceptor order: thumb MP-B, then the PIP of index, middle, ring, pinky.
-FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")
-
-
 def _sensor_group(name: str) -> slice:
     """Where sensor group ``name`` (``vision``, ``arm_proprio``, ``hand_proprio``,
     ``touch``) lies in the sensor vector, from the core's layout (``model_info``)."""
@@ -39,6 +33,16 @@ def _sensor_group(name: str) -> slice:
 @functools.lru_cache(maxsize=1)
 def _sensor_layout() -> tuple[dict[str, Any], ...]:
     return tuple(model_info(Config())["sensors"])
+
+
+def _channels(name: str) -> tuple[str, ...]:
+    return next(tuple(g["channels"]) for g in _sensor_layout() if g["name"] == name)
+
+
+#: Touch sensor order (the core's layout): the five digits, then palm + wrist.
+TOUCH_NAMES: tuple[str, ...] = _channels("touch")
+#: Hand proprioceptor order (the core's layout): thumb MP-B, then the PIP of index to pinky.
+FINGERS: tuple[str, ...] = _channels("hand_proprio")
 
 
 @functools.lru_cache(maxsize=1)
