@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use prehension_core::config::{Config, ObjectKind};
-use prehension_core::evaluate::Evaluator;
+use prehension_core::evaluate::{Evaluator, Population, Request};
 use prehension_core::world::{ArmCommand, World};
 use rand::{Rng, SeedableRng};
 
@@ -38,14 +38,22 @@ fn evaluation(c: &mut Criterion) {
     let single = Evaluator::new(one_trial, Some(1)).expect("one trial");
     g.throughput(Throughput::Elements(steps));
     g.bench_function("trial_400_steps", |b| {
-        b.iter_batched(|| x.clone(), |x| single.evaluate_genes(&x, 1), BatchSize::SmallInput)
+        b.iter_batched(
+            || x.clone(),
+            |x| single.evaluate(Population::Genes(&x), 1, Request::default()),
+            BatchSize::SmallInput,
+        )
     });
     g.throughput(Throughput::Elements(1));
-    g.bench_function("genome_18_trials_1_thread", |b| b.iter(|| one.evaluate_genes(&x, 1)));
+    g.bench_function("genome_18_trials_1_thread", |b| {
+        b.iter(|| one.evaluate(Population::Genes(&x), 1, Request::default()))
+    });
     let all = Evaluator::new(cfg, None).expect("default config");
     let pop = genes(4, p);
     g.throughput(Throughput::Elements(4));
-    g.bench_function("population_4_all_threads", |b| b.iter(|| all.evaluate_genes(&pop, 4)));
+    g.bench_function("population_4_all_threads", |b| {
+        b.iter(|| all.evaluate(Population::Genes(&pop), 4, Request::default()))
+    });
     g.finish();
 }
 

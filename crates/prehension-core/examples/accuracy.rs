@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use prehension_core::config::{Articulation, Config, ObjectKind};
-use prehension_core::evaluate::Evaluator;
+use prehension_core::evaluate::{Evaluator, Population, Request};
 use prehension_core::script::{Approach, ScriptedGrasp};
 use prehension_core::world::World;
 use rand::{Rng, SeedableRng};
@@ -141,7 +141,11 @@ fn network_section(all: &[Setting], quick: bool) {
         cfg.arm.pd_damping_nms = Config::default().arm.pd_damping_nms;
         let ev = Evaluator::new(cfg.clone(), Some(1)).expect("valid config");
         let t = Instant::now();
-        let out = ev.evaluate_genes(&genes, n_genomes).expect("valid genomes");
+        let out = ev
+            .evaluate(Population::Genes(&genes), n_genomes, Request::default())
+            .expect("valid genomes")
+            .remove(0)
+            .outcomes;
         let steps = (out.len() * cfg.trials.steps) as f64;
         (out, t.elapsed().as_secs_f64() / steps * 1e6)
     };

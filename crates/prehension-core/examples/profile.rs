@@ -5,7 +5,7 @@
 //! TOML text to change the configuration, e.g. `PREHENSION_TOML=$'[physics]\nccd=true'`.
 //! Build with `CARGO_PROFILE_RELEASE_DEBUG=true` for symbols.
 use prehension_core::config::Config;
-use prehension_core::evaluate::Evaluator;
+use prehension_core::evaluate::{Evaluator, Population, Request};
 use rand::{Rng, SeedableRng};
 
 fn main() {
@@ -18,7 +18,11 @@ fn main() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
     let genes: Vec<u16> = (0..n * ev.n_params()).map(|_| rng.random()).collect();
     let start = std::time::Instant::now();
-    let trials = ev.evaluate_genes(&genes, n).expect("genes of the right length");
+    let trials = ev
+        .evaluate(Population::Genes(&genes), n, Request::default())
+        .expect("genes of the right length")
+        .remove(0)
+        .outcomes;
     let secs = start.elapsed().as_secs_f64();
     let hash = trials
         .iter()

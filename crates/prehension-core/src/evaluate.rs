@@ -19,16 +19,50 @@ use crate::trial::{
 };
 use crate::world::World;
 
-/// What a bounded evaluation ([`Evaluator::evaluate_params_bounded_trials`]) computed.
+/// A population of genomes, row-major (`n x n_params`).
+#[derive(Debug, Clone, Copy)]
+pub enum Population<'a> {
+    /// 16-bit genes, decoded by the network's gene mapping.
+    Genes(&'a [u16]),
+    /// Parameter values.
+    Params(&'a [f64]),
+}
+
+/// How [`Evaluator::evaluate`] runs a population; [`Request::default`] is the plain
+/// evaluation: every trial of every genome under the evaluator's own config.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Request<'a> {
+    /// Exact early termination (`evolution.early_stop`): genome `g` stops as soon as its
+    /// fitness cannot reach `bounds[g]` (`f64::NEG_INFINITY`: no bound).
+    pub bounds: Option<&'a [f64]>,
+    /// With `bounds`: genome `g`'s trials run in the order `orders[g * n_trials..]` (a
+    /// permutation of the trial indices), e.g. its parent's weakest first.
+    pub orders: Option<&'a [usize]>,
+    /// Evaluate under each of these configs instead (another scene or trials, the same
+    /// network): one [`Outcomes`] per condition. Not with `bounds`.
+    pub conditions: Option<&'a [Config]>,
+}
+
+/// What an evaluation computed, for one config.
 #[derive(Debug, Clone, PartialEq)]
-pub struct BoundedOutcomes {
+pub struct Outcomes {
     /// Every trial's outcome, `n * n_trials`, genome-major.
     pub outcomes: Vec<TrialOutcome>,
-    /// Per genome its fitness: the plain evaluation's, bit for bit, when not stopped, else an
-    /// upper bound below its bound.
+    /// Trials per genome.
+    pub n_trials: usize,
+    /// Per genome its fitness F, its trials' shares summed in trial order; for a genome
+    /// stopped early, an upper bound below its bound.
     pub fitness: Vec<f64>,
-    /// Per genome, whether its evaluation stopped early.
+    /// Per genome, whether its evaluation stopped early (never without bounds).
     pub stopped: Vec<bool>,
+}
+
+impl Outcomes {
+    fn plain(outcomes: Vec<TrialOutcome>, n_trials: usize) -> Self {
+        let fitness = total_fitness(&outcomes, n_trials);
+        let stopped = vec![false; fitness.len()];
+        Self { outcomes, n_trials, fitness, stopped }
+    }
 }
 
 /// Evaluates genomes of one config.
@@ -119,10 +153,52 @@ impl Evaluator {
         Ok(())
     }
 
-    /// Evaluates `n` genomes of 16-bit genes (row-major, `n x n_params`): `n * n_trials`
-    /// outcomes, genome-major.
-    pub fn evaluate_genes(&self, genes: &[u16], n: usize) -> Result<Vec<TrialOutcome>> {
-        self.evaluate_params(&self.decode_rows(genes, n)?, n)
+    /// Evaluates `n` genomes as `request` says: one [`Outcomes`] per condition of
+    /// `request.conditions`, or one under this evaluator's config. Bit for bit the same
+    /// whatever the thread count; a genome not stopped has the plain evaluation's outcomes
+    /// and fitness whatever its bound and trial order.
+    pub fn evaluate(
+        &self,
+        population: Population<'_>,
+        n: usize,
+        request: Request<'_>,
+    ) -> Result<Vec<Outcomes>> {
+        let decoded;
+        let params = match population {
+            Population::Params(params) => params,
+            Population::Genes(genes) => {
+                decoded = self.decode_rows(genes, n)?;
+                &decoded
+            }
+        };
+        match (request.conditions, request.bounds) {
+            (Some(_), Some(_)) => Err(CoreError::Genome(
+                "bounds and conditions cannot be combined: evaluate the conditions unbounded".into(),
+            )),
+            (Some(conditions), None) => Ok(self
+                .evaluate_params_conditions(conditions, params, n)?
+                .into_iter()
+                .zip(conditions)
+                .map(|(outcomes, cfg)| Outcomes::plain(outcomes, cfg.trials.count))
+                .collect()),
+            (None, Some(bounds)) => {
+                let nt = self.n_trials();
+                let canonical: Vec<usize>;
+                let orders = match request.orders {
+                    Some(orders) => orders,
+                    None => {
+                        canonical = (0..n).flat_map(|_| 0..nt).collect();
+                        &canonical
+                    }
+                };
+                Ok(vec![self.evaluate_params_bounded_ordered(params, n, bounds, orders)?])
+            }
+            (None, None) if request.orders.is_some() => Err(CoreError::Genome(
+                "orders are only used with bounds (the order of a plain evaluation changes nothing)"
+                    .into(),
+            )),
+            (None, None) => Ok(vec![Outcomes::plain(self.evaluate_params(params, n)?, self.n_trials())]),
+        }
     }
 
     /// `n` genomes of genes (row-major) as parameter values.
@@ -136,7 +212,7 @@ impl Evaluator {
     }
 
     /// Evaluates `n` genomes of parameter values (row-major, `n x n_params`).
-    pub fn evaluate_params(&self, params: &[f64], n: usize) -> Result<Vec<TrialOutcome>> {
+    fn evaluate_params(&self, params: &[f64], n: usize) -> Result<Vec<TrialOutcome>> {
         self.check_rows(params.len(), n)?;
         let p = self.n_params();
         self.check_values(params)?;
@@ -158,68 +234,7 @@ impl Evaluator {
         Ok(out)
     }
 
-    /// [`Self::evaluate_params_bounded`] for genomes of 16-bit genes.
-    pub fn evaluate_genes_bounded(
-        &self,
-        genes: &[u16],
-        n: usize,
-        bounds: &[f64],
-    ) -> Result<(Vec<f64>, Vec<bool>)> {
-        self.evaluate_params_bounded(&self.decode_rows(genes, n)?, n, bounds)
-    }
-
-    /// Evaluates `n` genomes with exact early termination (`evolution.early_stop`): genome
-    /// `g`'s evaluation stops as soon as its fitness cannot reach `bounds[g]` (use
-    /// `f64::NEG_INFINITY` for no bound). Its trials run in order, one genome per task.
-    /// Returns per genome the fitness (the plain evaluation's, bit for bit, when not stopped;
-    /// else an upper bound below `bounds[g]`) and whether it stopped.
-    pub fn evaluate_params_bounded(
-        &self,
-        params: &[f64],
-        n: usize,
-        bounds: &[f64],
-    ) -> Result<(Vec<f64>, Vec<bool>)> {
-        let b = self.evaluate_params_bounded_trials(params, n, bounds)?;
-        Ok((b.fitness, b.stopped))
-    }
-
-    /// [`Self::evaluate_params_bounded_trials`] for genomes of 16-bit genes.
-    pub fn evaluate_genes_bounded_trials(
-        &self,
-        genes: &[u16],
-        n: usize,
-        bounds: &[f64],
-    ) -> Result<BoundedOutcomes> {
-        self.evaluate_params_bounded_trials(&self.decode_rows(genes, n)?, n, bounds)
-    }
-
-    /// [`Self::evaluate_params_bounded`] with what it computed: every trial's outcome too.
-    /// A genome that was not stopped has the outcomes of [`Self::evaluate_params`], bit for
-    /// bit; a stopped one has, in the trial where it stopped, what that trial had reached
-    /// (its `fitness` the trial's upper bound) and default outcomes in the trials not run.
-    pub fn evaluate_params_bounded_trials(
-        &self,
-        params: &[f64],
-        n: usize,
-        bounds: &[f64],
-    ) -> Result<BoundedOutcomes> {
-        let nt = self.n_trials();
-        let canonical: Vec<usize> = (0..n).flat_map(|_| 0..nt).collect();
-        self.evaluate_params_bounded_ordered(params, n, bounds, &canonical)
-    }
-
-    /// [`Self::evaluate_params_bounded_ordered`] for genomes of 16-bit genes.
-    pub fn evaluate_genes_bounded_ordered(
-        &self,
-        genes: &[u16],
-        n: usize,
-        bounds: &[f64],
-        orders: &[usize],
-    ) -> Result<BoundedOutcomes> {
-        self.evaluate_params_bounded_ordered(&self.decode_rows(genes, n)?, n, bounds, orders)
-    }
-
-    /// [`Self::evaluate_params_bounded_trials`] with genome `g`'s trials run in the order
+    /// The bounded evaluation (see [`Request::bounds`]) with genome `g`'s trials run in the order
     /// `orders[g * n_trials..(g + 1) * n_trials]` (a permutation of the trial indices), e.g.
     /// its parent's weakest trials first so that the bound bites sooner. The order changes
     /// only where a genome stops: one that is not stopped has its fitness summed over its
@@ -228,13 +243,13 @@ impl Evaluator {
     /// run, in the order run, plus what the rest could add), so a genome that reaches its
     /// bound is never stopped and the genomes above any bound are the same under every order.
     /// Outcomes are returned in trial order.
-    pub fn evaluate_params_bounded_ordered(
+    fn evaluate_params_bounded_ordered(
         &self,
         params: &[f64],
         n: usize,
         bounds: &[f64],
         orders: &[usize],
-    ) -> Result<BoundedOutcomes> {
+    ) -> Result<Outcomes> {
         self.check_rows(params.len(), n)?;
         if bounds.len() != n {
             return Err(CoreError::Genome(format!(
@@ -284,8 +299,9 @@ impl Evaluator {
                 })
                 .collect()
         });
-        let mut out = BoundedOutcomes {
+        let mut out = Outcomes {
             outcomes: Vec::with_capacity(n * nt),
+            n_trials: nt,
             fitness: Vec::with_capacity(n),
             stopped: Vec::with_capacity(n),
         };
@@ -302,7 +318,7 @@ impl Evaluator {
     /// or the object itself, but have its network) on this evaluator's pool, every
     /// (condition, genome, trial) one task. Returns per condition its `n * n_trials`
     /// outcomes, genome-major: those of an [`Evaluator`] of that condition, bit for bit.
-    pub fn evaluate_params_conditions(
+    fn evaluate_params_conditions(
         &self,
         conditions: &[Config],
         params: &[f64],
@@ -357,16 +373,6 @@ impl Evaluator {
                 head.to_vec()
             })
             .collect())
-    }
-
-    /// [`Self::evaluate_params_conditions`] for genomes of 16-bit genes.
-    pub fn evaluate_genes_conditions(
-        &self,
-        conditions: &[Config],
-        genes: &[u16],
-        n: usize,
-    ) -> Result<Vec<Vec<TrialOutcome>>> {
-        self.evaluate_params_conditions(conditions, &self.decode_rows(genes, n)?, n)
     }
 
     /// Runs trial `trial` of one genome of parameter values and records every step.

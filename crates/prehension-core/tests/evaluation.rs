@@ -2,14 +2,49 @@
 //! and order, bad input.
 
 use prehension_core::config::{Articulation, Config};
-use prehension_core::evaluate::{total_fitness, Evaluator};
+use prehension_core::evaluate::{total_fitness, Evaluator, Outcomes, Population, Request};
 use prehension_core::network::Network;
 use prehension_core::trial::{
-    fitness_norm, is_held, reach_term, run_trial_bounded, StopRule, Trace, HELD_MIN_RUN_STEPS,
+    fitness_norm, is_held, reach_term, run_trial_bounded, StopRule, Trace, TrialOutcome,
+    HELD_MIN_RUN_STEPS,
 };
 use prehension_core::world::World;
 use prehension_core::CoreError;
 use rand::{Rng, SeedableRng};
+
+/// The plain evaluation's outcomes of `n` genomes of genes, genome-major.
+fn plain(ev: &Evaluator, genes: &[u16], n: usize) -> Result<Vec<TrialOutcome>, CoreError> {
+    Ok(ev.evaluate(Population::Genes(genes), n, Request::default())?.remove(0).outcomes)
+}
+
+/// [`plain`] of parameter values.
+fn plain_params(ev: &Evaluator, params: &[f64], n: usize) -> Result<Vec<TrialOutcome>, CoreError> {
+    Ok(ev.evaluate(Population::Params(params), n, Request::default())?.remove(0).outcomes)
+}
+
+/// A bounded evaluation in trial order: each genome's fitness and whether it stopped.
+fn bounded(
+    ev: &Evaluator,
+    genes: &[u16],
+    n: usize,
+    bounds: &[f64],
+) -> Result<(Vec<f64>, Vec<bool>), CoreError> {
+    let request = Request { bounds: Some(bounds), ..Request::default() };
+    let out = ev.evaluate(Population::Genes(genes), n, request)?.remove(0);
+    Ok((out.fitness, out.stopped))
+}
+
+/// A bounded evaluation with each genome's trials in the order `orders`.
+fn ordered(
+    ev: &Evaluator,
+    genes: &[u16],
+    n: usize,
+    bounds: &[f64],
+    orders: &[usize],
+) -> Result<Outcomes, CoreError> {
+    let request = Request { bounds: Some(bounds), orders: Some(orders), conditions: None };
+    Ok(ev.evaluate(Population::Genes(genes), n, request)?.remove(0))
+}
 
 fn small() -> Config {
     let mut cfg = Config::default();
@@ -41,7 +76,7 @@ fn random_genomes_score_far_below_a_grasp() {
     cfg.trials.count = 6;
     let ev = Evaluator::new(cfg, Some(1)).unwrap();
     let genes = random_genes(3, ev.n_params(), 11);
-    let out = ev.evaluate_genes(&genes, 3).unwrap();
+    let out = plain(&ev, &genes, 3).unwrap();
     for f in total_fitness(&out, ev.n_trials()) {
         assert!(f > 0.0 && f < 0.01, "random genome scored {f}");
     }
@@ -59,9 +94,9 @@ fn fitness_is_bit_identical_over_threads_repeats_and_order() {
     let p = one.n_params();
     let n = 5;
     let genes = random_genes(n, p, 3);
-    let a = one.evaluate_genes(&genes, n).unwrap();
-    let b = two.evaluate_genes(&genes, n).unwrap();
-    let c = two.evaluate_genes(&genes, n).unwrap();
+    let a = plain(&one, &genes, n).unwrap();
+    let b = plain(&two, &genes, n).unwrap();
+    let c = plain(&two, &genes, n).unwrap();
     let bits = |v: &[prehension_core::trial::TrialOutcome]| {
         v.iter()
             .map(|o| (o.fitness.to_bits(), o.reach.to_bits(), o.final_height_m.to_bits()))
@@ -74,17 +109,17 @@ fn fitness_is_bit_identical_over_threads_repeats_and_order() {
     for g in (0..n).rev() {
         rev.extend_from_slice(&genes[g * p..(g + 1) * p]);
     }
-    let r = two.evaluate_genes(&rev, n).unwrap();
+    let r = plain(&two, &rev, n).unwrap();
     let nt = two.n_trials();
     for g in 0..n {
         assert_eq!(bits(&r[(n - 1 - g) * nt..(n - g) * nt]), bits(&a[g * nt..(g + 1) * nt]));
     }
     // One genome alone gives what it gave in the population.
-    let single = one.evaluate_genes(&genes[2 * p..3 * p], 1).unwrap();
+    let single = plain(&one, &genes[2 * p..3 * p], 1).unwrap();
     assert_eq!(bits(&single), bits(&a[2 * nt..3 * nt]));
     // Genes and their decoded parameters evaluate the same.
     let params = one.network().decode(&genes[..p]).unwrap();
-    let from_params = one.evaluate_params(&params, 1).unwrap();
+    let from_params = plain_params(&one, &params, 1).unwrap();
     assert_eq!(bits(&from_params), bits(&a[..nt]));
 }
 
@@ -95,7 +130,7 @@ fn a_recorded_trial_matches_its_evaluation_and_its_sensors_stay_in_range() {
     let p = ev.n_params();
     let genes = random_genes(1, p, 5);
     let params = ev.network().decode(&genes).unwrap();
-    let outcomes = ev.evaluate_params(&params, 1).unwrap();
+    let outcomes = plain_params(&ev, &params, 1).unwrap();
     for trial in 0..ev.n_trials() {
         let tr = ev.record(&params, trial).unwrap();
         assert_eq!(tr.outcome, outcomes[trial]);
@@ -122,16 +157,16 @@ fn a_recorded_trial_matches_its_evaluation_and_its_sensors_stay_in_range() {
 fn bad_input_is_an_error_not_a_panic() {
     let ev = Evaluator::new(small(), Some(1)).unwrap();
     let p = ev.n_params();
-    assert!(matches!(ev.evaluate_genes(&[], 0), Err(CoreError::Genome(_))));
-    assert!(matches!(ev.evaluate_genes(&vec![0; p - 1], 1), Err(CoreError::Genome(_))));
+    assert!(matches!(plain(&ev, &[], 0), Err(CoreError::Genome(_))));
+    assert!(matches!(plain(&ev, &vec![0; p - 1], 1), Err(CoreError::Genome(_))));
     let mut params = vec![0.0; 2 * p];
     params[p + 7] = f64::NAN;
-    match ev.evaluate_params(&params, 2) {
+    match plain_params(&ev, &params, 2) {
         Err(CoreError::Genome(m)) => assert!(m.contains("genome 1"), "{m}"),
         other => panic!("{other:?}"),
     }
     params[p + 7] = f64::INFINITY;
-    assert!(matches!(ev.evaluate_params(&params, 2), Err(CoreError::Genome(_))));
+    assert!(matches!(plain_params(&ev, &params, 2), Err(CoreError::Genome(_))));
     assert!(matches!(ev.record(&vec![0.0; p], 4), Err(CoreError::Index(_))));
     assert!(matches!(Evaluator::new(small(), Some(0)), Err(CoreError::Config(_))));
 }
@@ -164,7 +199,7 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
     cfg.physics.finger_root_armature = 0.0;
     let ev = Evaluator::new(cfg.clone(), Some(2)).unwrap();
     let genes = random_genes(3, ev.n_params(), 7);
-    let out = ev.evaluate_genes(&genes, 3).unwrap();
+    let out = plain(&ev, &genes, 3).unwrap();
     let broken: Vec<usize> = (0..out.len()).filter(|&i| out[i].diverged).collect();
     assert!(!broken.is_empty(), "no trial broke down: find another reproducer");
     for (i, o) in out.iter().enumerate() {
@@ -175,7 +210,7 @@ fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected(
         }
     }
     // The same outcomes on one thread, where the worlds are reused in another order.
-    let again = Evaluator::new(cfg, Some(1)).unwrap().evaluate_genes(&genes, 3).unwrap();
+    let again = plain(&Evaluator::new(cfg, Some(1)).unwrap(), &genes, 3).unwrap();
     assert_eq!(out, again);
 }
 
@@ -184,18 +219,18 @@ fn early_termination_is_exact() {
     let ev = Evaluator::new(small(), Some(2)).unwrap();
     let n = 3;
     let genes = random_genes(n, ev.n_params(), 11);
-    let plain = total_fitness(&ev.evaluate_genes(&genes, n).unwrap(), ev.n_trials());
+    let plain = total_fitness(&plain(&ev, &genes, n).unwrap(), ev.n_trials());
 
     // No bound, or a bound equal to the genome's own fitness: never stopped, bit-identical.
-    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &[f64::NEG_INFINITY; 3]).unwrap();
+    let (f, stopped) = bounded(&ev, &genes, n, &[f64::NEG_INFINITY; 3]).unwrap();
     assert_eq!((f, stopped), (plain.clone(), vec![false; 3]));
-    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &plain).unwrap();
+    let (f, stopped) = bounded(&ev, &genes, n, &plain).unwrap();
     assert_eq!((f, stopped), (plain.clone(), vec![false; 3]));
 
     // A bound the genome cannot reach: stopped, with an upper bound between its real
     // fitness and the bound.
     let bounds: Vec<f64> = plain.iter().map(|f| f + 0.02).collect();
-    let (f, stopped) = ev.evaluate_genes_bounded(&genes, n, &bounds).unwrap();
+    let (f, stopped) = bounded(&ev, &genes, n, &bounds).unwrap();
     assert_eq!(stopped, vec![true; 3]);
     for g in 0..n {
         assert!(
@@ -207,12 +242,12 @@ fn early_termination_is_exact() {
         );
     }
     // An unreachable bound stops before the first step: the bound is a perfect score.
-    let (f, stopped) = ev.evaluate_genes_bounded(&genes[..ev.n_params()], 1, &[1.5]).unwrap();
+    let (f, stopped) = bounded(&ev, &genes[..ev.n_params()], 1, &[1.5]).unwrap();
     assert!(stopped[0] && (f[0] - 1.0).abs() < 1e-12, "{f:?}");
 
     // Bad bounds are errors.
-    assert!(ev.evaluate_genes_bounded(&genes, n, &[0.0; 2]).is_err());
-    assert!(ev.evaluate_genes_bounded(&genes, n, &[f64::NAN; 3]).is_err());
+    assert!(bounded(&ev, &genes, n, &[0.0; 2]).is_err());
+    assert!(bounded(&ev, &genes, n, &[f64::NAN; 3]).is_err());
 }
 
 /// Trials a bounded evaluation simulated at least one step of (stopped ones included).
@@ -225,7 +260,7 @@ fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
     let ev = Evaluator::new(small(), Some(2)).unwrap();
     let (n, nt) = (4, ev.n_trials());
     let genes = random_genes(n, ev.n_params(), 5);
-    let plain_trials = ev.evaluate_genes(&genes, n).unwrap();
+    let plain_trials = plain(&ev, &genes, n).unwrap();
     let plain = total_fitness(&plain_trials, nt);
     let canonical: Vec<usize> = (0..n).flat_map(|_| 0..nt).collect();
     let reversed: Vec<usize> = (0..n).flat_map(|_| (0..nt).rev()).collect();
@@ -240,11 +275,11 @@ fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
         .collect();
     for orders in [&canonical, &reversed, &weakest] {
         // No bound: every outcome and total is the plain evaluation's, bit for bit.
-        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &[f64::NEG_INFINITY; 4], orders);
+        let b = ordered(&ev, &genes, n, &[f64::NEG_INFINITY; 4], orders);
         let b = b.unwrap();
         assert_eq!((&b.outcomes, &b.fitness), (&plain_trials, &plain));
         // Its own fitness as the bound: never stopped, the same total bit for bit.
-        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &plain, orders).unwrap();
+        let b = ordered(&ev, &genes, n, &plain, orders).unwrap();
         assert_eq!((b.fitness, b.stopped), (plain.clone(), vec![false; n]));
         // One bound for all, between the genomes: the genomes that reach it are never
         // stopped, under every order, and keep their plain fitness; a stopped one is below
@@ -252,7 +287,7 @@ fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
         let mut sorted = plain.clone();
         sorted.sort_by(f64::total_cmp);
         let bound = 0.5 * (sorted[1] + sorted[2]);
-        let b = ev.evaluate_genes_bounded_ordered(&genes, n, &[bound; 4], orders).unwrap();
+        let b = ordered(&ev, &genes, n, &[bound; 4], orders).unwrap();
         for g in 0..n {
             assert!(plain[g] < bound || !b.stopped[g], "genome {g}");
             if b.stopped[g] {
@@ -265,8 +300,8 @@ fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
     // The weakest trials first never run more trials than the canonical order: the sum of
     // the k weakest trials is the smallest sum of k trials, so the bound bites no later.
     let bounds: Vec<f64> = plain.iter().map(|f| f + 0.05).collect();
-    let first = ev.evaluate_genes_bounded_ordered(&genes, n, &bounds, &canonical).unwrap();
-    let weak = ev.evaluate_genes_bounded_ordered(&genes, n, &bounds, &weakest).unwrap();
+    let first = ordered(&ev, &genes, n, &bounds, &canonical).unwrap();
+    let weak = ordered(&ev, &genes, n, &bounds, &weakest).unwrap();
     assert!(first.stopped.iter().chain(&weak.stopped).all(|&s| s));
     for g in 0..n {
         let rows = g * nt..(g + 1) * nt;
@@ -274,7 +309,7 @@ fn the_trial_order_changes_where_a_genome_stops_and_nothing_else() {
         assert!(w <= c, "genome {g}: {w} trials run weakest first, {c} in trial order");
     }
     // Orders that are not permutations are errors.
-    let bad = |orders: &[usize]| ev.evaluate_genes_bounded_ordered(&genes, n, &plain, orders);
+    let bad = |orders: &[usize]| ordered(&ev, &genes, n, &plain, orders);
     assert!(bad(&canonical[1..]).is_err());
     let mut twice = canonical.clone();
     twice[1] = 0;
@@ -304,7 +339,7 @@ fn the_hold_metrics_are_those_of_the_recorded_grasp_and_distance() {
     let p = ev.n_params();
     let n = 3;
     let genes = random_genes(n, p, 5);
-    let outcomes = ev.evaluate_genes(&genes, n).unwrap();
+    let outcomes = plain(&ev, &genes, n).unwrap();
     let nt = ev.n_trials();
     for g in 0..n {
         let params = ev.network().decode(&genes[g * p..(g + 1) * p]).unwrap();

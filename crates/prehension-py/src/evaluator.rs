@@ -5,7 +5,7 @@ use std::time::Instant;
 use numpy::ndarray::ArrayD;
 use numpy::{Element, IntoPyArray, PyArray1, PyArrayDyn};
 use prehension_core::body::N_DOFS;
-use prehension_core::evaluate::{total_fitness, Evaluator};
+use prehension_core::evaluate::{Evaluator, Outcomes, Population, Request};
 use prehension_core::network::{N_MOTORS, N_SENSORS};
 use prehension_core::trial::{OutcomeGetter, Trace, TrialOutcome, OUTCOME_FIELDS};
 use prehension_core::world::N_TOUCH;
@@ -18,9 +18,6 @@ use crate::arrays::{genomes, shape_str, Genomes, Values};
 use crate::config::config_arg;
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
 
-/// Fitness and stopped flags of a bounded evaluation.
-type Bounded<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>);
-
 /// Evaluates populations of genomes on a rayon pool (GIL released).
 #[pyclass(frozen, name = "Evaluator", module = "prehension_rs._native")]
 pub struct PyEvaluator {
@@ -29,11 +26,13 @@ pub struct PyEvaluator {
     pid: u32,
 }
 
-fn run(ev: &Evaluator, g: &Genomes) -> CoreResult<Vec<TrialOutcome>> {
-    match &g.values {
-        Values::Genes(genes) => ev.evaluate_genes(genes, g.rows),
-        Values::Params(params) => ev.evaluate_params(params, g.rows),
-    }
+/// The core's one evaluation of the population `g` as `request` says.
+fn run(ev: &Evaluator, g: &Genomes, request: Request<'_>) -> CoreResult<Vec<Outcomes>> {
+    let population = match &g.values {
+        Values::Genes(genes) => Population::Genes(genes),
+        Values::Params(params) => Population::Params(params),
+    };
+    ev.evaluate(population, g.rows, request)
 }
 
 /// A core array of `shape` (row-major) as numpy, without a copy.
@@ -74,15 +73,15 @@ pub(crate) fn outcome_arrays<'py>(
 }
 
 /// [`outcome_arrays`] as (rows, n_trials) arrays, plus `total` (rows,): each genome's
-/// fitness, the sum of its trials' shares in trial order.
+/// fitness, the sum of its trials' shares in trial order (for a genome stopped early, an
+/// upper bound below its bound).
 fn outcomes_dict<'py>(
     py: Python<'py>,
-    outcomes: &[TrialOutcome],
+    outcomes: &Outcomes,
     rows: usize,
-    n_trials: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let out = outcome_arrays(py, outcomes, &[rows, n_trials])?;
-    out.set_item("total", total_fitness(outcomes, n_trials).into_pyarray(py))?;
+    let out = outcome_arrays(py, &outcomes.outcomes, &[rows, outcomes.n_trials])?;
+    out.set_item("total", outcomes.fitness.clone().into_pyarray(py))?;
     Ok(out)
 }
 
@@ -103,12 +102,10 @@ pub(crate) fn trace_dict(py: Python<'_>, trace: Trace) -> PyResult<Bound<'_, PyD
     out.set_item("distance_m", table(py, trace.distance_m, &[t])?)?;
     out.set_item("grasp", table(py, trace.grasp, &[t])?)?;
     out.set_item("link_names", trace.link_names)?;
-    let outcome = outcomes_dict(py, &[trace.outcome], 1, 1)?;
+    let outcome = outcome_arrays(py, &[trace.outcome], &[1])?;
     let scalars = PyDict::new(py);
     for (key, value) in outcome.iter() {
-        if key.extract::<String>()? != "total" {
-            scalars.set_item(key, value.call_method0("item")?)?;
-        }
+        scalars.set_item(key, value.call_method0("item")?)?;
     }
     out.set_item("outcome", scalars)?;
     Ok(out)
@@ -238,30 +235,8 @@ impl PyEvaluator {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
-        let fitness =
-            py.detach(|| run(ev, &g).map(|o| total_fitness(&o, ev.n_trials()))).map_err(to_py)?;
-        Ok(fitness.into_pyarray(py))
-    }
-
-    /// Fitness (n,) with exact early termination, and which genomes stopped (n,): genome
-    /// `g` stops once it cannot reach `bounds[g]` (-inf: no bound); a stopped genome's fitness
-    /// is an upper bound below its bound, the others' are `evaluate`'s, bit for bit.
-    fn evaluate_bounded<'py>(
-        &self,
-        py: Python<'py>,
-        genes: &Bound<'py, PyAny>,
-        bounds: &Bound<'py, PyAny>,
-    ) -> PyResult<Bounded<'py>> {
-        let g = self.population(genes, true)?;
-        let bounds = bounds_of(bounds, g.rows)?;
-        let ev = &self.inner;
-        let (fitness, stopped) = py
-            .detach(|| match &g.values {
-                Values::Genes(genes) => ev.evaluate_genes_bounded(genes, g.rows, &bounds),
-                Values::Params(params) => ev.evaluate_params_bounded(params, g.rows, &bounds),
-            })
-            .map_err(to_py)?;
-        Ok((fitness.into_pyarray(py), stopped.into_pyarray(py)))
+        let mut out = py.detach(|| run(ev, &g, Request::default())).map_err(to_py)?;
+        Ok(out.remove(0).fitness.into_pyarray(py))
     }
 
     /// Per-trial outcomes, each (n, n_trials), plus `total` (n,), the fitness `evaluate`
@@ -281,34 +256,21 @@ impl PyEvaluator {
     ) -> PyResult<Bound<'py, PyDict>> {
         let g = self.population(genes, true)?;
         let ev = &self.inner;
-        let Some(bounds) = bounds else {
-            if orders.is_some() {
-                return Err(GenomeError::new_err(
-                    "orders needs bounds: the trial order matters only to early termination",
-                ));
-            }
-            let outcomes = py.detach(|| run(ev, &g)).map_err(to_py)?;
-            return outcomes_dict(py, &outcomes, g.rows, ev.n_trials());
-        };
-        let bounds = bounds_of(bounds, g.rows)?;
         let nt = ev.n_trials();
-        let orders: Vec<usize> = match orders {
-            Some(o) => orders_of(o, g.rows, nt)?,
-            None => (0..g.rows).flat_map(|_| 0..nt).collect(),
-        };
-        let b = py
-            .detach(|| match &g.values {
-                Values::Genes(genes) => {
-                    ev.evaluate_genes_bounded_ordered(genes, g.rows, &bounds, &orders)
-                }
-                Values::Params(params) => {
-                    ev.evaluate_params_bounded_ordered(params, g.rows, &bounds, &orders)
-                }
-            })
-            .map_err(to_py)?;
-        let out = outcomes_dict(py, &b.outcomes, g.rows, ev.n_trials())?;
-        out.set_item("total", b.fitness.into_pyarray(py))?;
-        out.set_item("stopped", b.stopped.into_pyarray(py))?;
+        let bounds = bounds.map(|b| bounds_of(b, g.rows)).transpose()?;
+        let orders = orders.map(|o| orders_of(o, g.rows, nt)).transpose()?;
+        if bounds.is_none() && orders.is_some() {
+            return Err(GenomeError::new_err(
+                "orders needs bounds: the trial order matters only to early termination",
+            ));
+        }
+        let request =
+            Request { bounds: bounds.as_deref(), orders: orders.as_deref(), conditions: None };
+        let outcomes = py.detach(|| run(ev, &g, request)).map_err(to_py)?.remove(0);
+        let out = outcomes_dict(py, &outcomes, g.rows)?;
+        if bounds.is_some() {
+            out.set_item("stopped", outcomes.stopped.into_pyarray(py))?;
+        }
         Ok(out)
     }
 
@@ -332,23 +294,9 @@ impl PyEvaluator {
         );
         args::check_size(trials.and_then(|t| t.checked_mul(g.rows)), OUTCOME_BYTES, &what)
             .map_err(GenomeError::new_err)?;
-        let per_condition = py
-            .detach(|| {
-                let outcomes = match &g.values {
-                    Values::Genes(genes) => {
-                        ev.evaluate_genes_conditions(&conditions, genes, g.rows)
-                    }
-                    Values::Params(params) => {
-                        ev.evaluate_params_conditions(&conditions, params, g.rows)
-                    }
-                }?;
-                Ok(conditions.iter().map(|c| c.trials.count).zip(outcomes).collect::<Vec<_>>())
-            })
-            .map_err(to_py)?;
-        per_condition
-            .iter()
-            .map(|(nt, outcomes)| outcomes_dict(py, outcomes, g.rows, *nt))
-            .collect()
+        let request = Request { conditions: Some(&conditions), ..Request::default() };
+        let per_condition = py.detach(|| run(ev, &g, request)).map_err(to_py)?;
+        per_condition.iter().map(|outcomes| outcomes_dict(py, outcomes, g.rows)).collect()
     }
 
     /// Every control step of one trial of one genome (n_params,).
@@ -395,7 +343,7 @@ impl PyEvaluator {
             .detach(|| {
                 let started = Instant::now();
                 for _ in 0..repeats {
-                    run(ev, &g)?;
+                    run(ev, &g, Request::default())?;
                 }
                 Ok(started.elapsed().as_secs_f64())
             })
