@@ -1,23 +1,32 @@
-"""Triangle meshes and rotations shared by the 3-D views (:mod:`.geometry`) and the glTF
-export (:mod:`.gltf`): unit quaternions (x y z w) as rotation matrices, the capsules, boxes and
-cylinders the drawings are made of, and each object shape as the simulation builds it."""
+"""Triangle meshes and rotations shared by the 3-D views (:mod:`.geometry`), the glTF export
+(:mod:`.gltf`) and the report's viewer: unit quaternions (x y z w) as rotation matrices, the
+balls, capsules, boxes, ellipsoids and cylinders the drawings are made of, and the collider
+shapes as data (``model_info``'s shape dicts: a link's in its body's frame, an object's as the
+simulation builds it) with the mesh of each."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import NamedTuple, Optional
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple, Optional
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "POINT_KEYS",
     "Mesh",
+    "body_frame",
     "box",
     "capsule",
     "cylinder",
+    "ellipsoid",
+    "link_mesh",
+    "merged",
     "object_mesh",
+    "object_shapes",
     "posed",
     "rotation_matrices",
+    "shape_mesh",
     "sphere_rings",
     "turned",
 ]
@@ -26,6 +35,8 @@ F64 = npt.NDArray[np.float64]
 
 #: Vertices around a ring and latitude bands of a sphere.
 _AROUND, _LATITUDES = 16, 8
+#: The keys of a shape dict that hold a point; the others hold sizes and angles.
+POINT_KEYS = ("centre_m", "a_m", "b_m")
 
 
 class Mesh(NamedTuple):
@@ -86,17 +97,20 @@ def turned(mesh: Mesh, matrix: F64, offset: Optional[F64] = None) -> Mesh:
     return Mesh(moved, mesh.normals @ matrix.T, mesh.triangles)
 
 
+def _along(axis: F64) -> F64:
+    """A rotation taking +z onto the unit vector ``axis``."""
+    helper = np.eye(3)[0] if abs(axis[0]) < 0.9 else np.eye(3)[1]
+    e1 = np.cross(helper, axis)
+    e1 /= np.linalg.norm(e1)
+    return np.column_stack([e1, np.cross(axis, e1), axis])
+
+
 def capsule(end: F64, radius: float) -> Mesh:
     """A capsule of ``radius`` from the origin to ``end`` (a ball if ``end`` is 0)."""
     length = float(np.linalg.norm(end))
     if length == 0:
         return sphere_rings(radius, 0.0)
-    axis = end / length
-    helper = np.eye(3)[0] if abs(axis[0]) < 0.9 else np.eye(3)[1]
-    e1 = np.cross(helper, axis)
-    e1 /= np.linalg.norm(e1)
-    frame = np.column_stack([e1, np.cross(axis, e1), axis])
-    return turned(sphere_rings(radius, length), frame)
+    return turned(sphere_rings(radius, length), _along(end / length))
 
 
 def box(centre: F64, half: F64) -> Mesh:
@@ -140,33 +154,103 @@ def cylinder(radius: float, height: float) -> Mesh:
     return Mesh(np.vstack(positions), np.vstack(normals), np.vstack(tris).astype(np.int64))
 
 
-#: Rapier's cylinders and capsules lie along their body's y axis: +z -> +y.
-_Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+def ellipsoid(centre: F64, radii: F64) -> Mesh:
+    """An axis-aligned ellipsoid: a unit sphere stretched by ``radii``, its normals the
+    surface's (the sphere's divided by the radii, renormalised)."""
+    unit = sphere_rings(1.0, 0.0)
+    n = unit.normals / radii
+    return Mesh(
+        unit.positions * radii + centre,
+        n / np.linalg.norm(n, axis=1, keepdims=True),
+        unit.triangles,
+    )
+
+
+def merged(meshes: Sequence[Mesh]) -> Mesh:
+    """One mesh of all of ``meshes`` (at least one), their triangles renumbered."""
+    starts = np.cumsum([0, *(len(m.positions) for m in meshes[:-1])])
+    return Mesh(
+        np.vstack([m.positions for m in meshes]),
+        np.vstack([m.normals for m in meshes]),
+        np.vstack([m.triangles + start for m, start in zip(meshes, starts)]),
+    )
+
+
+def _turn_y(angle_rad: float) -> F64:
+    """The rotation by ``angle_rad`` about +y, right-handed (a cuboid's ``rot_y_rad``)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def shape_mesh(shape: Mapping[str, Any]) -> Mesh:
+    """The mesh of one shape dict, in the shape's frame: a ``ball`` (``centre_m``,
+    ``radius_m``), a ``capsule`` or ``cylinder`` (``a_m``, ``b_m``, ``radius_m``), a ``cuboid``
+    (``centre_m``, ``half_m``, optional ``rot_y_rad`` about +y) or an ``ellipsoid``
+    (``centre_m``, ``radii_m``). ValueError for another kind."""
+    kind = shape["kind"]
+    point = {k: np.asarray(shape[k], dtype=np.float64) for k in POINT_KEYS if k in shape}
+    if kind == "ball":
+        return turned(capsule(np.zeros(3), float(shape["radius_m"])), np.eye(3), point["centre_m"])
+    if kind == "capsule":
+        a, b = point["a_m"], point["b_m"]
+        return turned(capsule(b - a, float(shape["radius_m"])), np.eye(3), a)
+    if kind == "cylinder":
+        a, b = point["a_m"], point["b_m"]
+        length = float(np.linalg.norm(b - a))
+        body = cylinder(float(shape["radius_m"]), length)
+        return turned(body, _along((b - a) / length), (a + b) / 2)
+    if kind == "cuboid":
+        half = np.asarray(shape["half_m"], dtype=np.float64)
+        turn = _turn_y(float(shape.get("rot_y_rad", 0.0)))
+        return turned(box(np.zeros(3), half), turn, point["centre_m"])
+    if kind == "ellipsoid":
+        return ellipsoid(point["centre_m"], np.asarray(shape["radii_m"], dtype=np.float64))
+    allowed = "ball, capsule, cylinder, cuboid, ellipsoid"
+    raise ValueError(f"unknown shape kind {kind!r}; allowed: {allowed}")
+
+
+def body_frame(shape: Mapping[str, Any], anchor_m: Sequence[float]) -> dict[str, Any]:
+    """A link's shape dict (``model_info``'s, in the zero-posture world frame) in the link's
+    body frame: every link body has the identity orientation in the zero posture and its
+    origin on its joint's anchor ``anchor_m``, so a shift by the anchor suffices."""
+    out = dict(shape)
+    for key in POINT_KEYS:
+        if key in out:
+            out[key] = [float(v) - float(o) for v, o in zip(out[key], anchor_m)]
+    return out
+
+
+def link_mesh(link: Mapping[str, Any]) -> Optional[Mesh]:
+    """The mesh of a link (a ``model_info`` link: ``anchor_m`` and ``shapes``) in its body
+    frame, all its collider shapes in one; ``None`` for a massless spacer, which has none."""
+    shapes = [body_frame(s, link["anchor_m"]) for s in link["shapes"]]
+    return merged([shape_mesh(s) for s in shapes]) if shapes else None
+
+
+def object_shapes(shape: str, size_m: Sequence[float]) -> list[dict[str, Any]]:
+    """An object (``shape`` and ``size_m`` of an object spec) as shape dicts in its body's
+    frame, as the simulation builds it: cylinders and capsules along the body's y axis, as
+    Rapier's (the cylinder's body starts turned 90 degrees about x, so that it stands on the
+    table; the capsule lies along the world's y). ValueError for an unknown shape."""
+    size = [float(v) for v in size_m]
+    zero = [0.0, 0.0, 0.0]
+    if shape == "sphere":
+        return [{"kind": "ball", "centre_m": zero, "radius_m": size[0]}]
+    if shape in ("cylinder", "capsule"):
+        half = size[1] / 2 - (size[0] if shape == "capsule" else 0.0)
+        ends = {"a_m": [0.0, -half, 0.0], "b_m": [0.0, half, 0.0]}
+        return [{"kind": shape, **ends, "radius_m": size[0]}]
+    if shape == "box":
+        return [{"kind": "cuboid", "centre_m": zero, "half_m": [v / 2 for v in size]}]
+    if shape == "ellipsoid":
+        return [{"kind": "ellipsoid", "centre_m": zero, "radii_m": size}]
+    raise ValueError(f"unknown object shape {shape!r}")
 
 
 def object_mesh(shape: str, size_m: Sequence[float]) -> Mesh:
-    """An object (``shape`` and ``size_m`` of an object spec) in its body's frame, as the
-    simulation builds it: cylinders and capsules along the body's y axis, as Rapier's (the
-    cylinder's body starts turned 90 degrees about x, so that it stands on the table; the
-    capsule lies along the world's y). ValueError for an unknown shape."""
-    size = [float(v) for v in size_m]
-    if shape == "sphere":
-        return capsule(np.zeros(3), size[0])
-    if shape == "cylinder":
-        return turned(cylinder(size[0], size[1]), _Z_TO_Y)
-    if shape == "box":
-        return box(np.zeros(3), np.asarray(size) / 2)
-    if shape == "capsule":
-        straight = size[1] - 2 * size[0]
-        return turned(sphere_rings(size[0], straight), _Z_TO_Y, np.array([0.0, -straight / 2, 0.0]))
-    if shape == "ellipsoid":
-        unit = sphere_rings(1.0, 0.0)
-        radii = np.asarray(size)
-        n = unit.normals / radii
-        return Mesh(
-            unit.positions * radii, n / np.linalg.norm(n, axis=1, keepdims=True), unit.triangles
-        )
-    raise ValueError(f"unknown object shape {shape!r}")
+    """The mesh of :func:`object_shapes` in the object's body frame. ValueError for an
+    unknown shape."""
+    return merged([shape_mesh(s) for s in object_shapes(shape, size_m)])
 
 
 def posed(mesh: Mesh, pose: F64) -> Mesh:

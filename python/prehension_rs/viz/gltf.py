@@ -6,11 +6,12 @@ node hangs, flat, under one root node that turns the simulation frame by -90 deg
 The animation therefore holds the record's world poses unchanged (float32 translations in
 metres, unit quaternions x y z w), one keyframe per control step at ``time_s``.
 
-A record carries each link's pose but not its collider shapes, so each link is drawn from the
-poses alone, in its own frame at the first step: a capsule from its origin to its child's, a
-ball where the child shares the origin (the spacers between the DOFs of one joint), a box
-around the palm's children, and a short tip on a digit's last link. The object and the table
-have their real shapes and sizes (the config's ``[scene]``). Nothing here simulates anything.
+Each link's mesh is made of its real collider shapes (``model_info``'s balls, capsules, cuboids
+and ellipsoids, the last drawn as the ideal ellipsoid that the core's convex hull is taken on),
+moved from the zero-posture world frame into the link's body frame; the massless spacers
+between the DOFs of one joint have no shapes, so their nodes have no mesh. The object and the
+table have their real shapes and sizes too (the config's ``[scene]``). Nothing here simulates
+anything.
 """
 
 from __future__ import annotations
@@ -30,8 +31,7 @@ from prehension_rs._native import __version__, model_info
 from prehension_rs.analysis import trial_object
 from prehension_rs.config import ConfigSource, as_config
 from prehension_rs.errors import GltfError
-from prehension_rs.viz._common import link_parents
-from prehension_rs.viz._mesh import Mesh, box, capsule, object_mesh, rotation_matrices
+from prehension_rs.viz._mesh import Mesh, box, link_mesh, object_mesh
 
 __all__ = ["OBJECT_NODE", "ROOT_NODE", "TABLE_NODE", "read_glb", "write_glb"]
 
@@ -53,13 +53,6 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _TYPES = {1: "SCALAR", 3: "VEC3", 4: "VEC4"}
 #: -90 degrees about x (x y z w): the simulation's +z becomes glTF's +y.
 _Z_UP_TO_Y_UP = [-float(np.sqrt(0.5)), 0.0, 0.0, float(np.sqrt(0.5))]
-
-#: Radius of the phalanges (the paper's sections are 7 to 9 mm).
-_DIGIT_RADIUS_M = 0.004
-#: A child closer than this to its parent's origin shares it (a spacer link).
-_SAME_ORIGIN_M = 1e-3
-#: A digit's tip, as a fraction of the segment before it.
-_TIP_FRACTION = 0.75
 
 #: Base colours, sRGB.
 _COLOURS = {
@@ -86,25 +79,29 @@ def write_glb(
     a ``scene.test_object`` in the config replaces it, as it does in the simulation.
     ``config`` is the run's config (TOML text or dict) for the object's, the table's and the
     arm's sizes; ``None`` means the paper's defaults. Returns ``path``. GltfError if the
-    record is inconsistent (lengths, non-finite values, times not increasing) or the object
-    kind unknown; ConfigError if ``config`` is not TOML.
+    record is inconsistent (lengths, non-finite values, times not increasing), names a link
+    the model does not have, or the object kind is unknown; ConfigError if ``config`` is not
+    TOML.
     """
     names, time_s, poses, object_pose = _checked(record)
     resolved = as_config(config)
-    doc = resolved.to_dict()
-    scene = doc["scene"]
+    scene = resolved.to_dict()["scene"]
+    # The links' shapes and the table's thickness as the core builds them.
+    info = model_info(resolved)
+    links = {str(link["name"]): link for link in info["links"]}
+    unknown = next((name for name in names if name not in links), None)
+    if unknown is not None:
+        raise GltfError(
+            f"link_names holds {unknown!r}, not a link of the model; allowed: {', '.join(links)}"
+        )
     gltf = _Builder()
     materials = {key: gltf.material(key, rgb) for key, rgb in _COLOURS.items()}
-
-    # The link tree, the palm and the table's thickness as the core builds them.
-    info = model_info(resolved)
-    palm_name = info["scene"]["palm_link"]
-    palm = names.index(palm_name) if palm_name in names else len(names) - 1
-    meshes = _link_meshes(names, poses[0], doc["body"], palm, link_parents(names, info["links"]))
     nodes: list[int] = []
-    for i, (name, mesh) in enumerate(zip(names, meshes)):
-        part = "hand" if i >= palm else "arm"
-        nodes.append(gltf.node(name, gltf.mesh(name, mesh, materials[part]), poses[0, i]))
+    for i, name in enumerate(names):
+        mesh = link_mesh(links[name])
+        part = materials["hand" if links[name]["in_hand"] else "arm"]
+        shown = None if mesh is None else gltf.mesh(name, mesh, part)
+        nodes.append(gltf.node(name, shown, poses[0, i]))
     obj_mesh = _object_mesh(object_kind, scene)
     nodes.append(
         gltf.node(
@@ -224,12 +221,13 @@ class _Builder:
         }
         return self._add("meshes", {"name": name, "primitives": [primitive]})
 
-    def node(self, name: str, mesh: int, pose: F64) -> int:
-        """A node showing ``mesh`` at ``pose`` (x y z qx qy qz qw, simulation frame)."""
+    def node(self, name: str, mesh: Optional[int], pose: F64) -> int:
+        """A node at ``pose`` (x y z qx qy qz qw, simulation frame) showing ``mesh``, if any."""
         p = pose.astype(np.float32)
         q = p[3:] / np.linalg.norm(p[3:])
         trs = {"translation": [float(v) for v in p[:3]], "rotation": [float(v) for v in q]}
-        return self._add("nodes", {"name": name, "mesh": mesh, **trs})
+        shown = {} if mesh is None else {"mesh": mesh}
+        return self._add("nodes", {"name": name, **shown, **trs})
 
     def root(self, children: Sequence[int]) -> int:
         """The Z-up to Y-up root node over ``children``."""
@@ -321,45 +319,6 @@ def read_glb(path: PathLike) -> tuple[dict[str, Any], bytes]:
 
 
 # --- geometry -------------------------------------------------------------------------------
-
-
-def _link_meshes(
-    names: Sequence[str],
-    poses: F64,
-    body: Mapping[str, Any],
-    palm: int,
-    parents: Sequence[Optional[int]],
-) -> list[Mesh]:
-    """Each link's mesh in its own frame, from where its relatives are at one step."""
-    rot = rotation_matrices(poses[:, 3:])
-    origin = poses[:, :3]
-
-    def local(i: int, j: int) -> F64:
-        return np.asarray(rot[i].T @ (origin[j] - origin[i]))
-
-    meshes = []
-    radius = float(body["upper_arm_radius_m"])
-    for i in range(len(names)):
-        r = radius if i < palm else _DIGIT_RADIUS_M
-        kids = [local(i, j) for j in range(len(names)) if parents[j] == i]
-        if len(kids) > 1:
-            points = np.vstack([np.zeros(3), *kids])
-            lo, hi = points.min(axis=0), points.max(axis=0)
-            meshes.append(box((lo + hi) / 2, (hi - lo) / 2 + _DIGIT_RADIUS_M))
-            continue
-        if kids and np.linalg.norm(kids[0]) > _SAME_ORIGIN_M:
-            meshes.append(capsule(kids[0], r))
-            # The first arm segment is the upper arm; every later one is forearm-thick.
-            radius = float(body["forearm_radius_m"])
-            continue
-        up = parents[i]
-        while up is not None and np.linalg.norm(origin[i] - origin[up]) <= _SAME_ORIGIN_M:
-            up = parents[up]
-        if kids or up is None:
-            meshes.append(capsule(np.zeros(3), r))
-        else:
-            meshes.append(capsule(-_TIP_FRACTION * local(i, up), r))
-    return meshes
 
 
 def _object_mesh(kind: Optional[str], scene: Mapping[str, Any]) -> Mesh:
