@@ -1,5 +1,6 @@
 """The glTF export of a recorded trial, read back byte by byte: the GLB container, one node per
-link, the object and the table, and one animation that replays the record exactly."""
+link, the object and the table, one animation that replays the record exactly, and link meshes
+that are the core's collider shapes where the simulation has them."""
 
 from __future__ import annotations
 
@@ -11,13 +12,17 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from prehension_rs import Evaluator, PrehensionError, resolve_config
-from prehension_rs._toml import dumps, loads
+from prehension_rs import Config, Evaluator, PrehensionError, model_info
+from prehension_rs._toml import dumps
 from prehension_rs.errors import GltfError
+from prehension_rs.viz._mesh import link_mesh, rotation_matrices
 from prehension_rs.viz.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
 
 STEPS = 12
-CONFIG = resolve_config(dumps({"trials": {"count": 2, "steps": STEPS, "score_from_step": 6}}))
+TRIALS = {"count": 2, "steps": STEPS, "score_from_step": 6}
+CONFIG = Config(dumps({"trials": TRIALS}))
+#: The massless links between two DOFs of one joint: no collider, so no mesh.
+SPACERS = {"shoulder_flexion", "elbow_flexion", "thumb_mpa_abduction"}
 DTYPES = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}
 WIDTHS = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
 
@@ -30,14 +35,19 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     """A real recorded trial (random genome, so the arm moves), exported as ``<kind>.glb``
     and read back."""
     trial, kind = request.param
-    evaluator = Evaluator(CONFIG, 1)
-    genome = np.random.default_rng(3).integers(0, 2**16, evaluator.n_params, dtype=np.uint16)
-    record = evaluator.record(genome, trial)
+    record = recorded(CONFIG, trial)
     path = write_glb(
         record, tmp_path_factory.mktemp("gltf") / f"{kind}.glb", object_kind=kind, config=CONFIG
     )
     doc, bin_chunk = read_glb(path)
     return record, path, doc, bin_chunk
+
+
+def recorded(config: Config, trial: int) -> dict[str, Any]:
+    """Trial ``trial`` of a random genome (so the arm moves) recorded under ``config``."""
+    evaluator = Evaluator(config, 1)
+    genome = np.random.default_rng(3).integers(0, 2**16, evaluator.n_params, dtype=np.uint16)
+    return evaluator.record(genome, trial)
 
 
 def accessor(doc: dict[str, Any], bin_chunk: bytes, index: int) -> npt.NDArray[Any]:
@@ -76,12 +86,19 @@ def test_one_node_per_link_plus_object_and_table(exported: Exported) -> None:
     assert len(names) == 27
     by_name = nodes_by_name(doc)
     assert len(by_name) == len(doc["nodes"]) == 27 + 3
+    in_hand = {link["name"]: link["in_hand"] for link in model_info(CONFIG)["links"]}
+    expected = {**{n: "hand" if in_hand[n] else "arm" for n in names}, OBJECT_NODE: "object"}
     for name in [*names, OBJECT_NODE, TABLE_NODE]:
         node = doc["nodes"][by_name[name]]
         assert "children" not in node, name  # world poses: no hierarchy among the parts
+        if name in SPACERS:
+            assert "mesh" not in node, name
+            continue
         primitive = doc["meshes"][node["mesh"]]["primitives"][0]
         assert {"POSITION", "NORMAL"} <= set(primitive["attributes"]) and "indices" in primitive
-        assert "baseColorFactor" in doc["materials"][primitive["material"]]["pbrMetallicRoughness"]
+        material = doc["materials"][primitive["material"]]
+        assert "baseColorFactor" in material["pbrMetallicRoughness"]
+        assert material["name"] == expected.get(name, "table"), name
     materials = {m["name"] for m in doc["materials"]}
     assert materials == {"arm", "hand", "object", "table"}
     # One root turns the Z-up simulation into glTF's Y-up and holds every part.
@@ -130,7 +147,7 @@ def test_animation_replays_the_record(exported: Exported) -> None:
 def test_scene_stands_upright(exported: Exported) -> None:
     _, path, doc, bin_chunk = exported
     by_name = nodes_by_name(doc)
-    scene = loads(CONFIG)["scene"]
+    scene = CONFIG.get("scene")
     # The object's first position in the file, turned by the root node's rotation: glTF's up
     # is +y, so its height above the table is its y.
     (animation,) = doc["animations"]
@@ -187,15 +204,122 @@ def test_buffers_and_meshes_are_well_formed(exported: Exported) -> None:
         assert np.all(np.sum(face * normals[triangles].sum(axis=1), axis=1) > 0), mesh["name"]
 
 
+# --- the links' shapes ----------------------------------------------------------------------
+
+
+def chain(links: list[dict[str, Any]], angles: npt.NDArray[np.float64]) -> list[Any]:
+    """Each link's rotation and origin from the joint angles, down the tree from the torso:
+    a link turns by its angle about its axis (both in its parent's frame, which is the world's
+    in the zero posture) at its anchor. The test's own forward kinematics, not the record's."""
+    frames: list[Any] = []
+    for link, angle in zip(links, angles):
+        up = link["parent"]
+        rot, origin, anchor = (np.eye(3), np.zeros(3), np.zeros(3)) if up is None else frames[up]
+        k = np.asarray(link["axis"]) / np.linalg.norm(link["axis"])
+        cross = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        turn = np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+        here = np.asarray(link["anchor_m"], dtype=np.float64)
+        frames.append((rot @ turn, origin + rot @ (here - anchor), here))
+    return frames
+
+
+def own_frame(shape: dict[str, Any], points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``points`` (zero-posture world frame) in the frame of ``shape``: from its centre (a
+    capsule's first end), along a cuboid's axes turned by ``rot_y_rad`` about +y."""
+    start = np.asarray(shape.get("centre_m", shape.get("a_m")), dtype=np.float64)
+    c, s = np.cos(shape.get("rot_y_rad", 0.0)), np.sin(shape.get("rot_y_rad", 0.0))
+    turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.asarray((points - start) @ turn)
+
+
+def gap_m(shape: dict[str, Any], points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """How far each point is from the surface of ``shape`` (for an ellipsoid, an upper bound
+    near the surface), in metres."""
+    u = own_frame(shape, points)
+    if shape["kind"] == "ball":
+        return np.asarray(np.abs(np.linalg.norm(u, axis=1) - shape["radius_m"]))
+    if shape["kind"] == "capsule":
+        axis = np.subtract(shape["b_m"], shape["a_m"])
+        t = np.clip(u @ axis / (axis @ axis), 0.0, 1.0)
+        return np.asarray(np.abs(np.linalg.norm(u - t[:, None] * axis, axis=1) - shape["radius_m"]))
+    if shape["kind"] == "cuboid":
+        out = np.abs(u) - np.asarray(shape["half_m"])  # <= 0 inside, one of them 0 on a face
+        return np.asarray(np.maximum(out.max(axis=1), 0) + np.abs(out.max(axis=1)))
+    radii = np.asarray(shape["radii_m"])
+    return np.asarray(np.abs(np.linalg.norm(u / radii, axis=1) - 1) * radii.max())
+
+
+def reach(shape: dict[str, Any], points: npt.NDArray[np.float64]) -> tuple[Any, Any]:
+    """The extremes of ``points`` in the frame of ``shape``, and the shape's own."""
+    u = own_frame(shape, points)
+    if shape["kind"] == "capsule":
+        axis = np.subtract(shape["b_m"], shape["a_m"])
+        t = u @ axis / np.linalg.norm(axis)
+        r = shape["radius_m"]
+        return (t.min(), t.max()), (-r, np.linalg.norm(axis) + r)
+    size = {"ball": [shape.get("radius_m", 0.0)] * 3, "cuboid": shape.get("half_m")}
+    half = np.asarray(size.get(shape["kind"], shape.get("radii_m")))
+    return (u.min(axis=0), u.max(axis=0)), (-half, half)
+
+
+#: The thumb turned out of the fingers' line, so that its boxes have a rot_y other than 0.
+TURNED_THUMB = Config(dumps({"trials": TRIALS, "body": {"thumb_rest_angle_deg": 60.0}}))
+
+
+@pytest.mark.parametrize("config", [CONFIG, TURNED_THUMB], ids=["paper", "turned_thumb"])
+def test_link_meshes_lie_on_the_core_shapes(config: Config) -> None:
+    """At step 0 of a recorded trial, each link's mesh moved by the record's pose of the link
+    lies on the link's collider shapes (``model_info``), placed by the joint angles; each
+    shape is drawn whole, and the spacers have none."""
+    record = recorded(config, 1)
+    links = model_info(config)["links"]
+    assert list(record["link_names"]) == [link["name"] for link in links]
+    angles = np.asarray(record["joint_angles"])[0]
+    assert np.abs(angles).max() > 0.5  # far from the zero posture, where the frames agree
+    pose = np.asarray(record["link_poses"])[0]
+    turned = [s for link in links for s in link["shapes"] if abs(s.get("rot_y_rad", 0.0)) > 1e-6]
+    assert bool(turned) == (config is TURNED_THUMB)
+    for link, (rot, origin, anchor), at in zip(links, chain(links, angles), pose):
+        mesh = link_mesh(link)
+        if mesh is None:
+            assert link["name"] in SPACERS and not link["shapes"]
+            continue
+        np.testing.assert_allclose(at[:3], origin, rtol=0, atol=1e-12)
+        world = mesh.positions @ rotation_matrices(at[3:]).T + at[:3]
+        zero_posture = (world - origin) @ rot + anchor
+        gaps = np.stack([gap_m(s, zero_posture) for s in link["shapes"]], axis=1)
+        assert gaps.min(axis=1).max() < 1e-9, link["name"]
+        for k, shape in enumerate(link["shapes"]):
+            got, want = reach(shape, zero_posture[gaps[:, k] < 1e-9])
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9, err_msg=link["name"])
+
+
+def test_the_file_holds_the_link_meshes(exported: Exported) -> None:
+    """Each link node's positions are its ``link_mesh`` (float32): what the shapes test
+    checks is what a viewer draws."""
+    record, _, doc, bin_chunk = exported
+    links = {link["name"]: link for link in model_info(CONFIG)["links"]}
+    by_name = nodes_by_name(doc)
+    for name in record["link_names"]:
+        node = doc["nodes"][by_name[name]]
+        mesh = link_mesh(links[name])
+        if mesh is None:
+            continue
+        attributes = doc["meshes"][node["mesh"]]["primitives"][0]["attributes"]
+        positions = accessor(doc, bin_chunk, attributes["POSITION"])
+        np.testing.assert_array_equal(positions, mesh.positions.astype(np.float32))
+
+
 # --- bad input ------------------------------------------------------------------------------
 
 
 def small_record() -> dict[str, Any]:
+    """Two links of the model (the shoulder's ball and the spacer after it), three steps."""
     steps, links = 3, 2
     poses = np.zeros((steps, links, 7))
     poses[..., 6] = 1.0
     return {
-        "link_names": ["a", "b"],
+        "link_names": ["shoulder_abduction", "shoulder_flexion"],
         "time_s": np.array([0.01, 0.02, 0.03]),
         "link_poses": poses,
         "object_pose": poses[:, 0].copy(),
@@ -204,14 +328,20 @@ def small_record() -> dict[str, Any]:
 
 def test_a_consistent_small_record_is_accepted(tmp_path: Path) -> None:
     doc, _ = read_glb(write_glb(small_record(), tmp_path / "small.glb"))
-    assert [n["name"] for n in doc["nodes"][:3]] == ["a", "b", OBJECT_NODE]
+    nodes = doc["nodes"][:3]
+    assert [n["name"] for n in nodes] == ["shoulder_abduction", "shoulder_flexion", OBJECT_NODE]
+    assert ["mesh" in n for n in nodes] == [True, False, True]
 
 
 @pytest.mark.parametrize(
     ("change", "needle"),
     [
         ({"time_s": np.array([0.01, 0.02])}, "link_poses has shape"),
-        ({"link_names": ["a", "b", "c"]}, "3 link names"),
+        ({"link_names": ["shoulder_abduction", "shoulder_flexion", "c"]}, "3 link names"),
+        (
+            {"link_names": ["shoulder_abduction", "hip"]},
+            "link_names holds 'hip', not a link of the model; allowed: shoulder_abduction, ",
+        ),
         ({"object_pose": np.zeros((2, 7))}, "object_pose has shape"),
         ({"time_s": np.array([0.01, 0.03, 0.02])}, "strictly increasing"),
         ({"time_s": np.array([0.01, np.nan, 0.03])}, "non-finite"),
