@@ -221,40 +221,21 @@ def _provenance(command: Optional[str], wall: Sequence[tuple[str, Optional[float
 # --- the viewer ---------------------------------------------------------------------------
 
 
-def _object_shapes(obj: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """A trial object (``model_info``'s ``trial_objects`` entry) as the viewer's shapes in its
-    body's frame; cylinders and capsules lie along the body's y axis, as Rapier builds them."""
-    shape, size = str(obj["shape"]), [float(v) for v in obj["size_m"]]
-    zero = [0.0, 0.0, 0.0]
-    if shape == "sphere":
-        return [{"kind": "ball", "centre_m": zero, "radius_m": size[0]}]
-    if shape == "cylinder":
-        a, b = [0.0, -size[1] / 2, 0.0], [0.0, size[1] / 2, 0.0]
-        return [{"kind": "cylinder", "a_m": a, "b_m": b, "radius_m": size[0]}]
-    if shape == "box":
-        return [{"kind": "cuboid", "centre_m": zero, "half_m": [v / 2 for v in size]}]
-    if shape == "capsule":
-        half = size[1] / 2 - size[0]
-        a, b = [0.0, -half, 0.0], [0.0, half, 0.0]
-        return [{"kind": "capsule", "a_m": a, "b_m": b, "radius_m": size[0]}]
-    return [{"kind": "ellipsoid", "centre_m": zero, "radii_m": size}]
-
-
-def _local(shape: Mapping[str, Any], anchor: Sequence[float]) -> dict[str, Any]:
-    """A link's shape moved from the zero-posture world frame into its body's frame: every
-    link body has the identity orientation in the zero posture and its origin on its
-    joint's anchor (``prehension_rs._native.model_info``), so a shift suffices."""
-    out = dict(shape)
-    for key in ("centre_m", "a_m", "b_m"):
-        if key in out:
-            out[key] = [round(float(v) - float(o), 6) for v, o in zip(out[key], anchor)]
-    return out
+def _rounded(shape: Mapping[str, Any]) -> dict[str, Any]:
+    """A shape dict with its points and sizes rounded to the micrometre, for the page."""
+    return {
+        k: [round(float(x), 6) for x in v] if isinstance(v, list) else v for k, v in shape.items()
+    }
 
 
 def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, title: str) -> str:
     """The viewer's data for one recorded trial (``Evaluator.record``) as JSON: times, link
     and object poses per step rounded to :data:`DECIMALS`, the links' real collider shapes,
     the trial's object and the table, the grasp per step and a view that frames them."""
+    # The shapes as data have one home, beside the meshes the glTF export makes of them; the
+    # viz package is imported here, when it is needed, as it brings matplotlib along.
+    from prehension_rs.viz._mesh import body_frame, object_shapes
+
     info = model_info(config)
     scene = info["scene"]
     names = [str(n) for n in record["link_names"]]
@@ -262,7 +243,7 @@ def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, titl
     links = []
     for name in names:
         link = by_name[name]
-        shapes = [_local(s, link["anchor_m"]) for s in link["shapes"]]
+        shapes = [_rounded(body_frame(s, link["anchor_m"])) for s in link["shapes"]]
         links.append({"name": name, "hand": bool(link["in_hand"]), "shapes": shapes})
     poses = np.round(np.asarray(record["link_poses"], dtype=np.float64), DECIMALS)
     objects = np.round(np.asarray(record["object_pose"], dtype=np.float64), DECIMALS)
@@ -274,6 +255,7 @@ def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, titl
     table = {"kind": "cuboid", "centre_m": [cx, cy, top - half_z], "half_m": [hx, hy, half_z]}
     points = np.concatenate([poses[..., :3].reshape(-1, 3), objects[:, :3]])
     lo, hi = points.min(axis=0), points.max(axis=0)
+    obj = scene["trial_objects"][trial]
     data = {
         "title": title,
         "trial": trial,
@@ -282,8 +264,8 @@ def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, titl
         "links": links,
         "link_poses": poses.reshape(poses.shape[0], -1).tolist(),
         "object": {
-            "name": scene["trial_objects"][trial]["name"],
-            "shapes": _object_shapes(scene["trial_objects"][trial]),
+            "name": obj["name"],
+            "shapes": [_rounded(o) for o in object_shapes(obj["shape"], obj["size_m"])],
         },
         "object_pose": objects.tolist(),
         "table": table,
