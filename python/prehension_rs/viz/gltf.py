@@ -77,15 +77,15 @@ def write_glb(
 
     ``object_kind`` is the trial's object, ``"sphere"`` (also for ``None``) or ``"cylinder"``;
     a ``scene.test_object`` in the config replaces it, as it does in the simulation.
-    ``config`` is the run's config (TOML text or dict) for the object's, the table's and the
-    arm's sizes; ``None`` means the paper's defaults. Returns ``path``. GltfError if the
-    record is inconsistent (lengths, non-finite values, times not increasing), names a link
-    the model does not have, or the object kind is unknown; ConfigError if ``config`` is not
-    TOML.
+    ``config`` is the run's config (a ``Config``, TOML text or a dict) for the object's, the
+    table's and the arm's shapes; ``None`` means the paper's defaults. Returns ``path``.
+    GltfError if the record is inconsistent (lengths, non-finite values, times not
+    increasing), names a link the model does not have, or the object kind is unknown;
+    ConfigError if ``config`` is not a valid config.
     """
     names, time_s, poses, object_pose = _checked(record)
     resolved = as_config(config)
-    scene = resolved.to_dict()["scene"]
+    scene = resolved.get("scene")
     # The links' shapes and the table's thickness as the core builds them.
     info = model_info(resolved)
     links = {str(link["name"]): link for link in info["links"]}
