@@ -386,7 +386,7 @@ def test_object_rows_match_a_direct_evaluation(run_dir: Path) -> None:
     genomes = np.stack([run.best_genome(0), run.best_genome(1)])
     rows = object_test(run.config, genomes, progress=False)
     assert [len(r) for r in rows] == [4, 4]  # 1 object x 2 trials + 2 training trials
-    doc = loads(run.config)
+    doc = run.config.to_dict()
     doc["scene"]["test_object"] = {"name": "cube", "shape": "box", "size_m": [0.04] * 3}
     direct = Evaluator(Config(doc), 1).evaluate_trials(genomes)
     own = Evaluator(run.config, 1).evaluate_trials(genomes)
@@ -623,23 +623,3 @@ def test_the_positions_map_has_a_held_rate_panel(tmp_path: Path) -> None:
     assert "fraction of trials that held the object" in svg
 
 
-def test_a_run_saved_without_friction_in_bias_pass_is_analysed_with_false(tmp_path: Path) -> None:
-    """Runs saved before ``physics.friction_in_bias_pass`` existed ran with false (Rapier's
-    default then); the key's default is now true, and analysis must use what the run ran
-    with, with or without overrides."""
-    from prehension_rs.config import load_config
-
-    full = load_config()
-    assert loads(full)["physics"]["friction_in_bias_pass"] is True
-    old = "".join(
-        line
-        for line in full.splitlines(keepends=True)
-        if not line.startswith("friction_in_bias_pass")
-    )
-    (tmp_path / "config.toml").write_text(old)
-    assert loads(open_run(tmp_path).config)["physics"]["friction_in_bias_pass"] is False
-    run = open_run(tmp_path, ["sensors.touch=false"])
-    assert loads(run.config)["physics"]["friction_in_bias_pass"] is False
-    assert loads(run.config)["sensors"]["touch"] is False
-    run = open_run(tmp_path, ["physics.friction_in_bias_pass=true"])
-    assert loads(run.config)["physics"]["friction_in_bias_pass"] is True

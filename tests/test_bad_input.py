@@ -53,7 +53,7 @@ def test_a_population_too_large_to_copy_is_a_genome_error_naming_its_size() -> N
     with pytest.raises(GenomeError, match="2 GiB"):
         evaluator.evaluate(params)
     with pytest.raises(GenomeError, match="2 GiB"):
-        evaluator.evaluate_bounded(huge, [0.0])
+        evaluator.evaluate_trials(huge, bounds=[0.0])
 
 
 def test_a_muscle_force_too_large_to_build_is_a_genome_error() -> None:
@@ -101,7 +101,7 @@ def test_evaluator_arguments_raise_the_packages_errors() -> None:
             Evaluator(TINY, threads=threads)  # type: ignore[arg-type]
     assert Evaluator(TINY, threads=np.int64(1)).threads == 1
     with pytest.raises(GenomeError, match="bounds must be a sequence of 1 floats"):
-        evaluator.evaluate_bounded(genome[None, :], "high")  # type: ignore[arg-type]
+        evaluator.evaluate_trials(genome[None, :], bounds="high")  # type: ignore[arg-type]
 
 
 def test_api_arguments_of_the_wrong_type_raise_the_packages_errors(tmp_path: Path) -> None:

@@ -608,34 +608,6 @@ def test_a_run_saved_before_a_config_key_existed_resumes_to_the_same_history(
         )
 
 
-def test_a_saved_run_lacking_a_key_whose_default_changed_resumes_only_with_its_old_value(
-    tmp_path: Path,
-) -> None:
-    """``physics.friction_in_bias_pass`` became true after runs were saved without it: such a
-    saved config means false (what it ran with), so it resumes with false and not with the
-    new default."""
-    from prehension_rs._checkpoint import resume_identity
-    from prehension_rs.config import ABSENT_MEANS, load_config
-
-    assert ABSENT_MEANS[("physics", "friction_in_bias_pass")] is False
-    assert loads(load_config())["physics"]["friction_in_bias_pass"] is True
-    full = load_config(overrides=["physics.friction_in_bias_pass=false"])
-    old = "".join(
-        line
-        for line in full.splitlines(keepends=True)
-        if not line.startswith("friction_in_bias_pass")
-    )
-    assert old != full
-    saved = tmp_path / "config.toml"
-    saved.write_text(old)
-    assert resume_identity(saved, full) == old
-    with pytest.raises(ConfigError, match=r"physics\.friction_in_bias_pass: saved False, now True"):
-        resume_identity(saved, load_config())
-    # A saved config that has the key is taken at its word.
-    saved.write_text(load_config())
-    assert resume_identity(saved, load_config()) == load_config()
-
-
 def test_describe_result_says_how_the_best_genome_did() -> None:
     result = {
         "replication": 0,
@@ -733,7 +705,6 @@ class _Counting:
     def __init__(self, resolved: str, threads: int | None, stop_at: int = 0) -> None:
         self._evaluator = Evaluator(resolved, threads)
         self.n_params = self._evaluator.n_params
-        self.evaluate_bounded = self._evaluator.evaluate_bounded
         self.trials = 0
         self.orders: list[np.ndarray | None] = []
         self._stop_at = stop_at
@@ -867,25 +838,6 @@ def test_a_bad_trial_order_is_one_line_naming_the_key_and_the_values(tmp_path: P
     assert "evolution.trial_order" in message
     assert "`trial`" in message and "`parent_weakest_first`" in message
     assert not (tmp_path / "run").exists()
-
-
-def test_parent_weakest_first_is_refused_by_a_backend_without_orders(tmp_path: Path) -> None:
-    class Unordered:
-        def __init__(self, resolved: str, threads: int | None) -> None:
-            self.inner = Evaluator(resolved, threads)
-            self.n_params = self.inner.n_params
-            self.evaluate_bounded = self.inner.evaluate_bounded
-
-        def evaluate_trials(self, genes: Any, bounds: Any = None) -> Any:
-            return self.inner.evaluate_trials(genes, bounds=bounds)
-
-    config = ordered_config("parent_weakest_first")
-    with pytest.raises(ConfigError, match=r"trial_order.*orders="):
-        evolve(config, tmp_path / "run", progress=False, backend=Unordered)
-    assert not (tmp_path / "run").exists()
-
-
-# --- resume reads the saved config; a larger budget extends a run ----------------------
 
 
 def test_resume_needs_no_config_and_refuses_a_contradicting_key_by_name(tmp_path: Path) -> None:

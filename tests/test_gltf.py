@@ -13,7 +13,6 @@ import numpy.typing as npt
 import pytest
 
 from prehension_rs import Config, Evaluator, PrehensionError, model_info
-from prehension_rs._toml import dumps
 from prehension_rs.errors import GltfError
 from prehension_rs.viz._mesh import link_mesh, rotation_matrices
 from prehension_rs.viz.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
@@ -263,7 +262,7 @@ def reach(shape: dict[str, Any], points: npt.NDArray[np.float64]) -> tuple[Any, 
 
 
 #: The thumb turned out of the fingers' line, so that its boxes have a rot_y other than 0.
-TURNED_THUMB = Config(dumps({"trials": TRIALS, "body": {"thumb_rest_angle_deg": 60.0}}))
+TURNED_THUMB = Config({"trials": TRIALS, "body": {"thumb_rest_angle_deg": 60.0}})
 
 
 @pytest.mark.parametrize("config", [CONFIG, TURNED_THUMB], ids=["paper", "turned_thumb"])

@@ -1,5 +1,5 @@
 """Issue 14, item 1: ``evaluate`` returns what it computed. ``evaluate_trials`` with bounds
-is ``evaluate_bounded`` with every trial's outcome, and one ``evaluate_conditions`` call
+is exact early termination with every trial's outcome, and one ``evaluate_conditions`` call
 evaluates a grid of conditions on one pool, bit for bit what one Evaluator per condition
 gives."""
 
@@ -55,17 +55,21 @@ def test_first_grasp_step_is_minus_one_without_a_grasp(genes: np.ndarray) -> Non
     assert (d["first_grasp_step"][~never] >= 0).all()
 
 
-def test_trials_with_bounds_are_evaluate_bounded_with_the_outcomes(genes: np.ndarray) -> None:
+def test_trials_with_bounds_stop_exactly_and_keep_the_others_bit_for_bit(
+    genes: np.ndarray,
+) -> None:
     config = _config(grasp_weight=0)
     evaluator = Evaluator(config, 2)
     plain = evaluator.evaluate_trials(genes)
     # A bound between the genomes' fitness: some stop, some do not.
-    bounds = [float(np.median(plain["total"]))] * len(genes)
-    fitness, stopped = evaluator.evaluate_bounded(genes, bounds)
-    d = evaluator.evaluate_trials(genes, bounds=bounds)
-    assert d["total"].tobytes() == fitness.tobytes()
-    assert d["stopped"].tolist() == stopped.tolist()
+    bound = float(np.median(plain["total"]))
+    d = evaluator.evaluate_trials(genes, bounds=[bound] * len(genes))
+    stopped = d["stopped"]
     assert stopped.any() and not stopped.all()
+    # A stopped genome's total is an upper bound below the bound: its fitness cannot reach it.
+    assert (plain["total"][stopped] <= d["total"][stopped]).all()
+    assert (d["total"][stopped] < bound).all()
+    assert d["total"][~stopped].tobytes() == plain["total"][~stopped].tobytes()
     for key in FIELDS:
         assert d[key][~stopped].tobytes() == plain[key][~stopped].tobytes(), key
     # No bound: the plain evaluation, bit for bit.

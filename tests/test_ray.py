@@ -360,18 +360,15 @@ def test_bounded_chunks_on_ray_give_the_local_fitness_and_stops(ray_session: Any
     plain = local.evaluate(genes)
     # Some genomes below their bound (stopped), some at it (never stopped).
     bounds = [float(plain[0]) + 0.01, float(plain[1]), float("-inf"), float(plain[3]) + 0.5, 0.0]
-    want_f, want_s = local.evaluate_bounded(genes, bounds)
     want_trials = local.evaluate_trials(genes, bounds=bounds)
-    assert want_s.any() and not want_s.all()
+    assert want_trials["stopped"].any() and not want_trials["stopped"].all()
     with RayEvaluator(config, 1, actors=2) as remote:
-        got_f, got_s = remote.evaluate_bounded(genes, bounds)
-        assert got_f.tobytes() == want_f.tobytes() and got_s.tolist() == want_s.tolist()
         got = remote.evaluate_trials(genes, bounds=bounds)
         assert set(got) == set(want_trials)
         for key, value in want_trials.items():
             assert np.asarray(got[key]).tobytes() == np.asarray(value).tobytes(), key
         with pytest.raises(GenomeError, match="bounds must be a sequence of 5 floats"):
-            remote.evaluate_bounded(genes, bounds[:2])
+            remote.evaluate_trials(genes, bounds=bounds[:2])
     wait_for_free_cpus(ray_session)
 
 

@@ -114,7 +114,7 @@ def champion_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("champion") / "run"
     (out / "rep_00").mkdir(parents=True)
     best = champion()
-    (out / "config.toml").write_text(best.config, encoding="utf-8")
+    (out / "config.toml").write_text(best.config.to_toml(), encoding="utf-8")
     np.save(out / "rep_00" / "best_genomes.npy", best.genome[None, :])
     return out
 

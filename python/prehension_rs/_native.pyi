@@ -10,13 +10,15 @@ else raises ConfigError naming its type.
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, Optional, Union, final
+from typing import Any, Optional, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import NotRequired
 
 __all__ = [
     "HELD_MIN_RUN_STEPS",
+    "OUTCOME_FIELDS",
     "Config",
     "ConfigError",
     "Evaluator",
@@ -40,6 +42,118 @@ _ConfigArg = Union["Config", str, os.PathLike[str], Mapping[str, Any]]
 #: Consecutive scored grasp steps a trial needs, with a grasp at its last step, to count as
 #: ``held`` in ``Evaluator.evaluate_trials`` (100: a hold, not a flick).
 HELD_MIN_RUN_STEPS: int
+
+# The dicts the functions below return, key by key (tests/test_stub.py checks every key and
+# dtype against what the compiled module returns).
+_F64 = npt.NDArray[np.float64]
+_I64 = npt.NDArray[np.int64]
+_Bool = npt.NDArray[np.bool_]
+
+class TrialOutcomes(TypedDict):
+    """Every ``OUTCOME_FIELDS`` array of an evaluation, (n, n_trials), plus ``total``."""
+
+    fitness: _F64
+    reach: _F64
+    grasp_steps: _I64
+    longest_grasp_run: _I64
+    first_grasp_step: _I64
+    grasped_at_end: _Bool
+    held: _Bool
+    min_distance_m: _F64
+    final_height_m: _F64
+    fell: _Bool
+    diverged: _Bool
+    total: _F64
+    stopped: NotRequired[_Bool]
+
+class CeilingOutcomes(TypedDict):
+    """Every ``OUTCOME_FIELDS`` array of the scripted ceiling, one entry per trial."""
+
+    fitness: _F64
+    reach: _F64
+    grasp_steps: _I64
+    longest_grasp_run: _I64
+    first_grasp_step: _I64
+    grasped_at_end: _Bool
+    held: _Bool
+    min_distance_m: _F64
+    final_height_m: _F64
+    fell: _Bool
+    diverged: _Bool
+
+class TrialRecord(TypedDict):
+    """Every control step of one trial (step-major arrays)."""
+
+    time_s: _F64
+    joint_angles: _F64
+    link_poses: _F64
+    object_pose: _F64
+    sensors: _F64
+    motors: _F64
+    contacts: npt.NDArray[np.uint32]
+    table_contacts: npt.NDArray[np.uint32]
+    object_contacts: npt.NDArray[np.uint32]
+    object_table: _Bool
+    distance_m: _F64
+    grasp: _Bool
+    link_names: list[str]
+    outcome: dict[str, Any]
+
+class LinkInfo(TypedDict):
+    name: str
+    parent: Optional[int]
+    anchor_m: list[float]
+    axis: list[float]
+    shapes: list[dict[str, Any]]
+    in_hand: bool
+    touch_sensor: Optional[int]
+
+class SensorGroupInfo(TypedDict):
+    name: str
+    offset: int
+    size: int
+    channels: list[str]
+
+class TrialObjectInfo(TypedDict):
+    kind: str
+    name: str
+    shape: str
+    size_m: list[float]
+
+class SceneInfo(TypedDict):
+    table_top_z_m: float
+    table_half_thickness_m: float
+    table_centre_xy_m: list[float]
+    table_half_extents_m: list[float]
+    palm_link: Optional[str]
+    trial_objects: list[TrialObjectInfo]
+
+class DofInfo(TypedDict):
+    name: str
+    lo_deg: float
+    hi_deg: float
+    kind: str
+
+class SegmentInfo(TypedDict):
+    name: str
+    mass_kg: float
+
+class ModelInfo(TypedDict):
+    """``model_info``'s dict."""
+
+    links: list[LinkInfo]
+    sensors: list[SensorGroupInfo]
+    scene: SceneInfo
+    dofs: list[DofInfo]
+    segments: list[SegmentInfo]
+    total_mass_kg: float
+    n_sensors: int
+    n_motors: int
+    n_params: int
+    n_trials: int
+
+#: Each outcome array's key and numpy dtype, in the core's order (``TrialOutcome``).
+OUTCOME_FIELDS: list[tuple[str, str]]
 
 class PrehensionError(Exception):
     """Base class of every error raised by prehension_rs."""
@@ -104,7 +218,7 @@ def max_genomes(n_params: int) -> int:
     """The most genomes of ``n_params`` genes one population or batch may hold: their
     decoded parameters (8-byte floats) take at most 2 GiB."""
 
-def model_info(toml_text: _ConfigArg) -> dict[str, Any]:
+def model_info(toml_text: _ConfigArg) -> ModelInfo:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
     links that have a body, named after their DOF; the massless spacer links between two
@@ -165,18 +279,12 @@ class Evaluator:
         """float64 parameter values -> nearest uint16 genes (each clamped to its range)."""
     def evaluate(self, genes: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
         """Fitness (n,) of a population: uint16 genes or float64 parameters, (n, n_params)."""
-    def evaluate_bounded(
-        self, genes: npt.NDArray[Any], bounds: Sequence[float]
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-        """Fitness (n,) with exact early termination, and which genomes stopped (n,): a
-        genome stops once it cannot reach its bound (-inf: none); a stopped genome's fitness
-        is an upper bound below its bound, the others' are ``evaluate``'s, bit for bit."""
     def evaluate_trials(
         self,
         genes: npt.NDArray[Any],
         bounds: Optional[Sequence[float]] = None,
         orders: Optional[Sequence[Sequence[int]]] = None,
-    ) -> dict[str, npt.NDArray[Any]]:
+    ) -> TrialOutcomes:
         """Per-trial outcomes, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
         (int64: the longest run of consecutive grasp steps among the scored steps),
@@ -187,20 +295,21 @@ class Evaluator:
         diverged trial), ``final_height_m``, ``fell`` (bool), ``diverged`` (bool); plus
         ``total`` (n,), the fitness ``evaluate`` gives, bit for bit.
 
-        With ``bounds`` (one per genome), the evaluation of ``evaluate_bounded``, with
-        ``stopped`` (n,) bool: a stopped genome's ``total`` is an upper bound below its
-        bound, its trials not run have default outcomes; the others' are as without. With
+        With ``bounds`` (one per genome), exact early termination: a genome stops once it
+        cannot reach its bound (-inf: none), and ``stopped`` (n,) bool says which did; a
+        stopped genome's ``total`` is an upper bound below its bound, its trials not run
+        have default outcomes; the others' are as without, bit for bit. With
         ``orders`` too ((n, n_trials) trial indices, each row a permutation), genome ``g``'s
         trials run in the order ``orders[g]``: that changes only where a genome stops, never
         the ``total`` of one not stopped nor which genomes reach their bound."""
     def evaluate_conditions(
         self, configs: Sequence[_ConfigArg], genes: npt.NDArray[Any]
-    ) -> list[dict[str, npt.NDArray[Any]]]:
+    ) -> list[TrialOutcomes]:
         """``evaluate_trials`` of the population under each of ``configs`` (configs that
         differ from this evaluator's in their scene or trials, e.g. the object's position,
         with the same network), all on this evaluator's pool in one call: one dict per
         config, in order, bit for bit what an Evaluator of that config gives."""
-    def record(self, genome: npt.NDArray[Any], trial: int) -> dict[str, Any]:
+    def record(self, genome: npt.NDArray[Any], trial: int) -> TrialRecord:
         """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
@@ -216,17 +325,15 @@ class Evaluator:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
 
-def run_ceiling(config_toml: _ConfigArg) -> dict[str, npt.NDArray[Any]]:
+def run_ceiling(config_toml: _ConfigArg) -> CeilingOutcomes:
     """Run the scripted ceiling controller on every trial of the config (at most 18).
 
-    Returns one array per field, one entry per trial: ``fitness`` (each trial's share of
-    eq. 3's F), ``reach``, ``final_height_m`` (float64); ``grasp_steps``,
-    ``first_grasp_step`` (-1: never), ``longest_grasp_run`` (int64); ``grasped_at_end``,
-    ``held``, ``fell``, ``diverged`` (bool). Raises ConfigError for a bad config or more
-    trials than the ceiling table has.
+    Returns one array per field of ``OUTCOME_FIELDS``, one entry per trial (what
+    ``Evaluator.evaluate_trials`` has per genome). Raises ConfigError for a bad config or
+    more trials than the ceiling table has.
     """
 
-def record_ceiling(config_toml: _ConfigArg, trial: int) -> dict[str, Any]:
+def record_ceiling(config_toml: _ConfigArg, trial: int) -> TrialRecord:
     """Every control step of one trial of the scripted ceiling controller, with the keys of
     ``Evaluator.record`` (its ``motors`` are 0). Raises PrehensionError for a trial the
     table does not have."""

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import inspect
 import io
 import json
 import os
@@ -180,11 +179,9 @@ def evolve(
     ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
     ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
     ``address``, ``actors`` actors of ``threads`` threads each), or a callable
-    ``(resolved_config, threads) -> evaluator`` with ``n_params`` and
-    ``evaluate_trials`` (its ``total`` is the fitness; with ``evolution.early_stop`` it also
-    has ``evaluate_bounded`` and takes ``bounds=``, and with ``evolution.trial_order =
-    "parent_weakest_first"`` also ``orders=``), and optionally ``close``. Results do not
-    depend on the backend.
+    ``(resolved_config, threads) -> evaluator`` that is a :class:`PopulationEvaluator`
+    (``n_params`` and ``evaluate_trials(genes, bounds=None, orders=None)``), and optionally
+    has ``close``. Results do not depend on the backend.
 
     ``evolution.trial_order = "parent_weakest_first"`` (with ``early_stop``; no effect
     without it) runs each new genome's trials in the order of its parent's per-trial
@@ -245,16 +242,6 @@ def evolve(
             close = getattr(evaluator, "close", None)
             if callable(close):
                 stack.callback(close)
-            if settings.early_stop and not hasattr(evaluator, "evaluate_bounded"):
-                raise ConfigError(
-                    "evolution.early_stop = true needs a backend with evaluate_bounded "
-                    "('local' or 'ray'); set it to false or use one of those"
-                )
-            if _orders_trials(settings) and not _takes_orders(evaluator):
-                raise ConfigError(
-                    'evolution.trial_order = "parent_weakest_first" needs a backend whose '
-                    "evaluate_trials takes orders= ('local' or 'ray'); set it to \"trial\""
-                )
         except Exception:
             # A backend that fails (a cluster that does not answer) leaves a fresh
             # ``out_dir`` as it was; only a kill leaves the config, to resume from.
@@ -343,28 +330,22 @@ def _orders_trials(settings: EvolutionSettings) -> bool:
     return settings.early_stop and settings.trial_order == "parent_weakest_first"
 
 
-def _takes_orders(evaluator: object) -> bool:
-    """Whether ``evaluator.evaluate_trials`` accepts ``orders=`` (True where its signature
-    cannot be read)."""
-    try:
-        parameters = inspect.signature(evaluator.evaluate_trials).parameters  # type: ignore[attr-defined]
-    except (TypeError, ValueError):
-        return True
-    return "orders" in parameters or any(
-        p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()
-    )
-
-
 class PopulationEvaluator(Protocol):
-    """What the run loop needs of an evaluator (the native ``Evaluator`` is one): the
-    per-trial outcomes of a population and its fitness (``total``), in one call. With
-    ``evolution.early_stop``, an evaluator that also has ``evaluate_bounded`` is called as
-    ``evaluate_trials(genes, bounds=...)``."""
+    """What the run loop calls of an evaluator, and nothing else (the native ``Evaluator``
+    and :class:`~prehension_rs.ray_backend.RayEvaluator` are ones): the per-trial outcomes of
+    a population and its fitness (``total``), in one call; with ``evolution.early_stop``
+    with each genome's bound (and ``stopped``), with ``evolution.trial_order =
+    "parent_weakest_first"`` also with each genome's trial order."""
 
     @property
     def n_params(self) -> int: ...
 
-    def evaluate_trials(self, genes: npt.NDArray[Any]) -> dict[str, npt.NDArray[Any]]: ...
+    def evaluate_trials(
+        self,
+        genes: npt.NDArray[Any],
+        bounds: Optional[Sequence[float]] = None,
+        orders: Optional[Sequence[Sequence[int]]] = None,
+    ) -> dict[str, npt.NDArray[Any]]: ...
 
 
 #: Makes the evaluator of a run from its resolved config text and ``threads``.
@@ -670,11 +651,11 @@ class _Run:
             if ordered:
                 # Each child's parent's weakest trials first: it stops sooner if it must.
                 orders = np.concatenate([r.ga.trial_orders(self.n_trials) for r in reps])
-                details = self.evaluator.evaluate_trials(  # type: ignore[call-arg]
+                details = self.evaluator.evaluate_trials(
                     genes, bounds=bounds, orders=orders.tolist()
                 )
             else:
-                details = self.evaluator.evaluate_trials(genes, bounds=bounds)  # type: ignore[call-arg]
+                details = self.evaluator.evaluate_trials(genes, bounds=bounds)
         else:
             details = self.evaluator.evaluate_trials(genes)
         offsets = np.cumsum(sizes)[:-1]

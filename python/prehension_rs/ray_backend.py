@@ -149,11 +149,6 @@ class ChunkWorker:
     ) -> dict[str, npt.NDArray[Any]]:
         return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
 
-    def evaluate_bounded(
-        self, genes: npt.NDArray[Any], bounds: Sequence[float]
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-        return self._evaluator.evaluate_bounded(genes, bounds)
-
 
 def import_ray() -> Any:
     """The ``ray`` module; RayBackendError saying how to install it if it is missing."""
@@ -342,18 +337,6 @@ class RayEvaluator:
         """Fitness (n,) of a population, bit-identical to the local ``Evaluator``'s."""
         parts = self._run("evaluate", genes)
         return np.concatenate(parts) if parts else np.empty(0, dtype=np.float64)
-
-    def evaluate_bounded(
-        self, genes: npt.NDArray[Any], bounds: Sequence[float]
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-        """Exact early termination (``evolution.early_stop``) on the actors, chunked like
-        :meth:`evaluate`, each genome with its own bound: the local ``evaluate_bounded``'s
-        fitness and stopped flags, bit for bit (a genome's evaluation never depends on the
-        chunk it is in)."""
-        parts = self._run("evaluate_bounded", genes, self._bounds(genes, bounds))
-        if not parts:
-            return np.empty(0, dtype=np.float64), np.empty(0, dtype=np.bool_)
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def evaluate_trials(
         self,
