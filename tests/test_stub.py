@@ -67,16 +67,16 @@ def genes() -> np.ndarray:
 
 def test_the_outcome_dicts_are_the_stubs_and_the_cores_fields(genes: np.ndarray) -> None:
     ev = Evaluator(CONFIG, 1)
-    _check("TrialOutcomes", dict(ev.evaluate_trials(genes)))
+    _check("_TrialOutcomes", dict(ev.evaluate_trials(genes)))
     bounded = ev.evaluate_trials(genes, bounds=[0.5, float("-inf")])
-    _check("TrialOutcomes", dict(bounded), optional_present=True)
+    _check("_TrialOutcomes", dict(bounded), optional_present=True)
     for one in ev.evaluate_conditions([CONFIG], genes):
-        _check("TrialOutcomes", dict(one))
-    _check("CeilingOutcomes", dict(_native.run_ceiling(CONFIG)))
+        _check("_TrialOutcomes", dict(one))
+    _check("_CeilingOutcomes", dict(_native.run_ceiling(CONFIG)))
     # The core's one list of fields: the stub's, in order, with its dtypes.
-    fields = [(k, _dtype(note)) for k, (note, _) in STUB["CeilingOutcomes"].items()]
+    fields = [(k, _dtype(note)) for k, (note, _) in STUB["_CeilingOutcomes"].items()]
     assert fields == [tuple(f) for f in _native.OUTCOME_FIELDS]
-    assert [k for k in STUB["TrialOutcomes"] if k not in ("total", "stopped")] == [
+    assert [k for k in STUB["_TrialOutcomes"] if k not in ("total", "stopped")] == [
         k for k, _ in fields
     ]
 
@@ -84,25 +84,25 @@ def test_the_outcome_dicts_are_the_stubs_and_the_cores_fields(genes: np.ndarray)
 def test_a_record_is_the_stubs_trial_record(genes: np.ndarray) -> None:
     ev = Evaluator(CONFIG, 1)
     for record in (ev.record(genes[0], 1), _native.record_ceiling(CONFIG, 0)):
-        _check("TrialRecord", dict(record))
+        _check("_TrialRecord", dict(record))
         assert list(record["outcome"]) == [k for k, _ in _native.OUTCOME_FIELDS]
 
 
 def test_model_info_is_the_stubs_model_info() -> None:
     info = _native.model_info(CONFIG)
-    _check("ModelInfo", dict(info))
+    _check("_ModelInfo", dict(info))
     nested = (
-        ("links", "LinkInfo"),
-        ("sensors", "SensorGroupInfo"),
-        ("dofs", "DofInfo"),
-        ("segments", "SegmentInfo"),
+        ("links", "_LinkInfo"),
+        ("sensors", "_SensorGroupInfo"),
+        ("dofs", "_DofInfo"),
+        ("segments", "_SegmentInfo"),
     )
     for key, name in nested:
         for item in info[key]:  # type: ignore[literal-required]
             _check(name, dict(item))
-    _check("SceneInfo", dict(info["scene"]))
+    _check("_SceneInfo", dict(info["scene"]))
     for obj in info["scene"]["trial_objects"]:
-        _check("TrialObjectInfo", dict(obj))
+        _check("_TrialObjectInfo", dict(obj))
     # The sensor layout tiles the sensor vector, and names every value.
     offsets = [(g["offset"], g["size"], len(g["channels"])) for g in info["sensors"]]
     assert [o for o, _, _ in offsets] == list(np.cumsum([0] + [s for _, s, _ in offsets])[:-1])

@@ -49,7 +49,7 @@ _F64 = npt.NDArray[np.float64]
 _I64 = npt.NDArray[np.int64]
 _Bool = npt.NDArray[np.bool_]
 
-class TrialOutcomes(TypedDict):
+class _TrialOutcomes(TypedDict):
     """Every ``OUTCOME_FIELDS`` array of an evaluation, (n, n_trials), plus ``total``."""
 
     fitness: _F64
@@ -66,7 +66,7 @@ class TrialOutcomes(TypedDict):
     total: _F64
     stopped: NotRequired[_Bool]
 
-class CeilingOutcomes(TypedDict):
+class _CeilingOutcomes(TypedDict):
     """Every ``OUTCOME_FIELDS`` array of the scripted ceiling, one entry per trial."""
 
     fitness: _F64
@@ -81,7 +81,7 @@ class CeilingOutcomes(TypedDict):
     fell: _Bool
     diverged: _Bool
 
-class TrialRecord(TypedDict):
+class _TrialRecord(TypedDict):
     """Every control step of one trial (step-major arrays)."""
 
     time_s: _F64
@@ -99,7 +99,7 @@ class TrialRecord(TypedDict):
     link_names: list[str]
     outcome: dict[str, Any]
 
-class LinkInfo(TypedDict):
+class _LinkInfo(TypedDict):
     name: str
     parent: Optional[int]
     anchor_m: list[float]
@@ -108,44 +108,44 @@ class LinkInfo(TypedDict):
     in_hand: bool
     touch_sensor: Optional[int]
 
-class SensorGroupInfo(TypedDict):
+class _SensorGroupInfo(TypedDict):
     name: str
     offset: int
     size: int
     channels: list[str]
 
-class TrialObjectInfo(TypedDict):
+class _TrialObjectInfo(TypedDict):
     kind: str
     name: str
     shape: str
     size_m: list[float]
 
-class SceneInfo(TypedDict):
+class _SceneInfo(TypedDict):
     table_top_z_m: float
     table_half_thickness_m: float
     table_centre_xy_m: list[float]
     table_half_extents_m: list[float]
     palm_link: Optional[str]
-    trial_objects: list[TrialObjectInfo]
+    trial_objects: list[_TrialObjectInfo]
 
-class DofInfo(TypedDict):
+class _DofInfo(TypedDict):
     name: str
     lo_deg: float
     hi_deg: float
     kind: str
 
-class SegmentInfo(TypedDict):
+class _SegmentInfo(TypedDict):
     name: str
     mass_kg: float
 
-class ModelInfo(TypedDict):
+class _ModelInfo(TypedDict):
     """``model_info``'s dict."""
 
-    links: list[LinkInfo]
-    sensors: list[SensorGroupInfo]
-    scene: SceneInfo
-    dofs: list[DofInfo]
-    segments: list[SegmentInfo]
+    links: list[_LinkInfo]
+    sensors: list[_SensorGroupInfo]
+    scene: _SceneInfo
+    dofs: list[_DofInfo]
+    segments: list[_SegmentInfo]
     total_mass_kg: float
     n_sensors: int
     n_motors: int
@@ -173,7 +173,7 @@ class Config:
     """The experiment config, complete and validated: every key of every section, the
     paper's value where no layer set one. Immutable; equal configs have equal text."""
 
-    def __init__(self, source: Optional[_ConfigArg] = None) -> None:
+    def __new__(cls, source: Optional[_ConfigArg] = None) -> Config:
         """A config from ``source``: ``None`` (the paper's defaults), TOML text, another
         ``Config``, a path or a mapping. Raises ConfigError naming the offending key."""
     @staticmethod
@@ -194,7 +194,7 @@ class Config:
         ConfigError naming the sections or keys there are, for an unknown name."""
     def digest(self) -> str:
         """SHA-256 (hex) of :meth:`to_toml`: equal for equal configs."""
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
     def __reduce__(self) -> tuple[type[Config], tuple[str]]: ...
 
@@ -218,7 +218,7 @@ def max_genomes(n_params: int) -> int:
     """The most genomes of ``n_params`` genes one population or batch may hold: their
     decoded parameters (8-byte floats) take at most 2 GiB."""
 
-def model_info(toml_text: _ConfigArg) -> ModelInfo:
+def model_info(toml_text: _ConfigArg) -> _ModelInfo:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of
     ``"arm"``, ``"finger"``, ``"thumb"``), ``segments`` (list of dicts name/mass_kg: the
     links that have a body, named after their DOF; the massless spacer links between two
@@ -284,7 +284,7 @@ class Evaluator:
         genes: npt.NDArray[Any],
         bounds: Optional[Sequence[float]] = None,
         orders: Optional[Sequence[Sequence[int]]] = None,
-    ) -> TrialOutcomes:
+    ) -> _TrialOutcomes:
         """Per-trial outcomes, each (n, n_trials): ``fitness`` (this trial's share of F),
         ``reach`` (sum of the reach term), ``grasp_steps`` (int64), ``longest_grasp_run``
         (int64: the longest run of consecutive grasp steps among the scored steps),
@@ -304,12 +304,12 @@ class Evaluator:
         the ``total`` of one not stopped nor which genomes reach their bound."""
     def evaluate_conditions(
         self, configs: Sequence[_ConfigArg], genes: npt.NDArray[Any]
-    ) -> list[TrialOutcomes]:
+    ) -> list[_TrialOutcomes]:
         """``evaluate_trials`` of the population under each of ``configs`` (configs that
         differ from this evaluator's in their scene or trials, e.g. the object's position,
         with the same network), all on this evaluator's pool in one call: one dict per
         config, in order, bit for bit what an Evaluator of that config gives."""
-    def record(self, genome: npt.NDArray[Any], trial: int) -> TrialRecord:
+    def record(self, genome: npt.NDArray[Any], trial: int) -> _TrialRecord:
         """Every control step of trial ``trial`` (0-based) of one genome, uint16 genes or
         float64 parameters of shape (n_params,): ``time_s`` (T,), ``joint_angles`` (T, 27),
         ``link_poses`` (T, n_links, 7: x y z qx qy qz qw), ``object_pose`` (T, 7),
@@ -325,7 +325,7 @@ class Evaluator:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
 
-def run_ceiling(config_toml: _ConfigArg) -> CeilingOutcomes:
+def run_ceiling(config_toml: _ConfigArg) -> _CeilingOutcomes:
     """Run the scripted ceiling controller on every trial of the config (at most 18).
 
     Returns one array per field of ``OUTCOME_FIELDS``, one entry per trial (what
@@ -333,7 +333,7 @@ def run_ceiling(config_toml: _ConfigArg) -> CeilingOutcomes:
     more trials than the ceiling table has.
     """
 
-def record_ceiling(config_toml: _ConfigArg, trial: int) -> TrialRecord:
+def record_ceiling(config_toml: _ConfigArg, trial: int) -> _TrialRecord:
     """Every control step of one trial of the scripted ceiling controller, with the keys of
     ``Evaluator.record`` (its ``motors`` are 0). Raises PrehensionError for a trial the
     table does not have."""
