@@ -70,13 +70,11 @@ fn shape_dict<'py>(py: Python<'py>, shape: &Shape) -> PyResult<Bound<'py, PyDict
     Ok(d)
 }
 
-/// The model as data: DOFs with ranges and kinds, segment masses, the link tree (parents,
-/// shapes), the sensor layout, the scene's geometry and each trial's object, and the counts.
-#[pyfunction]
-fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config::config_arg(toml_text)?;
-    let body = ArmHand::new(&cfg);
-    let network = Network::new(&cfg.network).map_err(to_py)?;
+/// The link tree, the DOFs and the segments of the body as dicts (see `model_info`).
+fn body_lists<'py>(
+    py: Python<'py>,
+    body: &ArmHand,
+) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyList>, Bound<'py, PyList>)> {
     let dofs = PyList::empty(py);
     let segments = PyList::empty(py);
     let links = PyList::empty(py);
@@ -112,15 +110,11 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
             segments.append(segment)?;
         }
     }
-    let sensors = PyList::empty(py);
-    for group in SENSOR_GROUPS {
-        let entry = PyDict::new(py);
-        entry.set_item("name", group.name)?;
-        entry.set_item("offset", group.offset)?;
-        entry.set_item("size", group.channels.len())?;
-        entry.set_item("channels", group.channels.to_vec())?;
-        sensors.append(entry)?;
-    }
+    Ok((links, dofs, segments))
+}
+
+/// The scene's geometry and each trial's object as a dict (see `model_info`).
+fn scene_dict<'py>(py: Python<'py>, cfg: &Config, body: &ArmHand) -> PyResult<Bound<'py, PyDict>> {
     let palm = body.links.iter().find(|l| l.role == DofRole::Arm(6)).map(|l| l.name.clone());
     let scene = PyDict::new(py);
     scene.set_item("table_top_z_m", cfg.scene.table_top_z_m)?;
@@ -133,9 +127,9 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
     // draws and labels these, never re-derives them.
     let objects = PyList::empty(py);
     for index in 0..cfg.trials.count {
-        let (_, spec) = trial_setup(&cfg, index);
+        let (_, spec) = trial_setup(cfg, index);
         let object = PyDict::new(py);
-        let kind = match trial_kind(&cfg, index) {
+        let kind = match trial_kind(cfg, index) {
             ObjectKind::Sphere => "sphere",
             ObjectKind::Cylinder => "cylinder",
         };
@@ -146,6 +140,27 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
         objects.append(object)?;
     }
     scene.set_item("trial_objects", objects)?;
+    Ok(scene)
+}
+
+/// The model as data: DOFs with ranges and kinds, segment masses, the link tree (parents,
+/// shapes), the sensor layout, the scene's geometry and each trial's object, and the counts.
+#[pyfunction]
+fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = config::config_arg(toml_text)?;
+    let body = ArmHand::new(&cfg);
+    let network = Network::new(&cfg.network).map_err(to_py)?;
+    let (links, dofs, segments) = body_lists(py, &body)?;
+    let sensors = PyList::empty(py);
+    for group in SENSOR_GROUPS {
+        let entry = PyDict::new(py);
+        entry.set_item("name", group.name)?;
+        entry.set_item("offset", group.offset)?;
+        entry.set_item("size", group.channels.len())?;
+        entry.set_item("channels", group.channels.to_vec())?;
+        sensors.append(entry)?;
+    }
+    let scene = scene_dict(py, &cfg, &body)?;
     let info = PyDict::new(py);
     info.set_item("links", links)?;
     info.set_item("sensors", sensors)?;
