@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 
 from prehension_rs import Evaluator
-from prehension_rs._checkpoint import load_checkpoint, resume_identity
 from prehension_rs.analysis import open_run
 from prehension_rs.config import EvolutionSettings, config_digest
 from prehension_rs.ga import TruncationGA, make_rng, rank
+from prehension_rs.run_dir.checkpoint import load_checkpoint, resume_identity
 
 
 def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str) -> TruncationGA:

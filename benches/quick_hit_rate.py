@@ -38,9 +38,9 @@ import numpy as np
 
 from prehension_rs import Evaluator, PrehensionError, evolve, load_config
 from prehension_rs._files import atomic_write_text
-from prehension_rs._history import read_history
 from prehension_rs.analysis import open_run
 from prehension_rs.config import EvolutionSettings
+from prehension_rs.run_dir import read_history
 
 
 def _cpu_s() -> float:

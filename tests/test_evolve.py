@@ -614,8 +614,8 @@ def test_a_saved_run_lacking_a_key_whose_default_changed_resumes_only_with_its_o
     """``physics.friction_in_bias_pass`` became true after runs were saved without it: such a
     saved config means false (what it ran with), so it resumes with false and not with the
     new default."""
-    from prehension_rs._checkpoint import resume_identity
     from prehension_rs.config import ABSENT_MEANS, load_config
+    from prehension_rs.run_dir.checkpoint import resume_identity
 
     assert ABSENT_MEANS[("physics", "friction_in_bias_pass")] is False
     assert loads(load_config())["physics"]["friction_in_bias_pass"] is True

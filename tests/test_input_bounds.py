@@ -20,10 +20,10 @@ import pytest
 
 from conftest import TESTS_DIR, one_error_line, tiny_config
 from prehension_rs import CheckpointError, ConfigError, RunDirError, evolve, load_config
-from prehension_rs._history import COLUMN
 from prehension_rs._inputs import MAX_TEXT_BYTES, load_npy, load_npz
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
+from prehension_rs.run_dir import COLUMN
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,6 @@ from conftest import TESTS_DIR, one_error_line, tiny_config, without_wall
 from prehension_rs import RunDirError, evolve
 from prehension_rs._files import (
     _TEMPORARY,
-    DirectoryLock,
     atomic_write,
     atomic_write_text,
     remove_stale_temporaries,
@@ -26,6 +25,7 @@ from prehension_rs._files import (
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
 from prehension_rs.evolve import read_history
+from prehension_rs.run_dir import DirectoryLock
 
 VICTIM_TEXT = b"precious data outside the run directory\n"
 

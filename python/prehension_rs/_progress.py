@@ -16,9 +16,9 @@ from typing import Any, Optional, Protocol
 
 import numpy as np
 
-from prehension_rs._checkpoint import RepState
-from prehension_rs._history import COLUMN, HISTORY_COLUMNS
 from prehension_rs.config import EvolutionSettings
+from prehension_rs.run_dir.checkpoint import RepState
+from prehension_rs.run_dir.history import COLUMN, HISTORY_COLUMNS
 
 __all__ = ["LOG", "Progress", "StopOnSigint", "describe_budget", "duration"]
 

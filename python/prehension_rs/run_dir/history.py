@@ -1,13 +1,13 @@
 """The layout of a replication's ``history.csv``: its columns, how a row's best-genome
-columns are measured from an evaluation's per-trial outcomes, and reading it back (also in
-the first layout, before the best-genome columns existed)."""
+columns are measured from an evaluation's per-trial outcomes, writing it and reading it back
+(also in the first layout, before the best-genome columns existed)."""
 
 from __future__ import annotations
 
 import csv
 import io
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, Union
 
 import numpy as np
@@ -24,6 +24,7 @@ __all__ = [
     "HISTORY_COLUMNS",
     "INT_COLUMNS",
     "current_layout",
+    "history_text",
     "read_history",
     "trial_metrics",
 ]
@@ -69,6 +70,22 @@ COLUMN = {name: i for i, name in enumerate(HISTORY_COLUMNS)}
 #: (they read as NaN, and a resumed run measures them again from its next generation on).
 ADDED_COLUMNS = BEST_TRIAL_COLUMNS[1:]
 FIRST_LAYOUT = tuple(name for name in HISTORY_COLUMNS if name not in ADDED_COLUMNS)
+
+
+def history_text(rows: Sequence[Sequence[float]]) -> str:
+    """The text of a ``history.csv`` of ``rows`` (in HISTORY_COLUMNS): counts as integers,
+    every other number (and a count not measured) as its ``repr``."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(HISTORY_COLUMNS)
+    for row in rows:
+        writer.writerow(
+            [
+                str(int(v)) if name in INT_COLUMNS and np.isfinite(v) else repr(v)
+                for name, v in zip(HISTORY_COLUMNS, row)
+            ]
+        )
+    return buffer.getvalue()
 
 
 def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:

@@ -26,12 +26,12 @@ import numpy.typing as npt
 
 from prehension_rs import _toml
 from prehension_rs._files import atomic_write
-from prehension_rs._history import COLUMN, HISTORY_COLUMNS, current_layout
 from prehension_rs._inputs import load_npz, read_text
 from prehension_rs._native import ConfigError, resolve_config_dict
 from prehension_rs.config import BUDGET_KEYS, complete_absent, dump_partial
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
+from prehension_rs.run_dir.history import COLUMN, HISTORY_COLUMNS, current_layout
 
 __all__ = [
     "CHECKPOINT_FORMAT",

@@ -29,10 +29,17 @@ from prehension_rs._files import atomic_write, atomic_write_text
 from prehension_rs._inputs import load_npy, load_npz, open_regular, read_text
 from prehension_rs.config import config_digest
 from prehension_rs.errors import RunDirError
+from prehension_rs.run_dir.layout import (
+    CHECKPOINT_FILE,
+    CONFIG_FILE,
+    FINAL_POPULATION_FILE,
+    HISTORY_FILE,
+    ORIGIN_FILE,
+    POPULATION_FILE,
+    rep_dir_name,
+)
 
 __all__ = [
-    "ORIGIN_FILE",
-    "POPULATION_FILE",
     "Origin",
     "identity_digest",
     "read_origin",
@@ -42,8 +49,6 @@ __all__ = [
     "write_origin",
 ]
 
-ORIGIN_FILE = "origin.json"
-POPULATION_FILE = "initial_population.npy"
 _FORMAT = 1
 #: Larger origin files are not ours.
 _MAX_ORIGIN_BYTES = 1 << 16
@@ -124,12 +129,12 @@ def read_source(
     if not text.strip():
         raise RunDirError("--from must name a run directory, got an empty string")
     root = Path(text)
-    if not (root / "config.toml").is_file():
+    if not (root / CONFIG_FILE).is_file():
         raise RunDirError(f"--from {text!r} is not a run directory: it has no config.toml")
     if isinstance(replication, bool) or not isinstance(replication, int) or replication < 0:
         raise RunDirError(f"--from-replication must be an integer >= 0, got {replication!r}")
-    rep_dir = root / f"rep_{replication:02d}"
-    final, checkpoint = rep_dir / "final_population.npy", rep_dir / "checkpoint.npz"
+    rep_dir = root / rep_dir_name(replication)
+    final, checkpoint = rep_dir / FINAL_POPULATION_FILE, rep_dir / CHECKPOINT_FILE
     shape = (population, n_params)
     if _regular_file(final):
         genes = _read_npy_file(final, shape)
@@ -142,10 +147,10 @@ def read_source(
         )
     generation = _source_generation(rep_dir)
     try:
-        source_config = (root / "config.toml").read_text("utf-8")
+        source_config = (root / CONFIG_FILE).read_text("utf-8")
         digest = config_digest(source_config)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise RunDirError(f"cannot read {os.fspath(root / 'config.toml')!r}: {exc}") from None
+        raise RunDirError(f"cannot read {os.fspath(root / CONFIG_FILE)!r}: {exc}") from None
     return Origin(genes, text, replication, generation, digest)
 
 
@@ -155,13 +160,14 @@ def _regular_file(path: Path) -> bool:
 
 def _source_generation(rep_dir: Path) -> int:
     """The generation of a replication's last population: its history's rows, minus one."""
+    path = rep_dir / HISTORY_FILE
     try:
-        text = read_text(rep_dir / "history.csv", what="history", error=RunDirError)
+        text = read_text(path, what="history", error=RunDirError)
         rows = sum(1 for line in text.splitlines() if line.strip()) - 1
     except (OSError, UnicodeDecodeError) as exc:
-        raise RunDirError(f"cannot read {os.fspath(rep_dir / 'history.csv')!r}: {exc}") from None
+        raise RunDirError(f"cannot read {os.fspath(path)!r}: {exc}") from None
     if rows < 1:
-        raise RunDirError(f"{os.fspath(rep_dir / 'history.csv')!r} has no generation")
+        raise RunDirError(f"{os.fspath(path)!r} has no generation")
     return rows - 1
 
 

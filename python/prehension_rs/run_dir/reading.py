@@ -1,0 +1,210 @@
+"""A run directory opened for reading (the analysis commands, study, report): its config,
+replications, histories and best genomes, checked against what ``evolve`` wrote."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+import numpy.typing as npt
+
+from prehension_rs import _toml
+from prehension_rs._inputs import load_npy, load_npz, read_text
+from prehension_rs._native import Evaluator, resolve_config
+from prehension_rs.config import (
+    apply_overrides,
+    complete_absent,
+    config_digest,
+    dump_partial,
+    run_digest,
+)
+from prehension_rs.errors import RunDirError
+from prehension_rs.run_dir.history import read_history
+from prehension_rs.run_dir.layout import (
+    BEST_GENOMES_FILE,
+    CHECKPOINT_FILE,
+    CONFIG_FILE,
+    HISTORY_FILE,
+    REP_DIR,
+    rep_dir_name,
+    replication_indices,
+)
+from prehension_rs.run_dir.origin import identity_digest, recorded_population_sha256
+
+__all__ = ["RunData", "best_replication", "load_genome", "open_run"]
+
+#: The columns of a history.csv that the analysis reads.
+_HISTORY_NEEDS = ("generation", "best", "mean", "worst")
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A run directory as saved by ``evolve``: its resolved config and its replications."""
+
+    path: Path
+    #: The resolved config (``config.toml`` with any ``--set`` overrides applied).
+    config: str
+    #: Indices of the replications with a ``rep_XX`` directory, ascending.
+    replications: tuple[int, ...]
+    #: Genes per genome under :attr:`config`.
+    n_params: int
+    #: Trials of an evaluation under :attr:`config`.
+    n_trials: int
+
+    def rep_dir(self, replication: int) -> Path:
+        """The directory of one replication."""
+        return self.path / rep_dir_name(replication)
+
+    def history(self, replication: int) -> dict[str, npt.NDArray[np.float64]]:
+        """The replication's ``history.csv`` as columns (empty arrays if it has no rows)."""
+        path = self.rep_dir(replication) / HISTORY_FILE
+        if not path.is_file():
+            raise RunDirError(f"{os.fspath(path)!r} does not exist: no history to plot")
+        try:
+            text = read_text(path, what="history", error=RunDirError)
+            header = next(csv.reader(io.StringIO(text, newline="")), [])
+            rows = read_history(path)
+        except OSError as exc:
+            raise RunDirError(f"cannot read {os.fspath(path)!r}: {exc.strerror or exc}") from None
+        except (TypeError, ValueError, UnicodeDecodeError, csv.Error):
+            raise RunDirError(f"{os.fspath(path)!r} is not a history.csv") from None
+        missing = [name for name in _HISTORY_NEEDS if name not in header]
+        if missing:
+            raise RunDirError(
+                f"{os.fspath(path)!r} is not a history.csv of evolve: it lacks the columns "
+                f"{', '.join(missing)} (has: {', '.join(header) or 'no header'})"
+            )
+        names = rows[0].keys() if rows else _HISTORY_NEEDS
+        return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
+
+    def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
+        """The best genome of the last generation saved for ``replication``."""
+        if replication not in self.replications:
+            have = ", ".join(str(r) for r in self.replications) or "none"
+            raise RunDirError(
+                f"{os.fspath(self.path)!r} has no replication {replication} (has: {have})"
+            )
+        path = self.rep_dir(replication) / BEST_GENOMES_FILE
+        if not path.is_file():
+            raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
+        return self.genome_file(path)
+
+    def genome_file(self, path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
+        """One genome from a ``.npy`` file (see :func:`load_genome`), checked against the
+        config: RunDirError if it has not :attr:`n_params` genes."""
+        genome = load_genome(path)
+        if genome.shape != (self.n_params,):
+            raise RunDirError(
+                f"{os.fspath(path)!r} holds genomes of {genome.shape[-1]} genes but the config "
+                f"needs {self.n_params}: it was made by an incompatible config"
+            )
+        return genome
+
+
+def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = ()) -> RunData:
+    """Open a run directory; ``overrides`` (``section.key=value``) apply over its config.
+
+    RunDirError if the directory or its ``config.toml`` is missing; ConfigError for a bad
+    override or a saved config that the current schema rejects.
+    """
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise RunDirError(f"run directory {os.fspath(path)!r} does not exist")
+    saved = path / CONFIG_FILE
+    if not saved.is_file():
+        raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
+    try:
+        text = read_text(saved, what="config", error=RunDirError)
+        doc = _toml.loads(text)
+    except UnicodeDecodeError as exc:
+        raise RunDirError(
+            f"{os.fspath(saved)!r} is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at "
+            f"offset {exc.start}): not a config.toml written by evolve"
+        ) from None
+    except _toml.TOMLDecodeError as exc:
+        raise RunDirError(f"{os.fspath(saved)!r} is not valid TOML: {exc}") from None
+    _check_against_checkpoints(path, text)
+    added = complete_absent(doc)
+    overrides = list(overrides)
+    if overrides:
+        text = dump_partial(apply_overrides(doc, overrides))
+    elif added:
+        text = dump_partial(doc)
+    config = resolve_config(text)
+    replications = replication_indices(path)
+    evaluator = Evaluator(config, 1)
+    return RunData(
+        path=path,
+        config=config,
+        replications=replications,
+        n_params=evaluator.n_params,
+        n_trials=evaluator.n_trials,
+    )
+
+
+def _check_against_checkpoints(path: Path, saved: str) -> None:
+    """RunDirError unless every replication's checkpoint was written with the config saved
+    in ``path`` (the digest ``evolve`` stamps, as a resume checks it): an emptied, truncated
+    or edited ``config.toml`` would otherwise be read with defaults filled in."""
+    population = recorded_population_sha256(path)
+    accepted = {
+        identity_digest(run_digest(saved), population),
+        identity_digest(config_digest(saved), population),
+    }
+    for entry in sorted(path.iterdir(), key=lambda e: e.name):
+        checkpoint = entry / CHECKPOINT_FILE
+        if not (REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):
+            continue
+        _, arrays = load_npz(checkpoint, ("config_sha256",), what="checkpoint", error=RunDirError)
+        stamp = arrays.get("config_sha256")
+        if stamp is None or stamp.shape != () or str(stamp) not in accepted:
+            raise RunDirError(
+                f"{os.fspath(path / CONFIG_FILE)!r} is not the config "
+                f"{os.fspath(checkpoint)!r} was written with (edited, emptied or from another "
+                "run?): restore it, or open another run"
+            )
+
+
+def best_replication(run: RunData) -> int:
+    """The replication whose last saved best genome has the highest fitness (the first of
+    equals); RunDirError if no replication has a best genome yet."""
+    best, which = -np.inf, None
+    for rep in run.replications:
+        if (run.rep_dir(rep) / BEST_GENOMES_FILE).is_file():
+            h = run.history(rep)
+            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
+            if which is None or score > best:
+                best, which = score, rep
+    if which is None:
+        raise RunDirError(f"{os.fspath(run.path)!r} has no best genome in any replication")
+    return int(which)
+
+
+def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
+    """One genome from a ``.npy`` file: a (n_params,) array, or the last row of a 2-D one
+    (as in ``best_genomes.npy``). uint16 genes; RunDirError if the file is unusable."""
+    shown = os.fspath(path)
+    try:
+        # The header is checked before any data is read; a FIFO is refused, not waited on.
+        array = load_npy(path, what="genome file", error=RunDirError)
+    except FileNotFoundError:
+        raise RunDirError(f"genome file {shown!r} does not exist") from None
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise RunDirError(f"genome file {shown!r} cannot be read: {reason}") from None
+    if array.ndim == 2 and array.shape[0] == 0:
+        raise RunDirError(f"genome file {shown!r} holds no genome (shape {array.shape})")
+    if array.ndim == 2:
+        array = array[-1]
+    if array.ndim != 1 or array.dtype != np.uint16:
+        raise RunDirError(
+            f"genome file {shown!r} holds a {array.dtype} array of shape {array.shape}; "
+            "expected uint16 genes of shape (n_params,) or (generations, n_params)"
+        )
+    return np.ascontiguousarray(array)
