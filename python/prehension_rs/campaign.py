@@ -10,8 +10,8 @@ from typing import Any, Optional
 import numpy as np
 
 from prehension_rs._native import Evaluator, resolve_config_dict
-from prehension_rs.analysis import RunData
 from prehension_rs.behaviour import record_behaviour
+from prehension_rs.run_dir import HISTORY_FILE, RunData
 
 __all__ = ["GOOD_F", "GOOD_HELD", "format_markdown", "replication_table"]
 
@@ -34,7 +34,7 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     budget = int(resolve_config_dict(run.config)["evolution"]["generations"])
     reps, histories = [], []
     for rep in run.replications:
-        if not (run.rep_dir(rep) / "history.csv").is_file():
+        if not (run.rep_dir(rep) / HISTORY_FILE).is_file():
             continue
         history = run.history(rep)
         if history["best"].size:

@@ -29,6 +29,7 @@ import numpy.typing as npt
 from prehension_rs._files import atomic_write_text
 from prehension_rs._native import Evaluator, __version__, model_info, resolve_config_dict
 from prehension_rs.config import PRESETS, preset_text
+from prehension_rs.run_dir import SUMMARY_FILE
 
 __all__ = [
     "CSP",
@@ -193,7 +194,7 @@ def _git_commit() -> str:
 def _saved_command(run_dir: Path) -> Optional[str]:
     """The command line saved in the run's files, if any (``summary.json``'s ``command``)."""
     try:
-        summary = json.loads((run_dir / "summary.json").read_text("utf-8"))
+        summary = json.loads((run_dir / SUMMARY_FILE).read_text("utf-8"))
     except (OSError, ValueError):
         return None
     command = summary.get("command") if isinstance(summary, dict) else None
@@ -398,9 +399,9 @@ def run_report(
     ``overrides`` (``section.key=value``) keys set over the run's config for the
     re-evaluations, as ``table --set`` does.
     RunDirError for a missing or incomplete run directory or a bad replication or trial."""
-    from prehension_rs.analysis import best_replication, open_run
     from prehension_rs.campaign import format_markdown, replication_table
     from prehension_rs.errors import RunDirError
+    from prehension_rs.run_dir import best_replication, open_run
 
     run = open_run(run_dir, overrides)
     rows = replication_table(run, threads)

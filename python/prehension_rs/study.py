@@ -46,9 +46,9 @@ from prehension_rs._native import (
     resolve_config,
     resolve_config_dict,
 )
-from prehension_rs.analysis import open_run
 from prehension_rs.config import PRESETS, dump_partial, merge, preset_text
 from prehension_rs.evolve import evolve
+from prehension_rs.run_dir import CONFIG_FILE, open_run
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
 
@@ -191,7 +191,7 @@ def run_study(
             cond.config,
             run_dir,
             threads=threads,
-            resume=(run_dir / "config.toml").is_file(),
+            resume=(run_dir / CONFIG_FILE).is_file(),
             progress=progress,
         )
         if not summary.get("complete"):
