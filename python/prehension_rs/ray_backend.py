@@ -146,7 +146,7 @@ class ChunkWorker:
         genes: npt.NDArray[Any],
         bounds: Optional[Sequence[float]] = None,
         orders: Optional[Sequence[Sequence[int]]] = None,
-    ) -> dict[str, npt.NDArray[Any]]:
+    ) -> Mapping[str, Any]:
         return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
 
 

@@ -40,9 +40,9 @@ from prehension_rs._files import atomic_write_text, make_dir
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._native import merge_layers as _merge_layers
-from prehension_rs.analysis import open_run
 from prehension_rs.config import PRESETS, merge, merge_layers
 from prehension_rs.evolve import evolve
+from prehension_rs.run_dir import CONFIG_FILE, open_run
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
 
@@ -184,7 +184,7 @@ def run_study(
             cond.config,
             run_dir,
             threads=threads,
-            resume=(run_dir / "config.toml").is_file(),
+            resume=(run_dir / CONFIG_FILE).is_file(),
             progress=progress,
         )
         if not summary.get("complete"):
