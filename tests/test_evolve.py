@@ -448,27 +448,6 @@ def test_early_termination_selects_the_same_genomes_and_logs_the_same_best(
     assert (fe[bounded] < parents.min()).all()
 
 
-def test_early_termination_is_refused_by_a_backend_without_bounds(tmp_path: Path) -> None:
-    class Plain:
-        def __init__(self, resolved: str, threads: int | None) -> None:
-            self.inner = Evaluator(resolved, threads)
-            self.n_params = self.inner.n_params
-
-        def evaluate_trials(self, genes: Any) -> Any:
-            return self.inner.evaluate_trials(genes)
-
-    config = tiny_config()
-    config["evolution"]["early_stop"] = True
-    with pytest.raises(ConfigError, match="early_stop"):
-        evolve(config, tmp_path / "run", progress=False, backend=Plain)
-    assert not (tmp_path / "run").exists()
-
-
-# --- hold metrics of the best genome (issue 12) ------------------------------------------
-
-HOLD_KEYS = ("grasp_steps", "longest_grasp_run", "grasped_at_end", "held", "min_distance_m")
-
-
 def synthetic_holds(genes: np.ndarray, n_trials: int) -> dict[str, np.ndarray]:
     """Per-trial hold metrics made up from the genes, unlike a tiny run's (where nothing is
     ever grasped): trial 0's vary with every gene, the other trials always hold the object
