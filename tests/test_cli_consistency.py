@@ -14,7 +14,8 @@ import pytest
 
 from conftest import tiny_config
 from prehension_rs import evolve, load_config, model_info, resolve_config_dict
-from prehension_rs.cli import _tidy_floats, build_parser, main
+from prehension_rs.cli import build_parser, main
+from prehension_rs.model_text import tidy_floats
 
 
 def commands() -> dict[str, argparse.ArgumentParser]:
@@ -116,7 +117,7 @@ def test_info_json_prints_floats_rounded_to_12_digits(capsys: pytest.CaptureFixt
     # Still numbers, and within rounding of the model's own.
     raw = model_info(load_config("paper"))
     assert info["total_mass_kg"] == pytest.approx(raw["total_mass_kg"], rel=1e-11)
-    assert _tidy_floats({"a": [59.99999999999999, 2, "x"]}) == {"a": [60.0, 2, "x"]}
+    assert tidy_floats({"a": [59.99999999999999, 2, "x"]}) == {"a": [60.0, 2, "x"]}
 
 
 def test_script_prints_the_trials_own_score_and_its_share(

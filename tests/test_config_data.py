@@ -52,8 +52,8 @@ def test_no_python_module_restates_a_default_of_the_schema() -> None:
     keys = ("steps", "score_from_step", "count", "objects", "position_grid", "position_x_m")
     pattern = re.compile(r"\.get\(\s*\"(" + "|".join(keys) + r")\"\s*,")
     found = [
-        f"{path.name}:{n}"
-        for path in sorted(PACKAGE.glob("*.py"))
+        f"{path.relative_to(PACKAGE)}:{n}"
+        for path in sorted(PACKAGE.rglob("*.py"))
         for n, line in enumerate(path.read_text("utf-8").splitlines(), 1)
         if pattern.search(line)
     ]

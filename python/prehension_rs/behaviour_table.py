@@ -1,0 +1,32 @@
+"""The rows of :func:`prehension_rs.behaviour.record_behaviour` as a text table, one line
+per trial (``prehension-rs behaviour``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["format_behaviour"]
+
+
+def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A header and one line per trial: the reach's peak and the speed at its first contact
+    as a fraction of it, the stillness while closing, the lift's twist and the hold."""
+    lines = [
+        f"{'trial':>5} {'object':<8} {'peak m/s':>8} {'at s':>5} {'first':<6} {'arrive':>6} "
+        f"{'close m/s':>9} {'arm deg/s':>9} {'twist':>6} {'table':>5} {'clear cm':>8} "
+        f"{'palm z':>6} {'oppose':>6}  digits / strategy"
+    ]
+    for r in rows:
+        first = str(r["first_contact"])
+        frac = r["object_arrival_frac"] if first.startswith("object") else r["table_arrival_frac"]
+        lines.append(
+            f"{r['trial']:>5} {r['object']:<8} {r['peak_speed_m_s']:>8.2f} "
+            f"{r['peak_time_s']:>5.2f} {first[:6]:<6} {frac:>6.2f} "
+            f"{r['closing_hand_speed_mean_m_s']:>9.3f} "
+            f"{r['closing_arm_joint_speed_mean_deg_s']:>9.1f} "
+            f"{r['lift_forearm_twist_deg']:>6.0f} {r['hold_table_touch_frac']:>5.2f} "
+            f"{100 * r['hold_clearance_table_m']:>8.2f} {r['hold_palm_normal_z']:>6.2f} "
+            f"{r['hold_thumb_opposition_frac']:>6.2f}  {r['hold_digits']} / {r['strategy']}"
+        )
+    return "\n".join(lines)
