@@ -180,3 +180,15 @@ def test_config_prints_the_resolved_toml(capsys: pytest.CaptureFixture[str]) -> 
     resolved = loads(capsys.readouterr().out)
     assert resolved["evolution"]["population"] == 20
     assert resolved["evolution"]["seed"] == 4
+
+
+def test_the_missing_command_error_names_every_command_of_the_table(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from prehension_rs.cli._registry import COMMANDS
+
+    assert main([]) == 2
+    line = one_error_line(capsys)
+    listed = line.split("(", 1)[1].split(")", 1)[0].split(", ")
+    assert sorted(listed) == sorted(c.name for c in COMMANDS)
+    assert len(listed) == len(COMMANDS)

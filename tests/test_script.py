@@ -73,3 +73,28 @@ def test_bad_script_arguments_get_one_line_and_exit_2(
     err = capsys.readouterr().err.strip()
     assert err.startswith("prehension-rs: error:") and "\n" not in err
     assert words in err
+
+
+def test_the_ceiling_table_leaves_a_trial_never_grasped_without_a_first_step() -> None:
+    from prehension_rs.ceiling import CEILING_COLUMNS, ceiling_csv, ceiling_rows, format_ceiling
+
+    outcomes = {
+        "fitness": np.array([0.25, 0.0]),
+        "first_grasp_step": np.array([150, -1]),
+        "grasp_steps": np.array([120, 0]),
+        "longest_grasp_run": np.array([110, 0]),
+        "held": np.array([True, False]),
+    }
+    doc = _native.resolve_config_dict(_native.default_config_toml())
+    rows = ceiling_rows(outcomes, doc)
+    assert rows == [
+        [0, "sphere", 150, 120, 110, True, 0.5, 0.25],
+        [1, "cylinder", "", 0, 0, False, 0.0, 0.0],
+    ]
+    lines = format_ceiling(rows, outcomes).splitlines()
+    assert lines[1].split() == ["0", "sphere", "150", "120", "110", "yes", "0.5000", "0.25000"]
+    assert lines[2].split() == ["1", "cylinder", "0", "0", "no", "0.0000", "0.00000"]
+    assert lines[-1] == "F = 0.2500 over 2 trials; held in 1/2"
+    table = list(csv.reader(ceiling_csv(rows).splitlines()))
+    assert table[0] == list(CEILING_COLUMNS)
+    assert table[2][:3] == ["1", "cylinder", ""]

@@ -218,7 +218,6 @@ def _write_script_replay(
 ) -> int:
     """``script --trial I``: trial I recorded and its replay files written."""
     from prehension_rs._native import record_ceiling
-    from prehension_rs.analysis import trial_kind
     from prehension_rs.replay_files import trial_score_text, write_replay_files
 
     n = len(rows)
@@ -233,8 +232,7 @@ def _write_script_replay(
     )
     out_dir = make_dir(Path(args.out))
     stem = out_dir / f"script_t{args.replay:02d}"
-    kind = trial_kind(doc, args.replay)
-    for path in write_replay_files(record, stem, title, doc, kind, **replay_options(args)):
+    for path in write_replay_files(record, stem, title, doc, r[1], **replay_options(args)):
         print(f"wrote {path}")
     return 0
 
