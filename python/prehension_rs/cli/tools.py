@@ -6,11 +6,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from prehension_rs._files import atomic_write_text, make_dir
 from prehension_rs._native import (
+    Config,
     ConfigError,
     Evaluator,
     __version__,
@@ -210,9 +212,9 @@ def _run_script(args: argparse.Namespace) -> int:
 
 def _write_script_replay(
     args: argparse.Namespace,
-    resolved: str,
+    resolved: Config,
     doc: dict[str, Any],
-    out: dict[str, Any],
+    out: Mapping[str, Any],
     rows: list[list[Any]],
 ) -> int:
     """``script --trial I``: trial I recorded and its replay files written."""

@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 
 from prehension_rs._files import atomic_write_figure
-from prehension_rs._native import hill_muscle_force
+from prehension_rs._native import Config, hill_muscle_force
 
 __all__ = ["image_formats", "plot_muscle"]
 
@@ -26,7 +26,7 @@ def image_formats() -> list[str]:
     return sorted(formats)
 
 
-def plot_muscle(out: Path, t_max: float, config: Optional[str] = None) -> Path:
+def plot_muscle(out: Path, t_max: float, config: Optional[Config] = None) -> Path:
     """Draws the force of lengths 1.3..3.7 for activations 0 to 1 (``config``'s muscle, else
     the default one) into ``out``, whose suffix is the format; returns ``out``."""
     import matplotlib
