@@ -25,8 +25,9 @@ def _typed_dicts() -> dict[str, dict[str, tuple[str, bool]]]:
     out: dict[str, dict[str, tuple[str, bool]]] = {}
     for node in ast.parse(text).body:
         bases = [ast.unparse(b) for b in getattr(node, "bases", [])]
-        if isinstance(node, ast.ClassDef) and "TypedDict" in bases:
-            fields = {}
+        inherited = bases[:1] and bases[0] in out  # a TypedDict of the stub as its base
+        if isinstance(node, ast.ClassDef) and ("TypedDict" in bases or inherited):
+            fields = dict(out[bases[0]]) if inherited else {}
             for item in node.body:
                 if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name):
                     note = ast.unparse(item.annotation)
@@ -72,9 +73,9 @@ def test_the_outcome_dicts_are_the_stubs_and_the_cores_fields(genes: np.ndarray)
     _check("_TrialOutcomes", dict(bounded), optional_present=True)
     for one in ev.evaluate_conditions([CONFIG], genes):
         _check("_TrialOutcomes", dict(one))
-    _check("_CeilingOutcomes", dict(_native.run_ceiling(CONFIG)))
+    _check("_OutcomeArrays", dict(_native.run_ceiling(CONFIG)))
     # The core's one list of fields: the stub's, in order, with its dtypes.
-    fields = [(k, _dtype(note)) for k, (note, _) in STUB["_CeilingOutcomes"].items()]
+    fields = [(k, _dtype(note)) for k, (note, _) in STUB["_OutcomeArrays"].items()]
     assert fields == [tuple(f) for f in _native.OUTCOME_FIELDS]
     assert [k for k in STUB["_TrialOutcomes"] if k not in ("total", "stopped")] == [
         k for k, _ in fields

@@ -49,8 +49,9 @@ _F64 = npt.NDArray[np.float64]
 _I64 = npt.NDArray[np.int64]
 _Bool = npt.NDArray[np.bool_]
 
-class _TrialOutcomes(TypedDict):
-    """Every ``OUTCOME_FIELDS`` array of an evaluation, (n, n_trials), plus ``total``."""
+class _OutcomeArrays(TypedDict):
+    """Every ``OUTCOME_FIELDS`` array, in the core's order: per trial of the scripted
+    ceiling (``run_ceiling``), or (n, n_trials) in an evaluation."""
 
     fitness: _F64
     reach: _F64
@@ -63,23 +64,13 @@ class _TrialOutcomes(TypedDict):
     final_height_m: _F64
     fell: _Bool
     diverged: _Bool
+
+class _TrialOutcomes(_OutcomeArrays):
+    """An evaluation's outcome arrays, (n, n_trials), plus each genome's ``total`` (n,) and,
+    with bounds, which genomes ``stopped`` (n,)."""
+
     total: _F64
     stopped: NotRequired[_Bool]
-
-class _CeilingOutcomes(TypedDict):
-    """Every ``OUTCOME_FIELDS`` array of the scripted ceiling, one entry per trial."""
-
-    fitness: _F64
-    reach: _F64
-    grasp_steps: _I64
-    longest_grasp_run: _I64
-    first_grasp_step: _I64
-    grasped_at_end: _Bool
-    held: _Bool
-    min_distance_m: _F64
-    final_height_m: _F64
-    fell: _Bool
-    diverged: _Bool
 
 class _TrialRecord(TypedDict):
     """Every control step of one trial (step-major arrays)."""
@@ -325,7 +316,7 @@ class Evaluator:
         """Evaluate ``genes`` ``repeats`` (1 to 1,000,000; None: 1) times, timed in Rust;
         returns ``seconds`` and ``control_steps`` (genomes x trials x steps x repeats)."""
 
-def run_ceiling(config_toml: _ConfigArg) -> _CeilingOutcomes:
+def run_ceiling(config_toml: _ConfigArg) -> _OutcomeArrays:
     """Run the scripted ceiling controller on every trial of the config (at most 18).
 
     Returns one array per field of ``OUTCOME_FIELDS``, one entry per trial (what
