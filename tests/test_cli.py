@@ -145,15 +145,21 @@ def test_evolve_with_the_quick_preset_resolves(
         (["evolve", "--resume", "--out", "{tmp}/x"], "nothing to resume"),
         (["evolve", "--threads", "0", "--out", "{tmp}/x"], "--threads"),
         (["bench", "--genomes", "0"], "--genomes"),
-        (["info", "--set", "physics.substeps=0"], "substeps"),
+        # Retired keys: only the value that is today's behaviour still loads.
+        (["info", "--set", "physics.substeps=2"], "physics.substeps = 2: retired; only 1 "),
         (
-            ["info", "--set", "physics.finger_root_armature=-1"],
-            "physics.finger_root_armature",
+            ["info", "--set", 'physics.articulation="split"'],
+            'physics.articulation = "split": retired; only "one" remains',
+        ),
+        (
+            ["info", "--set", "physics.finger_root_armature=0.0"],
+            "physics.finger_root_armature = 0.0: retired; only 0.0001 remains",
         ),
         (
             ["info", "--set", "physics.additional_solver_iterations=99"],
-            "physics.additional_solver_iterations",
+            "physics.additional_solver_iterations = 99: retired",
         ),
+        (["info", "--set", "physics.ccd=true"], "physics.ccd = true: retired; only false "),
         (["info", "--bogus"], "unrecognized arguments"),
     ],
 )

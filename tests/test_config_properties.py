@@ -23,9 +23,7 @@ COST_LIMITS = {
     ("trials", "steps"): 200,
     ("trials", "count"): 18,
     ("physics", "steps_per_control"): 8,
-    ("physics", "substeps"): 8,
     ("physics", "pgs_iterations"): 64,
-    ("physics", "additional_solver_iterations"): 64,
     ("network", "internal"): 50,
 }
 

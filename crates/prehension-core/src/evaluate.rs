@@ -398,9 +398,10 @@ impl Evaluator {
 }
 
 /// [`run_trial`], with a panic inside Rapier counted as a diverged trial. The world checks
-/// that its state is finite before every Rapier step, but with several substeps per step a
-/// NaN born in one substep reaches Rapier's next one (which panics on a NaN joint
-/// coordinate: measured with 2 substeps x 4 PGS iterations on a random genome). The world is
+/// that its state is finite and physical after every Rapier step and steps no further once
+/// it is not, so Rapier never sees a NaN joint coordinate (on which it panics; it did with
+/// the retired `physics.substeps = 2`, a NaN born in one substep reaching the next): the
+/// guard keeps a panic that is not foreseen from killing the whole batch. The world is
 /// rebuilt from its templates at the next reset, so it stays usable.
 fn guarded_trial(
     world: &mut World,

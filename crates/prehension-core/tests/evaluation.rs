@@ -1,7 +1,7 @@
 //! The evaluation (issue 3): fitness normalisation, sensor ranges, determinism over threads
 //! and order, bad input.
 
-use prehension_core::config::{Articulation, Config};
+use prehension_core::config::Config;
 use prehension_core::evaluate::{total_fitness, Evaluator};
 use prehension_core::network::Network;
 use prehension_core::trial::{
@@ -150,20 +150,14 @@ fn another_topology_changes_the_parameter_count() {
     assert_eq!(Evaluator::new(Config::default(), Some(1)).unwrap().n_params(), 381);
 }
 
-/// Random genomes under the split articulation with CCD, 2 substeps x 4 PGS iterations (a
-/// coarse setting the accuracy study tries): one of these trials drives a finger's state to
-/// NaN in one substep, on which Rapier's next substep panics. The evaluation must survive it and score the trial 0.
+/// Random genomes under the default physics: a whipping arm flings a finger past its range
+/// (about 6% of random genomes' trials, SPEC.md section 3), which the breakdown check stops.
+/// The evaluation must score such a trial 0 and leave the rest unaffected.
 #[test]
 fn a_trial_whose_simulation_breaks_down_scores_zero_and_the_rest_are_unaffected() {
-    let mut cfg = Config::default();
-    cfg.physics.articulation = Articulation::Split;
-    cfg.physics.ccd = true;
-    cfg.physics.substeps = 2;
-    cfg.physics.pgs_iterations = 4;
-    cfg.physics.contact_natural_frequency = 30.0;
-    cfg.physics.finger_root_armature = 0.0;
+    let cfg = Config::default();
     let ev = Evaluator::new(cfg.clone(), Some(2)).unwrap();
-    let genes = random_genes(3, ev.n_params(), 7);
+    let genes = random_genes(3, ev.n_params(), 2);
     let out = ev.evaluate_genes(&genes, 3).unwrap();
     let broken: Vec<usize> = (0..out.len()).filter(|&i| out[i].diverged).collect();
     assert!(!broken.is_empty(), "no trial broke down: find another reproducer");

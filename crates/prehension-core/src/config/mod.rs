@@ -6,7 +6,8 @@
 //! validator, which checks through that spec. Unknown keys are rejected with their dotted
 //! path, [`Config::validate`] checks every number, and [`Config::to_toml`] writes the
 //! complete resolved config that is saved beside results. [`schema`] lists every key for
-//! `prehension-rs config --doc`. Readings of the paper that are ours are marked `SPEC.md`;
+//! `prehension-rs config --doc`; [`RETIRED`] the keys that saved configs may still hold.
+//! Readings of the paper that are ours are marked `SPEC.md`;
 //! the evidence behind the values is in docs/decisions.md ("Config history").
 
 mod analysis;
@@ -17,6 +18,7 @@ mod hand;
 mod muscle;
 mod network;
 mod physics;
+pub mod retired;
 mod scene;
 pub mod schema;
 mod sensors;
@@ -31,7 +33,8 @@ pub use evolution::{max_genomes, EvolutionConfig, TrialOrder, MAX_BATCH_BYTES};
 pub use hand::HandConfig;
 pub use muscle::MuscleConfig;
 pub use network::{Block, Group, NetworkConfig};
-pub use physics::{Articulation, PhysicsConfig};
+pub use physics::PhysicsConfig;
+pub use retired::{Kept, RetiredKey, RETIRED};
 pub use scene::{ObjectSpec, SceneConfig, ShapeKind, MAX_SCENE_M};
 pub use schema::{Allowed, FieldSpec, SectionSpec};
 pub use sensors::SensorConfig;
@@ -149,7 +152,10 @@ const MAX_SHOWN_DEFAULT: usize = 60;
 
 impl Config {
     /// Parses a (possibly partial) TOML document; missing keys take the paper's defaults.
+    /// A [retired](retired) key at its kept value is dropped, at any other value refused.
     pub fn from_toml(text: &str) -> Result<Self> {
+        let current = retired::drop_retired(text)?;
+        let text: &str = &current;
         let de = toml::Deserializer::parse(text)
             .map_err(|e| CoreError::Config(format!("invalid TOML: {}", one_line(e.message()))))?;
         let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {

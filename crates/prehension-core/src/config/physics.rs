@@ -6,7 +6,9 @@ use super::schema::{Allowed::*, FieldSpec as F, SectionSpec};
 use crate::error::{config_err, Result};
 
 /// Time stepping and contact handling (the reasons for each value: docs/decisions.md,
-/// "Config history").
+/// "Config history"). The robot is one 27-DOF multibody, each Rapier step one solver
+/// iteration of `pgs_iterations` PGS sweeps, without CCD; the keys that chose otherwise are
+/// [retired](super::retired).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
@@ -14,8 +16,6 @@ pub struct PhysicsConfig {
     pub control_dt_s: f64,
     /// Rapier steps per control period, every actuator recomputed before each (default: 1).
     pub steps_per_control: usize,
-    /// Rapier substeps per step, `num_solver_iterations` (default: 1).
-    pub substeps: usize,
     /// Projected Gauss-Seidel iterations in each substep (default: 16).
     pub pgs_iterations: usize,
     /// Gravitational acceleration along -z, m/s^2 (default: 9.81).
@@ -30,28 +30,8 @@ pub struct PhysicsConfig {
     pub prediction_distance_m: f64,
     /// Largest signed distance of a manifold point that counts as contact, m (default: 0.001).
     pub contact_distance_m: f64,
-    /// How the joints are grouped into Rapier multibodies (default: `one`).
-    pub articulation: Articulation,
-    /// Rapier's continuous collision detection against the table and torso (default: false).
-    pub ccd: bool,
-    /// With `split`: armature on each finger root's free DOFs, kg or kg m^2 (default: 1e-4).
-    pub finger_root_armature: f64,
-    /// Rapier's `additional_solver_iterations` on every robot body (default: 0).
-    pub additional_solver_iterations: usize,
     /// Rapier's `friction_in_bias_pass`: friction solved in both solver passes (default: true).
     pub friction_in_bias_pass: bool,
-}
-
-/// How the robot's 27 joints are grouped into Rapier multibodies; every joint stays a
-/// reduced-coordinate multibody joint (docs/decisions.md, "Config history").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Articulation {
-    /// The whole arm and hand as one 27-DOF multibody (the default).
-    One,
-    /// The arm and palm as one 7-DOF multibody, each finger a 4-DOF multibody whose free
-    /// root is held on the palm by a fixed impulse joint.
-    Split,
 }
 
 impl Default for PhysicsConfig {
@@ -59,7 +39,6 @@ impl Default for PhysicsConfig {
         Self {
             control_dt_s: 0.01,
             steps_per_control: 1,
-            substeps: 1,
             pgs_iterations: 16,
             gravity_m_s2: 9.81,
             robot_friction: 1.0,
@@ -67,10 +46,6 @@ impl Default for PhysicsConfig {
             contact_damping_ratio: 10.0,
             prediction_distance_m: 0.002,
             contact_distance_m: 0.001,
-            articulation: Articulation::One,
-            ccd: false,
-            finger_root_armature: 1e-4,
-            additional_solver_iterations: 0,
             friction_in_bias_pass: true,
         }
     }
@@ -88,7 +63,6 @@ pub const SPEC: SectionSpec = SectionSpec {
             .also("control_dt_s / steps_per_control in [0.0005, 0.01] s"),
         F::new("steps_per_control", "", Int(1, 20), "Rapier steps per control period")
             .also("control_dt_s / steps_per_control in [0.0005, 0.01] s"),
-        F::new("substeps", "", Int(1, 16), "Rapier substeps per step"),
         F::new("pgs_iterations", "", Int(1, 256), "PGS iterations in each substep"),
         F::new("gravity_m_s2", "m/s^2", NonNegative, "gravitational acceleration, along -z"),
         F::new("robot_friction", "", NonNegative, "friction coefficient of the robot"),
@@ -106,15 +80,6 @@ pub const SPEC: SectionSpec = SectionSpec {
             NonNegativeAtMost(0.1),
             "a manifold point at most this far counts as a real contact",
         ),
-        F::new("articulation", "", OneOf(&["one", "split"]), "joints in one multibody or split"),
-        F::new("ccd", "", Bool, "continuous collision detection against table and torso"),
-        F::new(
-            "finger_root_armature",
-            "kg, kg m^2",
-            Within(0.0, 10.0),
-            "with split: armature on the finger roots' free DOFs",
-        ),
-        F::new("additional_solver_iterations", "", Int(0, 16), "extra solver substeps"),
         F::new("friction_in_bias_pass", "", Bool, "friction in both solver passes"),
     ],
 };
@@ -133,7 +98,6 @@ impl PhysicsConfig {
                 "the Rapier step must be in [0.0005, 0.01] s",
             ));
         }
-        s.int("substeps", self.substeps as u64)?;
         s.int("pgs_iterations", self.pgs_iterations as u64)?;
         s.f64("gravity_m_s2", self.gravity_m_s2)?;
         s.f64("robot_friction", self.robot_friction)?;
@@ -141,8 +105,6 @@ impl PhysicsConfig {
         s.f64("contact_damping_ratio", self.contact_damping_ratio)?;
         s.f64("prediction_distance_m", self.prediction_distance_m)?;
         s.f64("contact_distance_m", self.contact_distance_m)?;
-        s.f64("finger_root_armature", self.finger_root_armature)?;
-        s.int("additional_solver_iterations", self.additional_solver_iterations as u64)?;
         Ok(())
     }
 }

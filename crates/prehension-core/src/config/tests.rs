@@ -64,7 +64,7 @@ fn one_copy_per_parent_is_refused_naming_the_key() {
 #[test]
 fn bad_values_are_named() {
     for (text, key) in [
-        ("[physics]\nsubsteps = 0", "physics.substeps"),
+        ("[physics]\npgs_iterations = 0", "physics.pgs_iterations"),
         ("[body]\ntotal_mass_kg = -1.0", "body.total_mass_kg"),
         ("[body]\nmp_flexion_deg = [10.0, -10.0]", "body.mp_flexion_deg"),
         ("[physics]\ncontrol_dt_s = nan", "physics.control_dt_s"),
@@ -252,4 +252,43 @@ fn the_genome_length_of_a_topology_is_the_networks() {
         assert_eq!(cfg.network.n_params(), net.n_params(), "{text}");
     }
     assert_eq!(Config::default().network.n_params(), 381);
+}
+
+#[test]
+fn a_retired_key_at_its_kept_value_is_dropped_and_at_any_other_refused_by_name() {
+    for r in &RETIRED {
+        let kept = match r.kept {
+            Kept::Str(v) => format!("\"{v}\""),
+            Kept::Bool(v) => v.to_string(),
+            Kept::Int(v) => v.to_string(),
+            Kept::Float(v) => format!("{v:e}"),
+        };
+        let text = format!("[{}]\n{} = {kept}\n[trials]\ncount = 2\n", r.section, r.key);
+        let cfg = Config::from_toml(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        assert_eq!(cfg.trials.count, 2, "the rest of the document still counts");
+        assert!(!cfg.to_toml().contains(r.key), "{} is still written", r.key);
+        let other = match r.kept {
+            Kept::Str(_) => "\"split\"".to_string(),
+            Kept::Bool(v) => (!v).to_string(),
+            Kept::Int(v) => (v + 1).to_string(),
+            Kept::Float(v) => (v * 2.0).to_string(),
+        };
+        let text = format!("[{}]\n{} = {other}\n", r.section, r.key);
+        let m = Config::from_toml(&text).unwrap_err().to_string();
+        let key = format!("{}.{} = {other}: retired; only ", r.section, r.key);
+        assert!(m.starts_with(&key) && m.ends_with("remove the key"), "{m}");
+        assert!(!m.contains('\n'), "{m}");
+    }
+}
+
+#[test]
+fn the_campaigns_saved_config_with_every_retired_key_loads_as_the_defaults_it_ran_with() {
+    let saved = include_str!("../../../../results/paper/config.toml");
+    for r in &RETIRED {
+        assert!(saved.contains(&format!("\n{} = ", r.key)), "{} is not in the saved config", r.key);
+    }
+    let cfg = Config::from_toml(saved).unwrap();
+    let resolved = Config::from_toml(&cfg.to_toml()).unwrap();
+    assert_eq!(cfg, resolved);
+    assert_eq!(cfg.physics, PhysicsConfig::default());
 }

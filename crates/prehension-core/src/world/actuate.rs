@@ -36,7 +36,7 @@ impl World {
     }
 
     /// Net muscle torque of arm joint `j` (N·m) for activations `act` at the given state.
-    pub fn muscle_torque(&self, j: usize, act: &[f64; 14], q: f64, qd: f64) -> f64 {
+    pub(super) fn muscle_torque(&self, j: usize, act: &[f64; 14], q: f64, qd: f64) -> f64 {
         let r = self.body.links[j].range;
         // Muscle lengths exist only over the joint's range (SPEC.md section 3); beyond it
         // the joint limit acts, not an exponentially growing passive force.
@@ -147,9 +147,8 @@ impl World {
         } else {
             f64::INFINITY
         };
+        let mb = self.sets.multibody_joints.get_multibody_mut(lay.robot).expect("robot");
         for (i, d) in drives.iter().enumerate() {
-            let index = lay.multibodies[lay.mb_of[i]];
-            let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
             mb.damping_mut()[lay.dof_index[i]] = d.damping;
             let link = mb.link_mut(lay.link_ids[i]).expect("link");
             gate_limit(&mut link.joint.data, self.body.links[i].range, q[i], guard);

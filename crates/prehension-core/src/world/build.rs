@@ -85,18 +85,9 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
     let mount = bodies.insert(RigidBodyBuilder::fixed().can_sleep(false));
     let (links, touch_of_collider) =
         robot_links(body, cfg.physics.robot_friction, &mut bodies, &mut colliders);
-    let palm = body.dof(DofRole::Arm(6));
-    let split = cfg.physics.articulation == Articulation::Split;
-    let joints = robot_joints(body, mount, &links, palm, split, &mut bodies);
-    let mut mbs = joints.multibody_joints;
-    let ids = robot_dof_indices(&links, &joints.finger_roots, &mut mbs, &bodies);
-    set_robot_inertia_and_damping(cfg, body, &ids, &mut mbs);
-    let extra = cfg.physics.additional_solver_iterations;
-    if extra > 0 {
-        for &h in links.iter().chain(&joints.finger_roots) {
-            bodies.get_mut(h).expect("robot body").set_additional_solver_iterations(extra);
-        }
-    }
+    let mut mbs = robot_joints(body, mount, &links);
+    let ids = robot_dof_indices(&links, &mut mbs, &bodies);
+    set_robot_damping(cfg, body, &ids, &mut mbs);
     let (table, torso) = table_and_torso(&cfg.scene, &mut bodies, &mut colliders);
     let (object_body, object_collider) =
         place_object(&cfg.scene, object, &mut bodies, &mut colliders);
@@ -107,7 +98,7 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
         narrow_phase: NarrowPhase::new(),
         bodies,
         colliders,
-        impulse_joints: joints.impulse_joints,
+        impulse_joints: ImpulseJointSet::new(),
         multibody_joints: mbs,
         soft_bodies: SoftBodySet::new(),
         ccd: CCDSolver::new(),
@@ -115,12 +106,9 @@ pub(super) fn build(cfg: &Config, body: &ArmHand, object: &ObjectSpec) -> (Sets,
     let layout = Layout {
         mount,
         links,
-        multibodies: ids.multibodies,
-        mb_of: ids.mb_of,
+        robot: ids.robot,
         link_ids: ids.link_ids,
         dof_index: ids.dof_index,
-        finger_root_offsets: joints.finger_root_offsets,
-        palm,
         table,
         torso,
         object_body,
@@ -139,8 +127,8 @@ fn robot_links(
     bodies: &mut RigidBodySet,
     colliders: &mut ColliderSet,
 ) -> (Vec<RigidBodyHandle>, Vec<u8>) {
-    // The robot never collides with itself: with the fingers in multibodies of their own,
-    // Multibody::set_self_contacts_enabled no longer covers finger-palm and thumb-finger pairs.
+    // The robot never collides with itself (besides the multibody's own self-contacts off):
+    // one group for every robot collider.
     let robot_groups =
         InteractionGroups::new(Group::GROUP_1, !Group::GROUP_1, InteractionTestMode::And);
     let mut links = Vec::with_capacity(N_DOFS);
@@ -181,51 +169,17 @@ fn robot_links(
     (links, touch_of_collider)
 }
 
-/// The robot's joints: the revolute multibody joints, and when `split` the fingers' roots with
-/// the fixed impulse joints that hold them on the palm.
-struct RobotJoints {
-    multibody_joints: MultibodyJointSet,
-    impulse_joints: ImpulseJointSet,
-    finger_roots: Vec<RigidBodyHandle>,
-    finger_root_offsets: Vec<Vector>,
-}
-
-/// Joins every link to its parent (the fixed `mount` for the root) with a revolute joint; when
-/// `split`, each child of the `palm` link gets a multibody of its own on a free root body.
+/// Joins every link to its parent (the fixed `mount` for the root) with a revolute joint:
+/// the arm and hand as one multibody.
 fn robot_joints(
     body: &ArmHand,
     mount: RigidBodyHandle,
     links: &[RigidBodyHandle],
-    palm: usize,
-    split: bool,
-    bodies: &mut RigidBodySet,
-) -> RobotJoints {
+) -> MultibodyJointSet {
     let mut mbs = MultibodyJointSet::new();
-    let mut impulse_joints = ImpulseJointSet::new();
-    let mut finger_roots = Vec::new();
-    let mut finger_root_offsets = Vec::new();
     for (i, link) in body.links.iter().enumerate() {
-        let mut parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
-        let mut parent = link.parent.map(|p| links[p]).unwrap_or(mount);
-        if split && link.parent == Some(palm) {
-            // A finger's own multibody: a massless, collider-less root at the finger's first
-            // joint, free in Rapier's eyes (its 6 DOFs carry the finger's whole inertia) and
-            // held on the palm by a fixed impulse joint.
-            let root = bodies.insert(
-                RigidBodyBuilder::dynamic().translation(vec3(link.anchor)).can_sleep(false),
-            );
-            let offset = vec3(link.anchor) - vec3(parent_anchor);
-            impulse_joints.insert(
-                parent,
-                root,
-                FixedJointBuilder::new().local_anchor1(offset).local_anchor2(Vector::ZERO),
-                true,
-            );
-            finger_roots.push(root);
-            finger_root_offsets.push(offset);
-            parent = root;
-            parent_anchor = link.anchor;
-        }
+        let parent_anchor = link.parent.map(|p| body.links[p].anchor).unwrap_or([0.0; 3]);
+        let parent = link.parent.map(|p| links[p]).unwrap_or(mount);
         let axis = vec3(link.axis).normalize();
         let joint = RevoluteJointBuilder::new(axis)
             .local_anchor1(vec3(link.anchor) - vec3(parent_anchor))
@@ -236,84 +190,44 @@ fn robot_joints(
         // (`apply_actuators`).
         mbs.insert(parent, links[i], joint, true).expect("a tree joint is accepted");
     }
-    RobotJoints { multibody_joints: mbs, impulse_joints, finger_roots, finger_root_offsets }
+    mbs
 }
 
-/// Where each DOF lives in Rapier's multibodies (the fields of [`Layout`] of the same names).
+/// Where each DOF lives in the robot's multibody (the fields of [`Layout`] of the same names).
 struct DofIndices {
-    multibodies: Vec<MultibodyIndex>,
-    mb_of: Vec<usize>,
+    robot: MultibodyIndex,
     link_ids: Vec<usize>,
     dof_index: Vec<usize>,
 }
 
-/// Finds the robot's multibodies (the arm's first, then one per finger root), turns their
-/// self-contacts off, resolves their roots and returns each DOF's multibody, link id and
-/// generalized index.
+/// Finds the robot's multibody, turns its self-contacts off, resolves its root and returns
+/// each DOF's link id and generalized index.
 fn robot_dof_indices(
     links: &[RigidBodyHandle],
-    finger_roots: &[RigidBodyHandle],
     mbs: &mut MultibodyJointSet,
     bodies: &RigidBodySet,
 ) -> DofIndices {
-    let multibodies: Vec<MultibodyIndex> = std::iter::once(links[0])
-        .chain(finger_roots.iter().copied())
-        .map(|h| mbs.rigid_body_link(h).expect("robot link").multibody)
-        .collect();
-    let mb_of: Vec<usize> = links
-        .iter()
-        .map(|&h| {
-            let m = mbs.rigid_body_link(h).expect("robot link").multibody;
-            multibodies.iter().position(|&x| x == m).expect("a robot multibody")
-        })
-        .collect();
+    let robot = mbs.rigid_body_link(links[0]).expect("robot link").multibody;
     let link_ids: Vec<usize> =
         links.iter().map(|&h| mbs.rigid_body_link(h).expect("robot link").id).collect();
-    for &index in &multibodies {
-        let mb = mbs.get_multibody_mut(index).expect("robot");
-        mb.set_self_contacts_enabled(false);
-        // Resolves the root (fixed mount, or a finger's free root) and so the DOF indices.
-        mb.forward_kinematics(bodies, true);
-    }
-    let dof_index: Vec<usize> = (0..N_DOFS)
-        .map(|i| {
-            let mb = mbs.get_multibody(multibodies[mb_of[i]]).expect("robot");
-            mb.link(link_ids[i]).expect("link").assembly_id()
-        })
-        .collect();
-    DofIndices { multibodies, mb_of, link_ids, dof_index }
+    let mb = mbs.get_multibody_mut(robot).expect("robot");
+    mb.set_self_contacts_enabled(false);
+    // Resolves the root (the fixed mount) and so the DOF indices.
+    mb.forward_kinematics(bodies, true);
+    let dof_index: Vec<usize> =
+        (0..N_DOFS).map(|i| mb.link(link_ids[i]).expect("link").assembly_id()).collect();
+    DofIndices { robot, link_ids, dof_index }
 }
 
-/// The finger roots' armature and undamped free DOFs, and every joint's damping: the arm's
-/// from `arm.joint_damping_nms`, the hand's its servo's.
-fn set_robot_inertia_and_damping(
-    cfg: &Config,
-    body: &ArmHand,
-    ids: &DofIndices,
-    mbs: &mut MultibodyJointSet,
-) {
-    for (m, &index) in ids.multibodies.iter().enumerate() {
-        let mb = mbs.get_multibody_mut(index).expect("robot");
-        if m > 0 {
-            // physics.finger_root_armature: extra inertia on the free root (0: none).
-            mb.armature_mut().as_mut_slice()[..6].fill(cfg.physics.finger_root_armature);
-        }
-        let damping = mb.damping_mut();
-        // A finger root's free DOFs must be undamped: damping there is a drag on the finger
-        // through space, not a joint property. Rapier gives them its default 0.1 N·m·s/rad per
-        // angular DOF, which lagged the wrist by 1 degree RMS in a scripted reach.
-        if m > 0 {
-            damping.as_mut_slice()[..6].fill(0.0);
-        }
-        for (i, link) in body.links.iter().enumerate() {
-            if ids.mb_of[i] != m {
-                continue;
-            }
-            damping[ids.dof_index[i]] = match link.role {
-                DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
-                _ => hand::servo_gains(&cfg.hand).1,
-            };
-        }
+/// Every joint's damping: the arm's from `arm.joint_damping_nms`, the hand's its servo's.
+fn set_robot_damping(cfg: &Config, body: &ArmHand, ids: &DofIndices, mbs: &mut MultibodyJointSet) {
+    let mb = mbs.get_multibody_mut(ids.robot).expect("robot");
+    let damping = mb.damping_mut();
+    for (i, link) in body.links.iter().enumerate() {
+        damping[ids.dof_index[i]] = match link.role {
+            DofRole::Arm(j) => cfg.arm.joint_damping_nms[j],
+            _ => hand::servo_gains(&cfg.hand).1,
+        };
     }
 }
 

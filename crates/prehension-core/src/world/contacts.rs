@@ -1,54 +1,8 @@
-//! Contacts: the touch counts of the last step and the torques its contacts exert.
+//! Contacts: the touch counts of the last step.
 
 use super::*;
 
 impl World {
-    /// The torque (N·m) that the last step's contacts between the robot and the world outside
-    /// it exert about each joint's axis, DOF order: for joint `i`, the contacts on its link
-    /// and every link beyond it, from the impulses Rapier's solver applied (normal and
-    /// friction, world frame) divided by the step. A finger pressing against a fixed obstacle
-    /// with its servo's cap reads minus that cap on each stalled joint.
-    pub fn contact_joint_torques(&self) -> [f64; N_DOFS] {
-        let lay = &self.layout;
-        let mut tau = [0.0; N_DOFS];
-        let np = &self.sets.narrow_phase;
-        for (j, &h) in lay.links.iter().enumerate() {
-            for &c in self.sets.bodies[h].colliders() {
-                for pair in np.contact_pairs_with(c) {
-                    let first = pair.collider1 == c;
-                    let other = if first { pair.collider2 } else { pair.collider1 };
-                    let slot = other.0.into_raw_parts().0 as usize;
-                    if lay.touch_of_collider.get(slot).is_some_and(|&t| t != NOT_ROBOT) {
-                        continue;
-                    }
-                    let pose = self.sets.colliders[c].position();
-                    for m in pair.manifolds() {
-                        // The impulse Rapier applies to collider 1: `impulse` against the normal
-                        // (which points from collider 1 to 2) and the friction, world frame.
-                        let sign = if first { 1.0 } else { -1.0 };
-                        for p in &m.points {
-                            let on_first =
-                                p.data.warmstart_tangent_world - m.data.normal * p.data.impulse;
-                            if on_first == Vector::ZERO {
-                                continue;
-                            }
-                            let at = *pose * if first { p.local_p1 } else { p.local_p2 };
-                            let f = on_first * (sign / self.params.dt);
-                            let mut k = Some(j);
-                            while let Some(i) = k {
-                                let joint = self.sets.bodies[lay.links[i]].position();
-                                let axis = joint.rotation * vec3(self.body.links[i].axis);
-                                tau[i] += (at - joint.translation).cross(f).dot(axis);
-                                k = self.body.links[i].parent;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        tau
-    }
-
     /// Counts real contacts of the robot with the world outside it (table, torso, object) and
     /// the object's contacts: only manifold points within `physics.contact_distance_m`,
     /// never Rapier's speculative ones. Scans only the pairs of the few external colliders.

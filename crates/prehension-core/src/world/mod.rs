@@ -1,7 +1,5 @@
-//! The Rapier world: the robot as reduced-coordinate multibodies (the arm rooted at a fixed
-//! shoulder mount; with `physics.articulation = "split"` each finger a multibody of its own
-//! whose free root is held on the palm by a fixed impulse joint), the fixed table and torso,
-//! and one free object; built once per object spec as a template (the config's trial
+//! The Rapier world: the robot as one reduced-coordinate multibody of 27 DOFs rooted at a
+//! fixed shoulder mount, the fixed table and torso, and one free object; built once per object spec as a template (the config's trial
 //! objects up front, any other spec on its first reset), copied for every trial, stepped one
 //! control period at a time.
 //!
@@ -13,7 +11,7 @@
 use rapier::prelude::*;
 
 use crate::body::{ArmHand, DofRole, Shape, TouchPart, N_DOFS, V3};
-use crate::config::{ArmActuator, Articulation, Config, ObjectSpec, ShapeKind};
+use crate::config::{ArmActuator, Config, ObjectSpec, ShapeKind};
 use crate::hand;
 use crate::muscle::HillMuscle;
 
@@ -60,17 +58,11 @@ struct Sets {
 struct Layout {
     mount: RigidBodyHandle,
     links: Vec<RigidBodyHandle>,
-    /// The robot's multibodies: the arm (with the palm) first, then one per finger when split.
-    multibodies: Vec<MultibodyIndex>,
-    /// Per DOF: its multibody (index into `multibodies`), link id and generalized index.
-    mb_of: Vec<usize>,
+    /// The robot's multibody: the arm and hand.
+    robot: MultibodyIndex,
+    /// Per DOF: its link id and generalized index in `robot`.
     link_ids: Vec<usize>,
     dof_index: Vec<usize>,
-    /// Per finger multibody (`multibodies[1..]`): its root body's offset from the palm body's
-    /// origin, in the palm's frame.
-    finger_root_offsets: Vec<Vector>,
-    /// The DOF whose link is the palm.
-    palm: usize,
     table: ColliderHandle,
     torso: Option<ColliderHandle>,
     object_body: RigidBodyHandle,
@@ -153,7 +145,8 @@ impl World {
         let layout = layout.expect("a validated config has a trial object");
         let mut params = IntegrationParameters::default();
         params.dt = cfg.physics.control_dt_s / cfg.physics.steps_per_control as f64;
-        params.num_solver_iterations = cfg.physics.substeps;
+        // One solver iteration per step (Rapier's default is 4): the step is one solve.
+        params.num_solver_iterations = 1;
         params.num_internal_pgs_iterations = cfg.physics.pgs_iterations;
         params.contact_softness = SpringCoefficients::new(
             cfg.physics.contact_natural_frequency,
@@ -161,7 +154,9 @@ impl World {
         );
         params.normalized_prediction_distance = cfg.physics.prediction_distance_m;
         params.contact_recycling = false;
-        params.max_ccd_substeps = usize::from(cfg.physics.ccd);
+        // No CCD (Rapier's default is one CCD substep): the speculative contacts stop a
+        // dropped object on the table (world/tests/robot.rs).
+        params.max_ccd_substeps = 0;
         params.friction_in_bias_pass = cfg.physics.friction_in_bias_pass;
         let hand_links = (0..N_DOFS).filter(|&i| body.links[i].in_hand).collect();
         let sets = templates[0].1.clone();
@@ -231,33 +226,16 @@ impl World {
     /// link bodies there. For resets and scripted set-ups, not for use mid-trial.
     pub fn set_joint_angles(&mut self, q: &[f64; N_DOFS]) {
         let lay = &self.layout;
-        // The arm first: the finger multibodies' roots are then put where the palm now is.
-        for (m, &index) in lay.multibodies.iter().enumerate() {
-            let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
-            let mb = self.sets.multibody_joints.get_multibody_mut(index).expect("robot");
-            let mut disp = vec![0.0; mb.ndofs()];
-            if m > 0 {
-                // The free root's generalized displacement: translation, then the rotation
-                // as a scaled axis applied on the left (Rapier's free-joint integration).
-                let target = palm_pose * Pose::from_translation(lay.finger_root_offsets[m - 1]);
-                let current = *mb.link(0).expect("root").local_to_world();
-                let dt = target.translation - current.translation;
-                let dr = (target.rotation * current.rotation.inverse()).to_scaled_axis();
-                disp[..6].copy_from_slice(&[dt.x, dt.y, dt.z, dr.x, dr.y, dr.z]);
-            }
-            for (i, &qi) in q.iter().enumerate() {
-                if lay.mb_of[i] != m {
-                    continue;
-                }
-                let id = lay.link_ids[i];
-                let cur = mb.link(id).expect("link").joint.coords()[3];
-                disp[lay.dof_index[i]] = qi - cur;
-            }
-            mb.apply_displacements(&disp);
-            mb.generalized_velocity_mut().fill(0.0);
-            mb.forward_kinematics(&self.sets.bodies, false);
-            mb.update_rigid_bodies(&mut self.sets.bodies, true);
+        let mb = self.sets.multibody_joints.get_multibody_mut(lay.robot).expect("robot");
+        let mut disp = vec![0.0; mb.ndofs()];
+        for (i, &qi) in q.iter().enumerate() {
+            let cur = mb.link(lay.link_ids[i]).expect("link").joint.coords()[3];
+            disp[lay.dof_index[i]] = qi - cur;
         }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        mb.forward_kinematics(&self.sets.bodies, false);
+        mb.update_rigid_bodies(&mut self.sets.bodies, true);
         for &h in &lay.links {
             let rb = &mut self.sets.bodies[h];
             rb.set_linvel(Vector::ZERO, true);
@@ -279,53 +257,21 @@ impl World {
     /// Joint angles (radians, DOF order) into `out`.
     pub fn joint_angles(&self, out: &mut [f64; N_DOFS]) {
         for i in 0..N_DOFS {
-            let mb = self.multibody_of(i);
+            let mb = self.multibody();
             out[i] = mb.link(self.layout.link_ids[i]).expect("link").joint.coords()[3];
         }
     }
 
     /// Joint speeds (rad/s, DOF order) into `out`.
-    pub fn joint_velocities(&self, out: &mut [f64; N_DOFS]) {
+    fn joint_velocities(&self, out: &mut [f64; N_DOFS]) {
         for i in 0..N_DOFS {
-            out[i] = self.multibody_of(i).generalized_velocity()[self.layout.dof_index[i]];
+            out[i] = self.multibody().generalized_velocity()[self.layout.dof_index[i]];
         }
     }
 
-    /// The multibody holding DOF `i`.
-    fn multibody_of(&self, i: usize) -> &Multibody {
-        let index = self.layout.multibodies[self.layout.mb_of[i]];
-        self.sets.multibody_joints.get_multibody(index).expect("robot")
-    }
-
-    /// Largest distance between a finger multibody's root and its place on the palm, m: how
-    /// far the fixed impulse joints holding the fingers on the palm give (0 when the robot is
-    /// one multibody).
-    pub fn finger_mount_error_m(&self) -> f64 {
-        let lay = &self.layout;
-        let palm_pose = *self.sets.bodies[lay.links[lay.palm]].position();
-        let mut worst: f64 = 0.0;
-        for (m, &index) in lay.multibodies.iter().enumerate().skip(1) {
-            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
-            let root = mb.link(0).expect("root").local_to_world().translation;
-            let target = palm_pose * lay.finger_root_offsets[m - 1];
-            worst = worst.max((root - target).length());
-        }
-        worst
-    }
-
-    /// Largest rotation of a finger multibody's root relative to the palm, rad: how far the
-    /// fixed impulse joints let a finger twist on the palm (0 when the robot is one
-    /// multibody). Under a sustained grasp this grows to 5-20 degrees (docs/accuracy.md).
-    pub fn finger_mount_twist_rad(&self) -> f64 {
-        let lay = &self.layout;
-        let palm = self.sets.bodies[lay.links[lay.palm]].rotation();
-        let mut worst: f64 = 0.0;
-        for &index in lay.multibodies.iter().skip(1) {
-            let mb = self.sets.multibody_joints.get_multibody(index).expect("finger");
-            let root = mb.link(0).expect("root").local_to_world().rotation;
-            worst = worst.max((palm.inverse() * root).to_scaled_axis().length());
-        }
-        worst
+    /// The robot's multibody (every DOF's).
+    fn multibody(&self) -> &Multibody {
+        self.sets.multibody_joints.get_multibody(self.layout.robot).expect("robot")
     }
 
     /// Mass-weighted centre of the hand's links (palm, thumb, fingers), world frame, m.
@@ -370,17 +316,6 @@ impl World {
         *self.sets.bodies[self.layout.object_body].position()
     }
 
-    /// Places the object's centre at `p` (orientation kept) at rest: for tests and analysis
-    /// (the evaluation protocol always starts it at `scene.object_xy_m` on the table).
-    pub fn set_object_position(&mut self, p: Vector) {
-        let rb = &mut self.sets.bodies[self.layout.object_body];
-        let rot = rb.position().rotation;
-        rb.set_position(Pose::from_parts(p, rot), true);
-        rb.set_linvel(Vector::ZERO, true);
-        rb.set_angvel(Vector::ZERO, true);
-        self.check_finite();
-    }
-
     /// The object's lowest point (its bounding box's bottom), m.
     pub fn object_bottom_z(&self) -> f64 {
         self.sets.colliders[self.layout.object_collider].compute_aabb().mins.z
@@ -389,30 +324,6 @@ impl World {
     /// Poses of the 27 link bodies, DOF order.
     pub fn link_poses(&self) -> impl Iterator<Item = Pose> + '_ {
         self.layout.links.iter().map(|&h| *self.sets.bodies[h].position())
-    }
-
-    /// The velocity change (rad/s per DOF) that one step of generalised `forces` (N·m per DOF)
-    /// gives from rest through the robot's last implicit mass matrix, `M + dt D + dt^2 K`
-    /// (mass, damping and spring stiffness, as Rapier assembled it for the last step), with no
-    /// constraint: the response the world's own dynamics must match when the forces are the
-    /// model's. Only for `physics.articulation = "one"` and `physics.substeps = 1`, where a
-    /// step is one solve with that matrix (`None` otherwise).
-    pub fn free_response(&self, forces: &[f64; N_DOFS]) -> Option<[f64; N_DOFS]> {
-        let lay = &self.layout;
-        if lay.multibodies.len() != 1 || self.params.num_solver_iterations != 1 {
-            return None;
-        }
-        let mb = self.multibody_of(0);
-        let mut f = rapier::na::DVector::<f64>::zeros(mb.ndofs());
-        for i in 0..N_DOFS {
-            f[lay.dof_index[i]] = forces[i] * self.params.dt;
-        }
-        let dv = mb.inv_augmented_mass().solve(&f)?;
-        let mut out = [0.0; N_DOFS];
-        for i in 0..N_DOFS {
-            out[i] = dv[lay.dof_index[i]];
-        }
-        Some(out)
     }
 
     /// Whether the simulation is still valid since the last reset: every body's position and
@@ -451,11 +362,9 @@ impl World {
     }
 
     fn state_is_finite(&self) -> bool {
-        let joints = self.layout.multibodies.iter().all(|&index| {
-            let mb = self.sets.multibody_joints.get_multibody(index).expect("robot");
-            mb.generalized_velocity().iter().all(|v| v.is_finite())
-                && mb.links().all(|l| l.joint.coords().iter().all(|c| c.is_finite()))
-        });
+        let mb = self.multibody();
+        let joints = mb.generalized_velocity().iter().all(|v| v.is_finite())
+            && mb.links().all(|l| l.joint.coords().iter().all(|c| c.is_finite()));
         joints
             && self.sets.bodies.iter().all(|(_, rb)| {
                 let p = rb.translation();

@@ -1,14 +1,14 @@
 //! Physical properties of the simulated robot (issue 2): falling arm, equilibrium points,
 //! objects at rest, touch, compliant fingers, the scripted grasp, bitwise repeatability.
 
-use prehension_core::body::{DofRole, N_DOFS};
-use prehension_core::config::{Articulation, Config, ObjectKind, ObjectSpec, ShapeKind};
-use prehension_core::muscle::HillMuscle;
-use prehension_core::script::{
+use crate::body::{DofRole, N_DOFS};
+use crate::config::{Config, ObjectKind, ObjectSpec, ShapeKind};
+use crate::muscle::HillMuscle;
+use crate::script::{
     grasp_point_local, run_ceiling, script_config, solve_ik, Approach, HandGoal, ScriptedGrasp,
 };
-use prehension_core::trial::is_grasp;
-use prehension_core::world::{ArmCommand, World};
+use crate::trial::is_grasp;
+use crate::world::{ArmCommand, World};
 use rapier::prelude::Vector;
 
 const START: [f64; 7] = [-10.0, 45.0, 0.0, -70.0, 0.0, 0.0, 0.0];
@@ -317,7 +317,7 @@ fn any_object_spec_resets_as_in_a_world_built_for_it() {
     let mut boxed = cfg.clone();
     boxed.scene.test_object = Some(cube.clone());
     let mut built = World::new(&boxed);
-    let (p, object) = prehension_core::trial::trial_setup(&boxed, 3);
+    let (p, object) = crate::trial::trial_setup(&boxed, 3);
     assert_eq!((p, &object), (posture, &cube));
     built.reset(&object, &p);
     assert_eq!(any, run_bits(&mut built, 40));
@@ -375,14 +375,13 @@ fn a_non_finite_state_stops_the_stepping_without_a_panic_until_the_next_reset() 
 
 #[test]
 fn an_object_dropped_from_up_to_1_2_m_lands_on_the_table_without_ccd() {
-    // Rapier's CCD is off by default: it would only ever sweep the object against the table
+    // The world runs without Rapier's CCD: it would only ever sweep the object against the table
     // and torso (its clamp of a robot link is undone by the next step's forward kinematics),
     // so the speculative contacts alone must stop an object falling at up to 4.9 m/s on the
     // 4 cm table.
     for kind in [ObjectKind::Sphere, ObjectKind::Cylinder] {
         for h in [0.1, 0.3, 0.6, 1.2] {
             let cfg = stiff_pd();
-            assert!(!cfg.physics.ccd);
             let mut w = World::new(&cfg);
             w.reset(&w.config().scene.training_object(kind), &START);
             // Away from the arm, which would knock the object off the table.
@@ -414,7 +413,6 @@ fn fingers_pressing_on_the_table(
     friction: f64,
 ) -> (World, [f64; 7], [f64; N_DOFS]) {
     let mut cfg = script_config(&Config::default());
-    cfg.physics.articulation = physics.articulation;
     cfg.physics.steps_per_control = physics.steps;
     cfg.physics.pgs_iterations = physics.pgs_iterations;
     cfg.physics.friction_in_bias_pass = physics.bias_friction;
@@ -449,7 +447,6 @@ fn fingers_pressing_on_the_table(
 /// The physics settings a test of the hand's pressing runs under.
 #[derive(Debug, Clone, Copy)]
 struct PhysicsCase {
-    articulation: Articulation,
     steps: usize,
     pgs_iterations: usize,
     bias_friction: bool,
@@ -462,7 +459,6 @@ struct PhysicsCase {
 fn default_case(pgs_iterations: usize) -> PhysicsCase {
     let d = Config::default().physics;
     PhysicsCase {
-        articulation: d.articulation,
         steps: d.steps_per_control,
         pgs_iterations,
         bias_friction: d.friction_in_bias_pass,
@@ -478,28 +474,18 @@ fn a_blocked_finger_presses_with_its_cap_whatever_the_pgs_iterations() {
     // iteration count: measured over 1 s, within 2% at 2.5 ms Rapier steps (0.0496-0.0498
     // N·m); with one 10 ms step (the default) the pads creep along the table and read
     // 0.046-0.048, within 8%. A velocity motor row pressed with whatever its PGS iterations
-    // converged to. The split articulation, whose fingers hang on the palm by fixed impulse
-    // joints solved together with the contacts, holds the cap only at 2.5 ms steps, from 8
-    // iterations, with friction in the relax pass alone (its setting of issue 15's first
-    // round); at one 10 ms step its fingers pressed with 0.003-0.047 N·m.
+    // converged to. (The retired split articulation held the cap only at 2.5 ms steps:
+    // docs/decisions.md, "Retired keys".)
     let cap = Config::default().hand.max_torque_nm;
     let closed = -std::f64::consts::FRAC_PI_2;
-    let fine = |articulation, pgs_iterations, bias_friction| PhysicsCase {
-        articulation,
+    let fine = |pgs_iterations, bias_friction| PhysicsCase {
         steps: 4,
         pgs_iterations,
         bias_friction,
         tolerance: 0.02,
     };
-    let cases = [
-        default_case(4),
-        default_case(16),
-        default_case(32),
-        fine(Articulation::One, 4, false),
-        fine(Articulation::One, 32, true),
-        fine(Articulation::Split, 8, false),
-        fine(Articulation::Split, 32, false),
-    ];
+    let cases =
+        [default_case(4), default_case(16), default_case(32), fine(4, false), fine(32, true)];
     for case in cases {
         let (mut w, arm, _) = fingers_pressing_on_the_table(&case, 1.0);
         let mut mean = [0.0; N_DOFS];
@@ -547,16 +533,11 @@ fn muscles_apply_exactly_the_eq1_torque_at_any_pgs_iteration_count() {
     let mut first: Option<Vec<[f64; N_DOFS]>> = None;
     for iters in [4, 8, 32] {
         let mut cfg = Config::default();
-        // The closed-form response below needs the arm and hand as one multibody (with the
-        // split articulation the fingers' fixed joints are constraint rows on the palm); the
-        // muscles act the same way, as generalised forces, in both.
-        cfg.physics.articulation = Articulation::One;
         cfg.physics.pgs_iterations = iters;
         cfg.physics.gravity_m_s2 = 0.0;
-        // One Rapier step of one substep per control step, so that the control step is one
-        // solve with the matrix `free_response` reads.
+        // One Rapier step per control step, so that the control step is one solve with the
+        // matrix `free_response` reads.
         cfg.physics.steps_per_control = 1;
-        cfg.physics.substeps = 1;
         let mut w = World::new(&cfg);
         let mut speeds = Vec::new();
         for (posture, act) in &states {
