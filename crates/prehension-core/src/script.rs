@@ -278,8 +278,9 @@ pub fn run_scripted_trial(
 /// (s), lift height (m).
 type CeilingRow = (usize, bool, f64, f64, f64, f64, f64, f64, f64, f64);
 
-/// The best of 128 random approaches for each of the default config's 18 trials
-/// (`cargo run --release -p prehension-core --example ceiling 128`, searched again for the
+/// The best of 128 random approaches for each of the default config's 18 trials (by the
+/// `ceiling` example, `crates/prehension-core/examples/ceiling.rs` up to commit eb4f3ed,
+/// with 128 samples; searched again for the
 /// physics of issue 15's second round, one multibody at 1 x 1 x 16 with friction in both
 /// solver passes: F = 0.9993, every trial held for 200 steps): the hand closes from
 /// t = 0 at the servo's speed and the lift starts by 2.2 s, so the grasp can count from
