@@ -16,8 +16,8 @@ from prehension_rs.config import dump_partial, merge
 from prehension_rs.study import COLUMNS, load_study
 
 #: The best genome of generation 5 of the first campaign (results/paper_one, rep 0, in git at
-#: commit eb4f3ed): under that campaign's single-multibody physics (FLICK_PHYSICS) it tips the objects of trials 1
-#: and 7 up against the hand for 11 and 17 grasp steps (no hold).
+#: commit eb4f3ed): under that campaign's single-multibody physics (FLICK_PHYSICS) it tips
+#: the objects of trials 1 and 7 up against the hand for 11 and 17 grasp steps (no hold).
 FLICK = TESTS_DIR / "data" / "flick_genome.npy"
 FLICK_PHYSICS = (
     "physics.pgs_iterations=4",
