@@ -32,7 +32,7 @@ def test_docs_config_md_is_the_generated_reference() -> None:
 def test_the_schema_has_every_key_of_the_resolved_config() -> None:
     schema = {k["key"]: k for k in _native.config_schema()}
     keys = _resolved_keys()
-    assert len(keys) > 90
+    assert len(keys) > 80  # 87 since the retired physics keys left
     for key in keys:
         assert key in schema, key
         entry = schema[key]
