@@ -4,28 +4,28 @@ and the plain line that describes an entry."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Optional
+from typing import Any, Optional
 
 import numpy as np
 
 from prehension_rs._native import __version__
 from prehension_rs.config import EvolutionSettings
+from prehension_rs.run_dir.checkpoint import RepState
 from prehension_rs.run_dir.history import BEST_TRIAL_COLUMNS, COLUMN, INT_COLUMNS
 from prehension_rs.run_dir.layout import CONFIG_FILE
 from prehension_rs.run_dir.origin import Origin
 
-if TYPE_CHECKING:
-    from prehension_rs.run_dir.writing import Replication
-
 __all__ = ["describe_result", "replication_entry", "run_summary"]
 
 
-def replication_entry(rep: Replication, complete: bool, n_trials: int) -> dict[str, Any]:
-    """``rep``'s entry in ``summary.json``'s ``results``."""
-    state = rep.state
+def replication_entry(
+    index: int, dir_name: str, state: RepState, complete: bool, n_trials: int
+) -> dict[str, Any]:
+    """The entry in ``summary.json``'s ``results`` of replication ``index`` (its directory
+    ``dir_name``, its state ``state``)."""
     entry: dict[str, Any] = {
-        "replication": rep.index,
-        "dir": rep.dir.name,
+        "replication": index,
+        "dir": dir_name,
         "complete": complete,
         "generations_done": len(state.history),
         "evaluations": state.evaluations,

@@ -239,7 +239,7 @@ class RunWriter:
         if complete:
             np_save(rep.dir / FINAL_POPULATION_FILE, rep.ga.population)
             np_save(rep.dir / FINAL_FITNESS_FILE, rep.ga.fitness)
-        return replication_entry(rep, complete, n_trials)
+        return replication_entry(rep.index, rep.dir.name, rep.state, complete, n_trials)
 
     def write_summary(
         self,
