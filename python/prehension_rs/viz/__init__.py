@@ -1,8 +1,9 @@
-"""Figures of a run, by concern: 2-D figures (:mod:`.figures`: fitness curves, Figure 5; a
-trial's time series, Figure 6; the position-test heat maps, Figure 7; the object-test bars,
-Figure 9), the 3-D geometry of a recorded trial (:mod:`.geometry`), its snapshots and
-animation (:mod:`.animation`) and its glTF export (:mod:`.gltf`); the views and the export
-share their rotations and meshes (:mod:`._mesh`) and the core's link tree (:mod:`._common`).
+"""Figures of a run, by concern: 2-D figures (:mod:`.figures`: fitness curves, Figure 5; the
+position-test heat maps, Figure 7; the object-test bars, Figure 9), a trial's time series
+(:mod:`.time_series`, Figure 6), the 3-D geometry of a recorded trial (:mod:`.geometry`),
+its snapshots and animation (:mod:`.animation`) and its glTF export (:mod:`.gltf`); the
+views and the export share their rotations and meshes (:mod:`._mesh`) and the core's link
+tree (:mod:`._common`).
 
 Everything is drawn headless with matplotlib's Agg backend from arrays that Rust produced;
 no function here simulates anything.
@@ -18,9 +19,9 @@ from prehension_rs.viz.figures import (
     plot_position_files,
     plot_positions,
     plot_study,
-    plot_time_series,
 )
 from prehension_rs.viz.geometry import object_near, skeleton
+from prehension_rs.viz.time_series import plot_time_series
 
 __all__ = [
     "FINGERS",
