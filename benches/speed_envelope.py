@@ -300,12 +300,12 @@ def _shape_points(s: dict[str, Any], rng: np.random.Generator, n: int) -> tuple[
     raise SystemExit(f"unknown shape {kind}")
 
 
-def calibration(resolved: str, doc: dict[str, Any], hand_speed_m_s: float) -> None:
-    """Per arm joint: peak torque, damping, inertia beyond the joint, and what follows; then
-    the joint damping that caps the extended arm's hand at ``hand_speed_m_s``."""
-    info = model_info(resolved)
-    links = info["links"]
-    mass = {s["name"]: s["mass_kg"] for s in info["segments"]}
+def _mass_points(
+    links: list[Any], mass: dict[str, float]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int_]]:
+    """The arm's mass as Monte Carlo points (20000 per shape, zero posture): their
+    positions, their masses (each link's mass spread by volume over its shapes) and the
+    index of the link that owns each."""
     rng = np.random.default_rng(0)
     pts, w = [], []
     for link in links:
@@ -317,13 +317,66 @@ def calibration(resolved: str, doc: dict[str, Any], hand_speed_m_s: float) -> No
     owner = np.concatenate(
         [np.full(20000 * len(link["shapes"]), i) for i, link in enumerate(links)]
     )
-    pts_all, w_all = np.vstack(pts), np.concatenate(w)
-    hand_first = [link["name"] for link in links].index("wrist_abduction")
-    hand_at = np.mean([link["anchor_m"] for link in links[hand_first:]], axis=0)
+    return np.vstack(pts), np.concatenate(w), owner
 
+
+def _joint_calibration(
+    j: int,
+    resolved: Any,
+    doc: dict[str, Any],
+    links: list[Any],
+    points: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.int_]],
+    hand_at: npt.NDArray[np.float64],
+) -> dict[str, float]:
+    """Arm joint ``j``: its muscle pair's peak torque, the damping of eq. 1 as written and as
+    simulated, its joint damping, the inertia beyond it about its axis (``points`` of
+    :func:`_mass_points`) and the hand's lever about that axis."""
+    pts_all, w_all, owner = points
     mus, arm = doc["muscle"], doc["arm"]
     span = mus["max_length"] - mus["min_length"]
     q = np.linspace(0.0, 1.0, 2001)
+    lo, hi = np.radians(doc["body"]["arm_ranges_deg"][j])
+    t_max, scale = mus["t_max"][j], arm["torque_scale_nm"][j]
+    x_ag = mus["min_length"] + span * q
+    x_ant = mus["max_length"] - span * q
+    tau = [
+        (
+            hill_muscle_force(a_ant, x_ant, 0.0, t_max, resolved)
+            - hill_muscle_force(a_ag, x_ag, 0.0, t_max, resolved)
+        )
+        * scale
+        for a_ag, a_ant in ((1.0, 0.0), (0.0, 1.0))
+    ]
+    dxdq = span / (hi - lo)
+    anchor = np.asarray(links[j]["anchor_m"])
+    axis = np.asarray(links[j]["axis"])
+    rel = pts_all[owner >= j] - anchor
+    perp = rel - np.outer(rel @ axis, axis)
+    h = hand_at - anchor
+    return {
+        "t_max": t_max,
+        "scale": scale,
+        "tau_pk": max(np.abs(tau[0]).max(), np.abs(tau[1]).max()),
+        # eq. 1 as written: T_V = b dx/dt on each muscle, torque = force x scale, so
+        # d tau / d qdot = 2 b (dx/dq) scale; the implicit drive (actuate.rs,
+        # muscle_linearisation) uses 2 b (dx/dq)^2 scale.
+        "c_eq1": 2.0 * mus["viscosity"] * dxdq * scale,
+        "c_sim": 2.0 * mus["viscosity"] * dxdq * dxdq * scale,
+        "c_joint": arm["joint_damping_nms"][j],
+        "inertia": float((w_all[owner >= j] * (perp**2).sum(1)).sum()),
+        "lever": float(np.linalg.norm(h - (h @ axis) * axis)),
+    }
+
+
+def calibration(resolved: Any, doc: dict[str, Any], hand_speed_m_s: float) -> None:
+    """Per arm joint: peak torque, damping, inertia beyond the joint, and what follows; then
+    the joint damping that caps the extended arm's hand at ``hand_speed_m_s``."""
+    info = model_info(resolved)
+    links = info["links"]
+    points = _mass_points(links, {s["name"]: s["mass_kg"] for s in info["segments"]})
+    hand_first = [link["name"] for link in links].index("wrist_abduction")
+    hand_at = np.mean([link["anchor_m"] for link in links[hand_first:]], axis=0)
+
     print("\nCalibration per arm joint (zero posture: arm hanging straight, hand open)")
     print(
         f"{'joint':>5} {'T_max':>6} {'scale':>6} {'tau_pk':>7} {'c_eq1':>8} {'c_sim':>8} "
@@ -334,43 +387,14 @@ def calibration(resolved: str, doc: dict[str, Any], hand_speed_m_s: float) -> No
         f"{'':>5} {'':>6} {'N·m/u':>6} {'N·m':>7} {'N·m·s':>8} {'N·m·s':>8} {'N·m·s':>7} "
         f"{'':>9} {'rad/s2':>7} {'s':>6} {'rad/s':>7} {'m':>6} {'m/s':>7}"
     )
-    tau_pks, lever_b = [], 0.0
-    for j in range(7):
-        lo, hi = np.radians(doc["body"]["arm_ranges_deg"][j])
-        t_max, scale = mus["t_max"][j], arm["torque_scale_nm"][j]
-        x_ag = mus["min_length"] + span * q
-        x_ant = mus["max_length"] - span * q
-        tau = [
-            (
-                hill_muscle_force(a_ant, x_ant, 0.0, t_max, resolved)
-                - hill_muscle_force(a_ag, x_ag, 0.0, t_max, resolved)
-            )
-            * scale
-            for a_ag, a_ant in ((1.0, 0.0), (0.0, 1.0))
-        ]
-        tau_pk = max(np.abs(tau[0]).max(), np.abs(tau[1]).max())
-        dxdq = span / (hi - lo)
-        # eq. 1 as written: T_V = b dx/dt on each muscle, torque = force x scale, so
-        # d tau / d qdot = 2 b (dx/dq) scale; the implicit drive (actuate.rs,
-        # muscle_linearisation) uses 2 b (dx/dq)^2 scale.
-        c_eq1 = 2.0 * mus["viscosity"] * dxdq * scale
-        c_sim = 2.0 * mus["viscosity"] * dxdq * dxdq * scale
-        c_joint = arm["joint_damping_nms"][j]
-        anchor = np.asarray(links[j]["anchor_m"])
-        axis = np.asarray(links[j]["axis"])
-        rel = pts_all[owner >= j] - anchor
-        perp = rel - np.outer(rel @ axis, axis)
-        inertia = float((w_all[owner >= j] * (perp**2).sum(1)).sum())
-        h = hand_at - anchor
-        lever = float(np.linalg.norm(h - (h @ axis) * axis))
-        c = c_sim + c_joint
-        tau_pks.append(tau_pk)
-        if j == 1:
-            lever_b = lever
+    joints = [_joint_calibration(j, resolved, doc, links, points, hand_at) for j in range(7)]
+    for name, k in zip(ARM, joints):
+        c, tau_pk, inertia = k["c_sim"] + k["c_joint"], k["tau_pk"], k["inertia"]
         print(
-            f"{ARM[j]:>5} {t_max:>6.0f} {scale:>6.3f} {tau_pk:>7.2f} {c_eq1:>8.5f} "
-            f"{c_sim:>8.5f} {c_joint:>7.3g} {inertia:>9.2e} {tau_pk / inertia:>7.0f} "
-            f"{inertia / c:>6.2g} {tau_pk / c:>7.1f} {lever:>6.3f} {tau_pk / c * lever:>7.2f}"
+            f"{name:>5} {k['t_max']:>6.0f} {k['scale']:>6.3f} {tau_pk:>7.2f} "
+            f"{k['c_eq1']:>8.5f} {k['c_sim']:>8.5f} {k['c_joint']:>7.3g} {inertia:>9.2e} "
+            f"{tau_pk / inertia:>7.0f} {inertia / c:>6.2g} {tau_pk / c:>7.1f} "
+            f"{k['lever']:>6.3f} {tau_pk / c * k['lever']:>7.2f}"
         )
     print(
         "tau_pk: largest |net torque| of the pair, one muscle at a = 1, the other at 0, over "
@@ -379,8 +403,9 @@ def calibration(resolved: str, doc: dict[str, Any], hand_speed_m_s: float) -> No
         "c = c_sim + c_joint; I/c: time constant;\ntau/c: the speed at which damping "
         "balances tau_pk; v_hand = tau/c x lever (hand's distance from\nthe axis)."
     )
+    lever_b = joints[1]["lever"]
     omega0 = hand_speed_m_s / lever_b
-    damping = ", ".join(f"{t / omega0:.2g}" for t in tau_pks)
+    damping = ", ".join(f"{k['tau_pk'] / omega0:.2g}" for k in joints)
     print(
         f"\nJoint damping c_j = tau_pk_j / omega0 that caps the extended arm's hand at "
         f"{hand_speed_m_s} m/s\n(omega0 = {hand_speed_m_s} / {lever_b:.3f} = {omega0:.2f} "
