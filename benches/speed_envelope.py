@@ -52,7 +52,7 @@ override.
 
 Nothing is written except the optional ``--csv`` (the per-pattern, per-posture rows).
 Run with the installed package, e.g.
-``nice -n 10 /work/venv-exp/bin/python benches/speed_envelope.py``.
+``nice -n 10 python benches/speed_envelope.py``.
 """
 
 from __future__ import annotations
