@@ -32,7 +32,7 @@ import numpy as np
 from prehension_rs import Evaluator
 from prehension_rs._checkpoint import load_checkpoint, resume_identity
 from prehension_rs.analysis import open_run
-from prehension_rs.config import EvolutionSettings, config_digest
+from prehension_rs.config import EvolutionSettings, config_digest, run_digest
 from prehension_rs.ga import TruncationGA, make_rng, rank
 
 
@@ -52,8 +52,9 @@ def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str
     load_checkpoint(
         run / f"rep_{replication:02d}" / "checkpoint.npz",
         ga,
-        config_sha256=config_digest(identity),
+        config_sha256=run_digest(identity),
         replication=replication,
+        also_accept=(config_digest(identity),),  # a checkpoint of a version before run_digest
     )
     ga.ask()  # breeds the next generation: its new genomes are ``ga.pending``
     return ga
