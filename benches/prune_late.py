@@ -81,6 +81,77 @@ def _what_if(
     }
 
 
+def _timed_modes(
+    evaluator: Evaluator, children: np.ndarray, bounds: list[float], orders: np.ndarray
+) -> dict[str, dict[str, Any]]:
+    """The new genomes evaluated plain, with early stop and weakest trials first, one after
+    the other on the same pool: per mode its wall time, trials run, genomes stopped, totals
+    and per-trial fitness."""
+    modes: dict[str, dict[str, Any]] = {}
+    for name, kwargs in (
+        ("plain", {}),
+        ("early stop", {"bounds": bounds}),
+        ("weakest first", {"bounds": bounds, "orders": orders.tolist()}),
+    ):
+        started = time.perf_counter()
+        out = evaluator.evaluate_trials(children, **kwargs)
+        seconds = time.perf_counter() - started
+        stopped = np.asarray(out.get("stopped", np.zeros(len(children), dtype=bool)))
+        modes[name] = {
+            "seconds": seconds,
+            "trials_run": int(np.isfinite(out["min_distance_m"]).sum()),
+            "stopped": int(stopped.sum()),
+            "total": np.asarray(out["total"]),
+            "stopped_mask": stopped,
+            "fell": int(np.asarray(out["fell"]).sum()),
+            "trial_fitness": np.asarray(out["fitness"]),
+        }
+    return modes
+
+
+def _same_selection(
+    ga: TruncationGA, pending: np.ndarray, modes: dict[str, dict[str, Any]]
+) -> bool | None:
+    """Whether every mode selects the same next parents as the plain one; None (after an
+    error line) if a genome a mode did not stop lost its plain fitness."""
+    plain = modes["plain"]["total"]
+    selections = {}
+    for name, mode in modes.items():
+        keep = ~mode["stopped_mask"]
+        if not np.array_equal(mode["total"][keep].view(np.uint64), plain[keep].view(np.uint64)):
+            print(f"error: {name}: a genome not stopped lost its plain fitness", file=sys.stderr)
+            return None
+        fitness = ga.fitness.copy()
+        fitness[pending] = mode["total"]
+        selections[name] = rank(fitness)[: ga.parents]
+    return all(np.array_equal(s, selections["plain"]) for s in selections.values())
+
+
+def _print_modes(
+    modes: dict[str, dict[str, Any]],
+    what_if: dict[float, tuple[int, int]],
+    trials_all: int,
+    same: bool,
+) -> None:
+    """The table of the modes, the selection check and the trials a higher bound starts."""
+    print(f"{'mode':<14} {'seconds':>8} {'speed-up':>8} {'trials run':>11} {'stopped':>8}")
+    base = modes["plain"]["seconds"]
+    for name, mode in modes.items():
+        print(
+            f"{name:<14} {mode['seconds']:>8.1f} {base / mode['seconds']:>8.2f} "
+            f"{mode['trials_run']:>5}/{trials_all:<5} {mode['stopped']:>8}"
+        )
+    print(f"selection (the next parents) identical in all modes: {same}")
+    print(f"trials whose object fell off the table (plain): {modes['plain']['fell']}/{trials_all}")
+    print(
+        "trials that would start at a higher bound (from the plain per-trial fitness; a stop "
+        "inside a trial makes the real count smaller):"
+    )
+    print(f"{'bound':>7} {'in trial order':>15} {'weakest first':>14}")
+    for b, (canonical, weakest) in what_if.items():
+        print(f"{b:>7.3f} {canonical:>9}/{trials_all:<5} {weakest:>8}/{trials_all:<5}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run", type=Path, help="a run directory with rep_NN/checkpoint.npz")
@@ -104,62 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     parent_trials = evaluator.evaluate_trials(ga.population[intact])["fitness"]
     parent_of = pending // copies
     orders = np.argsort(parent_trials[parent_of], axis=1, kind="stable")
-    bounds = [bound] * len(children)
 
-    modes: dict[str, dict[str, Any]] = {}
-    for name, kwargs in (
-        ("plain", {}),
-        ("early stop", {"bounds": bounds}),
-        ("weakest first", {"bounds": bounds, "orders": orders.tolist()}),
-    ):
-        started = time.perf_counter()
-        out = evaluator.evaluate_trials(children, **kwargs)
-        seconds = time.perf_counter() - started
-        stopped = np.asarray(out.get("stopped", np.zeros(len(children), dtype=bool)))
-        modes[name] = {
-            "seconds": seconds,
-            "trials_run": int(np.isfinite(out["min_distance_m"]).sum()),
-            "stopped": int(stopped.sum()),
-            "total": np.asarray(out["total"]),
-            "stopped_mask": stopped,
-            "fell": int(np.asarray(out["fell"]).sum()),
-            "trial_fitness": np.asarray(out["fitness"]),
-        }
+    modes = _timed_modes(evaluator, children, [bound] * len(children), orders)
     trials_all = len(children) * evaluator.n_trials
-    plain = modes["plain"]["total"]
-    selections = {}
-    for name, mode in modes.items():
-        keep = ~mode["stopped_mask"]
-        if not np.array_equal(mode["total"][keep].view(np.uint64), plain[keep].view(np.uint64)):
-            print(f"error: {name}: a genome not stopped lost its plain fitness", file=sys.stderr)
-            return 1
-        fitness = ga.fitness.copy()
-        fitness[pending] = mode["total"]
-        selections[name] = rank(fitness)[: ga.parents]
-    same = all(np.array_equal(s, selections["plain"]) for s in selections.values())
+    same = _same_selection(ga, pending, modes)
+    if same is None:
+        return 1
     print(
         f"{args.run} replication {args.replication}, generation {ga.generation}: "
         f"{len(children)} new genomes x {evaluator.n_trials} trials on {evaluator.threads} "
         f"threads; bound (lowest parent) F = {bound:.5f}, "
         f"best parent F = {np.nanmax(ga.fitness):.5f}"
     )
-    print(f"{'mode':<14} {'seconds':>8} {'speed-up':>8} {'trials run':>11} {'stopped':>8}")
-    base = modes["plain"]["seconds"]
-    for name, mode in modes.items():
-        print(
-            f"{name:<14} {mode['seconds']:>8.1f} {base / mode['seconds']:>8.2f} "
-            f"{mode['trials_run']:>5}/{trials_all:<5} {mode['stopped']:>8}"
-        )
-    print(f"selection (the next parents) identical in all modes: {same}")
-    print(f"trials whose object fell off the table (plain): {modes['plain']['fell']}/{trials_all}")
     what_if = _what_if(modes["plain"]["trial_fitness"], orders, [bound, 0.25, 0.5, 0.75])
-    print(
-        "trials that would start at a higher bound (from the plain per-trial fitness; a stop "
-        "inside a trial makes the real count smaller):"
-    )
-    print(f"{'bound':>7} {'in trial order':>15} {'weakest first':>14}")
-    for b, (canonical, weakest) in what_if.items():
-        print(f"{b:>7.3f} {canonical:>9}/{trials_all:<5} {weakest:>8}/{trials_all:<5}")
+    _print_modes(modes, what_if, trials_all, same)
     if args.json:
         report = {
             "run": str(args.run),
