@@ -32,11 +32,13 @@ import numpy as np
 from prehension_rs import Evaluator
 from prehension_rs._checkpoint import load_checkpoint, resume_identity
 from prehension_rs.analysis import open_run
-from prehension_rs.config import EvolutionSettings, config_digest, run_digest
+from prehension_rs.config import ConfigSource, EvolutionSettings, config_digest, run_digest
 from prehension_rs.ga import TruncationGA, make_rng, rank
 
 
-def _generation(run: Path, replication: int, evaluator: Evaluator, resolved: str) -> TruncationGA:
+def _generation(
+    run: Path, replication: int, evaluator: Evaluator, resolved: ConfigSource
+) -> TruncationGA:
     """The run's GA restored from its checkpoint as ``evolve --resume`` restores it (the same
     identity check, reader and settings), with the next generation bred."""
     settings = EvolutionSettings.from_config(resolved)

@@ -51,16 +51,19 @@ def trial_geometry(config: ConfigSource, trial: int) -> TrialGeometry:
     names = [str(link["name"]) for link in links]
     scene = info["scene"]
     palm = scene["palm_link"]
-    palm_index = names.index(palm) if isinstance(palm, str) else int(palm)
+    if palm is None:  # a model without a hand: nothing here can be measured
+        raise ValueError("the model has no palm link")
+    palm_index = names.index(palm)
     hand_shapes: list[tuple[int, Mapping[str, Any]]] = []
     tips: dict[int, tuple[int, tuple[float, float, float]]] = {}
     for i, link in enumerate(links):
-        if link.get("touch_sensor") is None:
+        touch_sensor = link.get("touch_sensor")
+        if touch_sensor is None:
             continue
         anchor = np.asarray(link["anchor_m"], dtype=np.float64)
         local = [_to_link_frame(shape, anchor) for shape in link["shapes"]]
         hand_shapes += [(i, shape) for shape in local]
-        sensor = int(link["touch_sensor"])
+        sensor = int(touch_sensor)
         if sensor < 5 and local:  # a digit: its last link with a shape is its tip
             x, y, z = (float(v) for v in _shape_centre(local[0]))
             tips[sensor] = (i, (x, y, z))
