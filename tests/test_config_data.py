@@ -1,6 +1,5 @@
-"""Issue 14, item 2: the resolved config crosses as data. ``resolve_config_dict`` is what the
-resolved text parses to, every default filled by Rust, and the Python package restates no
-default of the schema."""
+"""The resolved config crosses as data: ``Config.to_dict`` is what its text parses to, every
+default filled by Rust, and the Python package restates no default of the schema."""
 
 from __future__ import annotations
 

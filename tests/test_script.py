@@ -85,7 +85,7 @@ def test_the_ceiling_table_leaves_a_trial_never_grasped_without_a_first_step() -
         "longest_grasp_run": np.array([110, 0]),
         "held": np.array([True, False]),
     }
-    doc = _native.resolve_config_dict(_native.default_config_toml())
+    doc = _native.Config().to_dict()
     rows = ceiling_rows(outcomes, doc)
     assert rows == [
         [0, "sphere", 150, 120, 110, True, 0.5, 0.25],
