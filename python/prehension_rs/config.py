@@ -33,14 +33,12 @@ __all__ = [
     "as_config",
     "config_digest",
     "config_layer",
-    "dump_partial",
     "load_config",
     "merge",
     "merge_layers",
     "preset_text",
     "resolved_dict",
     "run_digest",
-    "to_dict",
 ]
 
 #: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
@@ -113,6 +111,14 @@ def config_layer(source: ConfigSource, origin: str = "config") -> tuple[str, Any
     )
 
 
+def _layers(preset: Optional[str], config: ConfigSource | None) -> list[tuple[str, Any]]:
+    """The layers of a preset (none: ``None``), then a user config."""
+    layers = [] if preset is None else [(f"preset {preset!r}", preset_text(preset))]
+    if config is not None:
+        layers.append(config_layer(config))
+    return layers
+
+
 def _looks_like_a_file_name(text: str) -> bool:
     return "\n" not in text.strip() and (text.endswith(".toml") or os.path.exists(text))
 
@@ -128,11 +134,8 @@ def load_config(
     ``config`` is a :data:`ConfigSource`: a ``str`` is TOML text, a file is read from a
     ``pathlib.Path`` (``load_config("paper", "my.toml")`` is a ConfigError that says so).
     """
-    layers = [] if preset is None else [(f"preset {preset!r}", preset_text(preset))]
-    if config is not None:
-        layers.append(config_layer(config))
     try:
-        return Config.from_layers(layers, list(overrides))
+        return Config.from_layers(_layers(preset, config), list(overrides))
     except ConfigError as exc:
         if (
             isinstance(config, str)
@@ -155,13 +158,6 @@ def as_config(source: ConfigSource | None) -> Config:
     return load_config(None, source)
 
 
-def to_dict(source: ConfigSource) -> dict[str, Any]:
-    """A partial config source as nested dicts, unresolved (what a layer says, no default
-    filled): a deep copy for mappings."""
-    doc: dict[str, Any] = _merge_layers([config_layer(source)])
-    return doc
-
-
 def merge_layers(
     preset: Optional[str] = "paper",
     config: ConfigSource | None = None,
@@ -170,23 +166,8 @@ def merge_layers(
     """The partial config of a preset (none: ``None``), then a user config, then
     ``section.key=value`` strings, merged by Rust but not resolved: only what they say (what
     a resume applies over a run's saved config)."""
-    layers = [] if preset is None else [(f"preset {preset!r}", preset_text(preset))]
-    if config is not None:
-        layers.append(config_layer(config))
-    doc: dict[str, Any] = _merge_layers(layers, list(overrides))
+    doc: dict[str, Any] = _merge_layers(_layers(preset, config), list(overrides))
     return doc
-
-
-def dump_partial(doc: Mapping[str, Any]) -> str:
-    """A merged partial config as TOML text; ConfigError naming the key of a value that
-    TOML config keys never take (a date or time, any non-TOML object)."""
-    try:
-        return _toml.dumps(doc)
-    except TypeError as exc:
-        raise ConfigError(
-            f"{exc}; config values are numbers, booleans, strings, arrays and tables "
-            "(a date or time is no config key's value)"
-        ) from None
 
 
 def resolved_dict(source: ConfigSource | None = None) -> dict[str, Any]:
