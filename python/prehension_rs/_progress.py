@@ -32,6 +32,7 @@ class _Replication(Protocol):
     @property
     def state(self) -> RepState: ...
 
+
 #: The run loop's logger: the budget at the start, then (without bars) a line per generation.
 LOG = logging.getLogger("prehension_rs.evolve")
 

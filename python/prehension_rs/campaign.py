@@ -4,6 +4,7 @@ reached 0.9, how many trials that genome holds, and the wall time."""
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from typing import Any, Optional
 
@@ -11,9 +12,10 @@ import numpy as np
 
 from prehension_rs._native import Config, Evaluator
 from prehension_rs.behaviour import record_behaviour
+from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir import HISTORY_FILE, RunData
 
-__all__ = ["GOOD_F", "GOOD_HELD", "format_markdown", "replication_table"]
+__all__ = ["GOOD_F", "GOOD_HELD", "best_finished", "format_markdown", "replication_table"]
 
 #: The claim tested (issue 22): a replication succeeds when its champion, re-evaluated from
 #: its genes, has F >= GOOD_F and holds at least GOOD_HELD of 18 trials (the paper: "optimal
@@ -31,15 +33,8 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     from their traces), ``wall_h`` (hours of evolution), ``success`` (F >=
     GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are evaluated in one
     call."""
-    budget = int(Config(run.config).get("evolution.generations"))
-    reps, histories = [], []
-    for rep in run.replications:
-        if not (run.rep_dir(rep) / HISTORY_FILE).is_file():
-            continue
-        history = run.history(rep)
-        if history["best"].size:
-            reps.append(rep)
-            histories.append(history)
+    budget = _budget(run)
+    reps, histories = _histories(run)
     if not reps:
         return []
     genes = np.stack([run.best_genome(rep) for rep in reps])
@@ -70,6 +65,54 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
             }
         )
     return rows
+
+
+def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[dict[str, Any]]:
+    """The ``n`` best finished replications of ``run`` (those with every generation of the
+    budget done), best first: ``replication``, ``f_again`` (its best genome re-evaluated
+    from its genes under the run's config) and ``held`` (that genome's held trials). Ranked
+    by F, then by held trials, then by replication number; fewer than ``n`` if fewer have
+    finished. RunDirError if none has."""
+    if n < 1:
+        raise ValueError(f"best_finished needs n >= 1, got {n}")
+    budget = _budget(run)
+    reps, histories = _histories(run)
+    done = [rep for rep, h in zip(reps, histories) if h["best"].size >= budget]
+    if not done:
+        raise RunDirError(
+            f"{os.fspath(run.path)!r} has no finished replication (all {budget} generations "
+            "done) yet: name replications with --replication K"
+        )
+    genes = np.stack([run.best_genome(rep) for rep in done])
+    out = Evaluator(run.config, threads).evaluate_trials(genes)
+    ranked = [
+        {
+            "replication": rep,
+            "f_again": float(out["total"][i]),
+            "held": int(np.sum(out["held"][i])),
+        }
+        for i, rep in enumerate(done)
+    ]
+    ranked.sort(key=lambda r: (-r["f_again"], -r["held"], r["replication"]))
+    return ranked[:n]
+
+
+def _budget(run: RunData) -> int:
+    return int(Config(run.config).get("evolution.generations"))
+
+
+def _histories(run: RunData) -> tuple[list[int], list[dict[str, Any]]]:
+    """The replications of ``run`` with at least one generation in their history, and
+    those histories."""
+    reps, histories = [], []
+    for rep in run.replications:
+        if not (run.rep_dir(rep) / HISTORY_FILE).is_file():
+            continue
+        history = run.history(rep)
+        if history["best"].size:
+            reps.append(rep)
+            histories.append(history)
+    return reps, histories
 
 
 def _strategy_counts(rows: list[dict[str, Any]]) -> str:

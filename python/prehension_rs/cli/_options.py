@@ -192,7 +192,7 @@ def add_trial_option(parser: argparse.ArgumentParser, text: str, **kwargs: Any) 
     parser.add_argument("--trial", type=int_at_least(0), metavar="I", help=text, **kwargs)
 
 
-def add_replication_option(parser: argparse.ArgumentParser, *, several: bool = False) -> None:
+def add_replication_option(parser: argparse._ActionsContainer, *, several: bool = False) -> None:
     """``--replication K``: which replication of RUN_DIR (default: the best one, whose last
     best genome has the highest F); with ``several``, one or more (default: all). The
     plural ``--replications`` is evolve's count; on the test commands it stays a hidden
@@ -252,11 +252,16 @@ def add_run_dir(parser: argparse.ArgumentParser, text: str = RUN_DIR_HELP) -> No
 
 
 def add_run_options(
-    parser: argparse.ArgumentParser, *, threads: bool = True, replications: bool = False
+    parser: argparse.ArgumentParser,
+    *,
+    threads: bool = True,
+    replications: bool = False,
+    best: str = "",
 ) -> None:
     """The group of a command that writes files about a run: ``RUN_DIR``, ``--out`` (into
     :func:`figs_dir`), ``--set``, and optionally ``--replication`` (several), ``--threads``
-    and ``--no-progress``."""
+    and ``--no-progress``. With ``best`` (a help text) and ``replications``, ``--best N``
+    too, which excludes ``--replication``."""
     add_run_dir(parser)
     parser.add_argument(
         "--out",
@@ -269,7 +274,10 @@ def add_run_options(
         "override one key of the run's config.toml (e.g. sensors.touch=false); repeatable",
     )
     if replications:
-        add_replication_option(parser, several=True)
+        target = parser.add_mutually_exclusive_group() if best else parser
+        add_replication_option(target, several=True)
+        if best:
+            target.add_argument("--best", type=int_at_least(1), metavar="N", help=best)
     if threads:
         add_threads_option(parser)
         add_progress_option(parser)

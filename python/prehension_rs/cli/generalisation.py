@@ -21,27 +21,68 @@ if TYPE_CHECKING:
 __all__ = ["TEST"]
 
 
-def _test_arguments(parser: argparse.ArgumentParser) -> None:
-    add_run_options(parser, replications=True)
+_BEST_HELP = (
+    "instead of --replication: the N best finished replications (every generation of the "
+    "budget done), ranked by their best genome's F re-evaluated from its genes, drawn side by "
+    "side in {stem}.png and .svg (the paper's Figure {figure}: N = {n})"
+)
 
 
-def _tested_genomes(args: argparse.Namespace) -> tuple[RunData, list[int], Any]:
-    """The run, the replications to test and their best genomes (k, n_params) of a ``test``
-    command."""
+def _positions_arguments(parser: argparse.ArgumentParser) -> None:
+    add_run_options(
+        parser,
+        replications=True,
+        best=_BEST_HELP.format(stem="positions_best", figure=7, n=3),
+    )
+
+
+def _objects_arguments(parser: argparse.ArgumentParser) -> None:
+    add_run_options(
+        parser,
+        replications=True,
+        best=_BEST_HELP.format(stem="objects_best", figure=9, n=7),
+    )
+
+
+def _tested_genomes(args: argparse.Namespace) -> tuple[RunData, list[int], Any, list[str]]:
+    """The run, the replications to test, their best genomes (k, n_params) and, with
+    ``--best``, each one's name in the side-by-side figure (else an empty list)."""
     from prehension_rs.analysis import open_run
+    from prehension_rs.campaign import best_finished
 
     run = open_run(args.run_dir, args.overrides)
-    reps = args.replications if args.replications else list(run.replications)
+    names: list[str] = []
+    if args.best:
+        ranked = best_finished(run, args.best, threads=args.threads)
+        reps = [r["replication"] for r in ranked]
+        names = [
+            f"replication {r['replication']}: F {r['f_again']:.3f}, held {r['held']}/{run.n_trials}"
+            for r in ranked
+        ]
+        print(
+            f"the {len(reps)} best finished replication{'s' if len(reps) != 1 else ''} "
+            f"({args.best} asked), by F re-evaluated: " + "; ".join(names)
+        )
+    else:
+        reps = args.replications if args.replications else list(run.replications)
     if not reps:
         raise RunDirError(f"{args.run_dir!r} has no replication (no rep_XX directory)")
-    return run, reps, np.stack([run.best_genome(rep) for rep in reps])
+    return run, reps, np.stack([run.best_genome(rep) for rep in reps]), names
+
+
+def _best_title(args: argparse.Namespace, names: list[str], what: str) -> str:
+    k, s = len(names), "s" if len(names) != 1 else ""
+    return (
+        f"{Path(args.run_dir).name}: {what},\nthe best genome{s} of the {k} best finished "
+        f"replication{s} ({args.best} asked)"
+    )
 
 
 def _run_positions(args: argparse.Namespace) -> int:
     from prehension_rs import plots
     from prehension_rs.analysis import position_grid, position_test, write_positions_csv
 
-    run, reps, genomes = _tested_genomes(args)
+    run, reps, genomes, names = _tested_genomes(args)
     rows = position_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     xs, ys = position_grid(run.config)
     out = figs_dir(args)
@@ -66,6 +107,13 @@ def _run_positions(args: argparse.Namespace) -> int:
         )
         for path in [csv_path, *figures]:
             print(f"wrote {path}")
+    if names:
+        trials = rows[0][0]["trials"]
+        what = f"held rate at {len(xs)} x {len(ys)} positions, {trials} trials each"
+        for path in plots.plot_best_positions(
+            rows, names, xs, ys, out, "positions_best", title=_best_title(args, names, what)
+        ):
+            print(f"wrote {path}")
     return 0
 
 
@@ -73,7 +121,7 @@ def _run_objects(args: argparse.Namespace) -> int:
     from prehension_rs import plots
     from prehension_rs.analysis import object_test, write_objects_csv
 
-    run, reps, genomes = _tested_genomes(args)
+    run, reps, genomes, names = _tested_genomes(args)
     rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     out = figs_dir(args)
     out.mkdir(parents=True, exist_ok=True)
@@ -104,6 +152,12 @@ def _run_objects(args: argparse.Namespace) -> int:
         )
         for path in written:
             print(f"wrote {path}")
+    if names:
+        what = "held rate per object"
+        for path in plots.plot_best_objects(
+            rows, names, out, "objects_best", title=_best_title(args, names, what)
+        ):
+            print(f"wrote {path}")
     return 0
 
 
@@ -121,7 +175,7 @@ POSITIONS = Command(
     "held rate: "
     f"trials with at least {HELD_MIN_RUN_STEPS} consecutive grasp steps and a grasp at the "
     "last step).",
-    add_arguments=_test_arguments,
+    add_arguments=_positions_arguments,
     run=_run_positions,
 )
 
@@ -136,7 +190,7 @@ OBJECTS = Command(
     "and objects_rep_KK.png and .svg (per object, the grasp rate, held rate and fitness "
     'F). Other objects: --set \'analysis.test_objects=[{ name = "cube", shape = "box", size_m '
     "= [0.04, 0.04, 0.04] }]' (sizes as `prehension-rs config` documents them).",
-    add_arguments=_test_arguments,
+    add_arguments=_objects_arguments,
     run=_run_objects,
 )
 

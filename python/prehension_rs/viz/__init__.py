@@ -1,5 +1,6 @@
 """Figures of a run, by concern: 2-D figures (:mod:`.figures`: fitness curves, Figure 5; the
-position-test heat maps, Figure 7; the object-test bars, Figure 9), a trial's time series
+position-test heat maps, Figure 7; the object-test bars, Figure 9; :mod:`.best`: those two
+for the best replications side by side), a trial's time series
 (:mod:`.time_series`, Figure 6), the 3-D geometry of a recorded trial (:mod:`.geometry`),
 its snapshots and animation (:mod:`.animation`) and its glTF export (:mod:`.gltf`); the
 views and the export share their rotations and meshes (:mod:`._mesh`) and the core's link
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 from prehension_rs.viz._common import FINGERS, TOUCH_NAMES
 from prehension_rs.viz.animation import animate_trial, plot_snapshots, snapshot_figure, trial_views
+from prehension_rs.viz.best import plot_best_objects, plot_best_positions
 from prehension_rs.viz.figures import (
     plot_fitness,
     plot_objects,
@@ -28,6 +30,8 @@ __all__ = [
     "TOUCH_NAMES",
     "animate_trial",
     "object_near",
+    "plot_best_objects",
+    "plot_best_positions",
     "plot_fitness",
     "plot_objects",
     "plot_position_files",

@@ -21,6 +21,7 @@ from prehension_rs._native import Config, model_info
 
 PathLike = Union[str, "os.PathLike[str]"]
 
+
 def _sensor_group(name: str) -> slice:
     """Where sensor group ``name`` (``vision``, ``arm_proprio``, ``hand_proprio``,
     ``touch``) lies in the sensor vector, from the core's layout (``model_info``)."""

@@ -202,49 +202,64 @@ def _position_maps(
 ) -> None:
     """One row of ``plot_positions``: a heat map of ``value`` per object, one colour bar."""
     fig = axes[0].figure
+    image = None
+    for ax, obj in zip(axes, objects):
+        image = position_map(ax, rows, obj, xs, ys, value)
+        ax.set_title(f"{obj}: {value.replace('_', ' ')}")
+    assert image is not None
+    fig.colorbar(image, ax=list(axes), label=label, shrink=0.8)
+
+
+def position_map(
+    ax: Any,
+    rows: list[dict[str, Any]],
+    obj: str,
+    xs: npt.NDArray[np.float64],
+    ys: npt.NDArray[np.float64],
+    value: str,
+) -> Any:
+    """The heat map of column ``value`` of the position-test ``rows`` of object ``obj`` on
+    ``ax``, each cell labelled with its value (rates on 0..1): y from the robot's left
+    (+y) to its right across, x from near (bottom) to far (top). Returns the image, for a
+    colour bar."""
     hi = max(1e-12, max(float(r[value]) for r in rows))
     vmax = 1.0 if value in ("grasp_rate", "held_rate", "mean_grasp_fraction") else hi
     dx = (xs[1] - xs[0]) if len(xs) > 1 else 0.01
     dy = (ys[1] - ys[0]) if len(ys) > 1 else 0.01
-    # Columns: y from left (+y) to right (-y); rows: x from near (bottom) to far (top).
     extent = (
         100 * (ys[-1] + dy / 2),
         100 * (ys[0] - dy / 2),
         100 * (xs[0] - dx / 2),
         100 * (xs[-1] + dx / 2),
     )
-    image = None
-    for ax, obj in zip(axes, objects):
-        grid = np.full((len(xs), len(ys)), np.nan)
-        for r in rows:
-            if r["object"] == obj:
-                grid[int(r["ix"]), int(r["iy"])] = float(r[value])
-        image = ax.imshow(
-            grid[:, ::-1],
-            origin="lower",
-            extent=extent,
-            cmap="viridis",
-            vmin=0.0,
-            vmax=vmax,
-            aspect="equal",
-            interpolation="nearest",
-        )
-        for r in rows:
-            if r["object"] == obj:
-                v = float(r[value])
-                ax.text(
-                    100 * r["y_m"],
-                    100 * r["x_m"],
-                    f"{v:.2f}" if vmax <= 1 else f"{v:.0f}",
-                    ha="center",
-                    va="center",
-                    fontsize=6,
-                    color="white" if v < 0.6 * vmax else "black",
-                )
-        ax.set_title(f"{obj}: {value.replace('_', ' ')}")
-        ax.set_xlabel("y (cm): robot's left  <->  right")
-    assert image is not None
-    fig.colorbar(image, ax=list(axes), label=label, shrink=0.8)
+    grid = np.full((len(xs), len(ys)), np.nan)
+    for r in rows:
+        if r["object"] == obj:
+            grid[int(r["ix"]), int(r["iy"])] = float(r[value])
+    image = ax.imshow(
+        grid[:, ::-1],
+        origin="lower",
+        extent=extent,
+        cmap="viridis",
+        vmin=0.0,
+        vmax=vmax,
+        aspect="equal",
+        interpolation="nearest",
+    )
+    for r in rows:
+        if r["object"] == obj:
+            v = float(r[value])
+            ax.text(
+                100 * r["y_m"],
+                100 * r["x_m"],
+                f"{v:.2f}" if vmax <= 1 else f"{v:.0f}",
+                ha="center",
+                va="center",
+                fontsize=6,
+                color="white" if v < 0.6 * vmax else "black",
+            )
+    ax.set_xlabel("y (cm): robot's left  <->  right")
+    return image
 
 
 # --- Figure 9 -------------------------------------------------------------------------------
@@ -286,7 +301,7 @@ def plot_objects(
     returns them). An object's F is its trials' mean share times the trials of its condition,
     so a test object's F is the genome's F with that object in every trial.
     """
-    labels, grasp, held, fitness, n_training = _object_bars_data(rows)
+    labels, grasp, held, fitness, n_training = object_rates(rows)
     x = np.arange(len(labels))
     width = 0.27
     fig, ax = plt.subplots(figsize=(1.2 * len(labels) + 1.6, 5.0), dpi=150, layout="constrained")
@@ -311,7 +326,7 @@ def plot_objects(
     return _save(fig, Path(out), stem, formats)
 
 
-def _object_bars_data(
+def object_rates(
     rows: list[dict[str, Any]],
 ) -> tuple[list[str], list[float], list[float], list[float], int]:
     """Per object (the ``training`` group's first), its tick label, grasp rate, held rate
