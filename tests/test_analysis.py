@@ -621,5 +621,3 @@ def test_the_positions_map_has_a_held_rate_panel(tmp_path: Path) -> None:
     svg = plots.plot_positions(rows, xs, ys, tmp_path / "p.svg", title="t").read_text()
     assert "sphere: grasp rate" in svg and "sphere: held rate" in svg
     assert "fraction of trials that held the object" in svg
-
-

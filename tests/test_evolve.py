@@ -633,9 +633,7 @@ def test_evolve_ends_with_a_plain_summary_per_replication(
     # Then the next commands, with the best genome's best trial (evaluated again) filled in.
     best = summary["best"]["replication"]
     genome = np.load(out / f"rep_{best:02d}" / "best_genomes.npy")[-1]
-    per_trial = Evaluator(Config(tiny_config()), 1).evaluate_trials(genome[None, :])[
-        "fitness"
-    ][0]
+    per_trial = Evaluator(Config(tiny_config()), 1).evaluate_trials(genome[None, :])["fitness"][0]
     trial = int(np.argmax(per_trial))
     assert printed[3] == "next:"
     assert f"replay {out} --replication {best} --trial {trial} " in printed[5]

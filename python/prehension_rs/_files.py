@@ -122,16 +122,18 @@ def remove_stale_temporaries(directories: Iterable[Path]) -> list[Path]:
     return removed
 
 
-def check_out_path(value: Union[str, os.PathLike[str]], option: str) -> Path:
+def check_out_path(value: object, option: str) -> Path:
     """``value`` as a Path; RunDirError if it is empty (``Path("")`` would be the current
     directory) or a symlink whose target does not exist (``mkdir`` would say only "File
     exists")."""
     if not isinstance(value, (str, os.PathLike)):
         kind = type(value).__name__
         raise RunDirError(f"{option} must be a path (a str or os.PathLike), got a {kind}")
-    text = os.fspath(value)
-    if not isinstance(text, str):
-        raise RunDirError(f"{option} must be a path as text, got {type(text).__name__}")
+    # An os.PathLike may still give bytes at run time, whatever its annotation says.
+    raw: object = os.fspath(value)
+    if not isinstance(raw, str):
+        raise RunDirError(f"{option} must be a path as text, got {type(raw).__name__}")
+    text = raw
     if not text.strip():
         raise RunDirError(f"{option} must name a file or directory, got an empty string")
     path = Path(text)

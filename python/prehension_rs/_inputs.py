@@ -84,6 +84,14 @@ _HEADER_ERRORS: tuple[type[BaseException], ...] = (
     RecursionError,
     tokenize.TokenError,
 )
+#: What reading a ``.npy`` array may raise besides those: the file's own OSError.
+_READ_ERRORS: tuple[type[BaseException], ...] = (*_HEADER_ERRORS, OSError)
+#: What reading an ``.npz`` archive may raise besides those: the zip's own errors.
+_ARCHIVE_ERRORS: tuple[type[BaseException], ...] = (
+    *_HEADER_ERRORS,
+    zipfile.BadZipFile,
+    zipfile.LargeZipFile,
+)
 
 
 def _said(exc: BaseException) -> str:
@@ -106,7 +114,7 @@ def load_npy(
             _check_header(handle, size, where=f"{what} {where!r}", error=error)
             handle.seek(0)
             array: npt.NDArray[Any] = np.lib.format.read_array(handle, allow_pickle=False)
-        except (*_HEADER_ERRORS, OSError) as exc:
+        except _READ_ERRORS as exc:
             if isinstance(exc, OSError) and exc.filename is not None:
                 raise
             raise error(f"{what} {where!r} is not a .npy array: {_said(exc)}") from None
@@ -148,7 +156,7 @@ def load_npz(
                         _check_header(member, info.file_size, where=shown, error=error)
                     with archive.open(info) as member:
                         arrays[key] = np.lib.format.read_array(member, allow_pickle=False)
-        except (*_HEADER_ERRORS, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
+        except _ARCHIVE_ERRORS as exc:
             raise error(
                 f"{what} {where!r} is corrupted or truncated (not an .npz archive of arrays): "
                 f"{_said(exc)}"

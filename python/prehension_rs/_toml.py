@@ -16,12 +16,12 @@ import tomli_w
 
 if sys.version_info >= (3, 11):
     import tomllib
+    from tomllib import TOMLDecodeError
 else:  # pragma: no cover - exercised only on Python < 3.11
     import tomli as tomllib
+    from tomli import TOMLDecodeError
 
 __all__ = ["MAX_DEPTH", "TOMLDecodeError", "TOMLDepthError", "check_depth", "dumps", "loads"]
-
-TOMLDecodeError = tomllib.TOMLDecodeError
 
 #: The deepest nesting of tables and arrays read or merged. A config is at most 4 deep (a
 #: section, a key, an array of arrays); Rust's parser refuses 200 levels, while Python's

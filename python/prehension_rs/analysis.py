@@ -107,7 +107,7 @@ class TrialReplay:
     """One trial of one of a run's genomes, recorded step by step (:func:`replay_trial`)."""
 
     #: ``Evaluator.record`` of the trial: its steps and its ``outcome``.
-    record: dict[str, Any]
+    record: Mapping[str, Any]
     #: The genome: its file's stem, or ``rXX`` for replication XX's best genome.
     label: str
     #: The trial's index.
@@ -182,11 +182,11 @@ def _evaluate_conditions(
     threads: Optional[int],
     desc: str,
     progress: bool,
-) -> list[tuple[int, dict[str, Any]]]:
+) -> list[tuple[int, Mapping[str, Any]]]:
     """All ``genomes`` under each config, on one evaluator's pool
     (``Evaluator.evaluate_conditions``, a few conditions per call so that a progress bar
     counts them): per config, its number of trials and the per-trial results."""
-    out: list[tuple[int, dict[str, Any]]] = []
+    out: list[tuple[int, Mapping[str, Any]]] = []
     if not configs:
         return out
     evaluator = Evaluator(configs[0], threads)

@@ -4,6 +4,7 @@ the trial's score and its hold."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,7 @@ __all__ = ["hold_text", "trial_score_text", "write_replay_files"]
 
 
 def write_replay_files(
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     stem: Path,
     title: str,
     doc: dict[str, Any],

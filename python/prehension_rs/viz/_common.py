@@ -32,7 +32,7 @@ def _sensor_group(name: str) -> slice:
 
 
 @functools.lru_cache(maxsize=1)
-def _sensor_layout() -> tuple[dict[str, Any], ...]:
+def _sensor_layout() -> tuple[Mapping[str, Any], ...]:
     return tuple(model_info(Config())["sensors"])
 
 
@@ -47,7 +47,7 @@ FINGERS: tuple[str, ...] = _channels("hand_proprio")
 
 
 @functools.lru_cache(maxsize=1)
-def link_tree() -> tuple[dict[str, Any], ...]:
+def link_tree() -> tuple[Mapping[str, Any], ...]:
     """The paper's body's link tree (``model_info``'s ``links``: names, parents, touch
     sensors, ...), parents before children."""
     return tuple(model_info(Config())["links"])

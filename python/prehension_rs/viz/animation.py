@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Optional
 
@@ -43,7 +43,7 @@ WORKSPACE_M = 0.06
 
 
 def trial_views(
-    record: dict[str, Any], scene: dict[str, Any], obj: dict[str, Any]
+    record: Mapping[str, Any], scene: dict[str, Any], obj: dict[str, Any]
 ) -> dict[str, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
     """The (lo, hi) corners of the replay views of a trial: ``"arm"`` frames the robot
     (shoulder to fingertips, over the whole trial) and the table top, ``"hand"`` the hand
@@ -200,7 +200,7 @@ def _object_style(kind: str, scene: dict[str, Any]) -> dict[str, Any]:
 
 
 def snapshot_figure(
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     *,
     object_kind: str,
     scene: dict[str, Any],
@@ -248,7 +248,7 @@ def snapshot_figure(
 
 
 def plot_snapshots(
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     out_file: PathLike,
     *,
     object_kind: str,
@@ -268,7 +268,7 @@ _TITLE_CHARS = 78
 
 
 def animate_trial(
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     out_file: PathLike,
     *,
     object_kind: str,

@@ -120,7 +120,7 @@ def _hand_links(names: Sequence[str]) -> slice:
     return slice(list(names).index("wrist_abduction") if "wrist_abduction" in names else 6, None)
 
 
-def _hand_distance(record: dict[str, Any]) -> npt.NDArray[np.float64]:
+def _hand_distance(record: Mapping[str, Any]) -> npt.NDArray[np.float64]:
     """(T,) distance from the object's centre to the nearest hand link origin."""
     centre = np.asarray(record["object_pose"])[:, :3]
     hand = np.asarray(record["link_poses"])[:, _hand_links(record["link_names"]), :3]
@@ -128,7 +128,7 @@ def _hand_distance(record: dict[str, Any]) -> npt.NDArray[np.float64]:
 
 
 def object_near(
-    record: dict[str, Any], table_top_z_m: float, within_m: float = NEAR_M
+    record: Mapping[str, Any], table_top_z_m: float, within_m: float = NEAR_M
 ) -> npt.NDArray[np.bool_]:
     """(T,) whether the object's centre is within ``within_m`` of the table top's height or
     of a hand link, step by step: the steps at which replays draw the object (the first
@@ -142,7 +142,7 @@ def object_near(
 
 
 def _object_note(
-    record: dict[str, Any], near: npt.NDArray[np.bool_], *, short: bool = False
+    record: Mapping[str, Any], near: npt.NDArray[np.bool_], *, short: bool = False
 ) -> Optional[str]:
     """A line saying when the object left the table and hand (``object_near``), or None if
     it never did; ``short`` leaves out that it is drawn only while near."""

@@ -3,7 +3,7 @@ speed, finger flexion, touch and grasp) stacked on one time axis."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Optional
 
@@ -21,7 +21,7 @@ __all__ = ["plot_time_series"]
 
 
 def plot_time_series(
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     out_file: PathLike,
     *,
     title: str,
@@ -59,7 +59,7 @@ def plot_time_series(
 
 
 def _arm_joints_panel(
-    ax: Any, t: npt.NDArray[np.float64], record: dict[str, Any], names: list[str]
+    ax: Any, t: npt.NDArray[np.float64], record: Mapping[str, Any], names: list[str]
 ) -> None:
     """The arm's joint angles A..G in degrees."""
     q = np.degrees(np.asarray(record["joint_angles"]))
@@ -72,7 +72,7 @@ def _arm_joints_panel(
 
 
 def _object_off_table(
-    record: dict[str, Any], t: npt.NDArray[np.float64], table_top_z_m: Optional[float]
+    record: Mapping[str, Any], t: npt.NDArray[np.float64], table_top_z_m: Optional[float]
 ) -> tuple[Optional[str], Optional[float], Optional[npt.NDArray[np.float64]]]:
     """The note on an object that left the table (None if it stayed near it), when it left
     (s) and the object centre's height above the table (cm); all None without a table."""
@@ -90,7 +90,7 @@ def _object_off_table(
 def _distance_panel(
     ax: Any,
     t: npt.NDArray[np.float64],
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     note: Optional[str],
     height: Optional[npt.NDArray[np.float64]],
 ) -> None:
@@ -117,7 +117,7 @@ def _distance_panel(
 
 
 def _hand_speed_panel(
-    ax: Any, t: npt.NDArray[np.float64], record: dict[str, Any], names: list[str]
+    ax: Any, t: npt.NDArray[np.float64], record: Mapping[str, Any], names: list[str]
 ) -> None:
     """The speed of the mean position of the hand's links, m/s."""
     hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
@@ -146,7 +146,7 @@ def _sensor_panel(
 def _grasp_panel(
     ax: Any,
     t: npt.NDArray[np.float64],
-    record: dict[str, Any],
+    record: Mapping[str, Any],
     note: Optional[str],
     height: Optional[npt.NDArray[np.float64]],
 ) -> None:
