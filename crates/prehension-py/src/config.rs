@@ -77,8 +77,9 @@ pub fn config_arg(obj: &Bound<'_, PyAny>) -> PyResult<Arc<Config>> {
 
 #[pymethods]
 impl PyConfig {
-    /// A config from `source`: `None` (the paper's defaults), TOML text, or another
-    /// `Config`. Paths and mappings: `prehension_rs.load_config`.
+    /// A config from `source`: `None` (the paper's defaults), TOML text, another `Config`,
+    /// a path or a mapping (those two read by `prehension_rs.config.as_config`, through
+    /// `config_arg`). ConfigError names the offending key.
     #[new]
     #[pyo3(signature = (source=None))]
     fn new(source: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
