@@ -68,3 +68,22 @@ def spy_replay_titles(monkeypatch: pytest.MonkeyPatch) -> list[str]:
 
     monkeypatch.setattr(plots, "plot_time_series", spy)
     return titles
+
+
+class StopAt:
+    """The local evaluator, interrupted (as by Ctrl-C or a kill: the generation under way is
+    lost) in its ``stop_at``-th call; a ``backend`` for ``evolve``."""
+
+    def __init__(self, config: Any, stop_at: int) -> None:
+        from prehension_rs import Evaluator
+
+        self._evaluator = Evaluator(config, 1)
+        self.n_params = self._evaluator.n_params
+        self.calls = 0
+        self._stop_at = stop_at
+
+    def evaluate_trials(self, genes: Any, bounds: Any = None, orders: Any = None) -> Any:
+        self.calls += 1
+        if self.calls == self._stop_at:
+            raise KeyboardInterrupt
+        return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)

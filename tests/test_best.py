@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import StopAt, one_error_line, tiny_config
 from prehension_rs import Config, Evaluator, evolve
 from prehension_rs.analysis import object_test, open_run
 from prehension_rs.campaign import best_finished
@@ -22,27 +22,11 @@ from prehension_rs.viz.figures import object_rates
 CONFIG = tiny_config(generations=2, replications=3)
 
 
-class _StopAt:
-    """The local evaluator, interrupted (Ctrl-C) in its ``stop_at``-th call."""
-
-    def __init__(self, config: Config, stop_at: int) -> None:
-        self._evaluator = Evaluator(config, 1)
-        self.n_params = self._evaluator.n_params
-        self.calls = 0
-        self._stop_at = stop_at
-
-    def evaluate_trials(self, genes: Any, bounds: Any = None, orders: Any = None) -> Any:
-        self.calls += 1
-        if self.calls == self._stop_at:
-            raise KeyboardInterrupt
-        return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
-
-
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Three replications of two generations; the third stopped after its first."""
     out = tmp_path_factory.mktemp("best") / "run"
-    stopper = _StopAt(Config(CONFIG), stop_at=6)
+    stopper = StopAt(Config(CONFIG), stop_at=6)
     evolve(CONFIG, out, progress=False, backend=lambda config, threads: stopper)
     return out
 
@@ -76,7 +60,7 @@ def test_best_finished_ranks_the_finished_by_f_evaluated_again(run_dir: Path) ->
 
 def test_best_finished_needs_a_finished_replication(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    stopper = _StopAt(Config(CONFIG), stop_at=2)
+    stopper = StopAt(Config(CONFIG), stop_at=2)
     evolve(CONFIG, out, progress=False, backend=lambda config, threads: stopper)
     assert _generations(out, 0) == 1
     with pytest.raises(RunDirError, match="no finished replication"):

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config, without_wall
+from conftest import StopAt, one_error_line, tiny_config, without_wall
 from prehension_rs import Config, ConfigError, Evaluator, RunDirError, evolve
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
@@ -41,25 +41,8 @@ def reference(tmp_path_factory: pytest.TempPathFactory, source: Path) -> Path:
     return out
 
 
-class _StopAt:
-    """The local evaluator; interrupted (as by a kill: the generation under way is lost) in
-    its ``stop_at``-th call."""
-
-    def __init__(self, resolved: str, stop_at: int) -> None:
-        self._evaluator = Evaluator(resolved, 1)
-        self.n_params = self._evaluator.n_params
-        self.calls = 0
-        self._stop_at = stop_at
-
-    def evaluate_trials(self, genes: Any) -> Any:
-        self.calls += 1
-        if self.calls == self._stop_at:
-            raise KeyboardInterrupt
-        return self._evaluator.evaluate_trials(genes)
-
-
 def _stopped_run(out: Path, source: Path, stop_at: int) -> None:
-    stopper = _StopAt(Config(SEEDED).to_toml(), stop_at)
+    stopper = StopAt(Config(SEEDED).to_toml(), stop_at)
     evolve(SEEDED, out, progress=False, from_run=source, backend=lambda r, t: stopper)
 
 
