@@ -141,6 +141,9 @@ def test_closing_lift_and_hold_of_the_scripted_trace() -> None:
     assert m["lift_wrist_flexion_deg"] == pytest.approx(10.0)
     assert m["lift_wrist_abduction_deg"] == pytest.approx(0.0)
     assert m["lift_palm_normal_z_change"] == pytest.approx(1.0)
+    # The highest point: the 3 cm of the lift, first reached at step 60.
+    assert m["peak_clearance_m"] == pytest.approx(0.03)
+    assert m["peak_clearance_s"] == pytest.approx(0.61)
     # The hold.
     assert m["hold_table_touch_frac"] == 1.0
     assert m["hold_object_table_frac"] == 0.0
@@ -152,6 +155,38 @@ def test_closing_lift_and_hold_of_the_scripted_trace() -> None:
     assert m["hold_thumb_opposition_frac"] == 1.0
     assert m["strategy"] == "cradled on the table"
     assert trial_behaviour(*scripted(BELL, hand_on_table=False))["strategy"] == "lifted clear"
+
+
+def test_clearance_panel_clips_a_fall_off_the_table() -> None:
+    """The clearance panel keeps the held object's 3 cm readable when another trial's
+    object falls off the table: the fall is clipped at the floor, marked where it crosses
+    it, and counted in the title."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from prehension_rs.behaviour.figure import _FELL_BELOW_CM, _clearance_panel
+
+    held = trial_behaviour(*scripted(BELL))
+    record, geo = scripted(BELL)
+    record["object_pose"][300:, 2] = geo.table_top_z_m - 3.0  # fell 3 m, off the edge
+    fell = trial_behaviour(record, geo)
+    rows = [dict(held, trial=0, object="sphere"), dict(fell, trial=1, object="cylinder")]
+    fig, ax = plt.subplots()
+    try:
+        _clearance_panel(ax, rows, 4.0)
+        bottom, top = ax.get_ylim()
+        assert bottom == _FELL_BELOW_CM
+        assert top == pytest.approx(1.1 * 3.0)  # the held object's 3 cm, and a margin
+        assert "1 fell off the table" in ax.get_title()
+        marks = [line for line in ax.get_lines() if line.get_marker() == "v"]
+        assert len(marks) == 1
+        assert marks[0].get_xdata()[0] == pytest.approx(record["time_s"][300])
+        _clearance_panel(ax, rows[:1], 4.0)
+        assert "fell" not in ax.get_title()
+    finally:
+        plt.close(fig)
 
 
 def test_object_bottom_of_a_standing_and_a_lying_cylinder() -> None:

@@ -11,11 +11,12 @@ __all__ = ["format_behaviour"]
 
 def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
     """A header and one line per trial: the reach's peak and the speed at its first contact
-    as a fraction of it, the stillness while closing, the lift's twist and the hold."""
+    as a fraction of it, the stillness while closing, the lift's twist, the object's highest
+    point and the hold."""
     lines = [
         f"{'trial':>5} {'object':<8} {'peak m/s':>8} {'at s':>5} {'first':<6} {'arrive':>6} "
-        f"{'close m/s':>9} {'arm deg/s':>9} {'twist':>6} {'table':>5} {'clear cm':>8} "
-        f"{'palm z':>6} {'oppose':>6}  digits / strategy"
+        f"{'close m/s':>9} {'arm deg/s':>9} {'twist':>6} {'top cm':>6} {'table':>5} "
+        f"{'clear cm':>8} {'palm z':>6} {'oppose':>6}  digits / strategy"
     ]
     for r in rows:
         first = str(r["first_contact"])
@@ -25,7 +26,8 @@ def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
             f"{r['peak_time_s']:>5.2f} {first[:6]:<6} {frac:>6.2f} "
             f"{r['closing_hand_speed_mean_m_s']:>9.3f} "
             f"{r['closing_arm_joint_speed_mean_deg_s']:>9.1f} "
-            f"{r['lift_forearm_twist_deg']:>6.0f} {r['hold_table_touch_frac']:>5.2f} "
+            f"{r['lift_forearm_twist_deg']:>6.0f} {100 * r['peak_clearance_m']:>6.1f} "
+            f"{r['hold_table_touch_frac']:>5.2f} "
             f"{100 * r['hold_clearance_table_m']:>8.2f} {r['hold_palm_normal_z']:>6.2f} "
             f"{r['hold_thumb_opposition_frac']:>6.2f}  {r['hold_digits']} / {r['strategy']}"
         )

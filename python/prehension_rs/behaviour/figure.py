@@ -20,6 +20,10 @@ _PHASE_NAMES = ("1 reach", "2 close", "3 lift + hold")
 _OBJECT_COLOURS = {"sphere": "tab:blue", "cylinder": "tab:orange"}
 #: The reach panel's time span, s.
 _REACH_S = 0.6
+#: The clearance panel's lower limit, cm: an object whose bottom is lower than this has
+#: left the table over its edge; its fall is clipped (and counted in the title) so that
+#: the held objects' few centimetres stay readable.
+_FELL_BELOW_CM = -3.0
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -185,18 +189,30 @@ def _twist_panel(ax: Any, rows: Rows, t_end: float) -> None:
 
 
 def _clearance_panel(ax: Any, rows: Rows, t_end: float) -> None:
-    """The object's clearance above the table of every trial, cm."""
+    """The object's clearance above the table of every trial, cm; a fall off the table is
+    clipped at the panel's floor and marked where it crosses it."""
+    top = 1.0
+    fell = 0
     for r in rows:
         s = r["series"]
-        ax.plot(s["time_s"], 100 * s["clearance_m"], color=_colour(r), lw=0.7, alpha=0.8)
+        cm = 100 * np.asarray(s["clearance_m"], dtype=float)
+        ax.plot(s["time_s"], cm, color=_colour(r), lw=0.7, alpha=0.8)
+        if np.any(np.isfinite(cm)):
+            top = max(top, float(np.nanmax(cm)))
+        below = np.flatnonzero(cm < _FELL_BELOW_CM)
+        if below.size:
+            fell += 1
+            ax.plot(s["time_s"][below[0]], _FELL_BELOW_CM, "v", color=_colour(r), ms=6)
     ax.axhline(0, color="0.2", lw=0.8)
     ax.set_xlim(0, t_end)
+    ax.set_ylim(_FELL_BELOW_CM, 1.1 * top)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("object bottom above table (cm)")
     table_frac = np.array([float(r["hold_table_touch_frac"]) for r in rows])
+    fallen = f"; {fell} fell off the table (v)" if fell else ""
     ax.set_title(
-        f"the object's clearance; hand on the table in {100 * np.nanmean(table_frac):.0f}% "
-        "of scored steps",
+        f"the object's clearance{fallen}\nhand on the table in "
+        f"{100 * np.nanmean(table_frac):.0f}% of scored steps",
         fontsize=10,
     )
 

@@ -128,6 +128,7 @@ def trial_behaviour(record: Mapping[str, Any], geo: TrialGeometry) -> dict[str, 
     normal_z = rotation_matrices(tr.poses[:, geo.palm_link, 3:])[:, 2, 1]
     out["lift_onset_s"] = _nan_if_none(None if lift is None else tr.t[lift])
     out.update(_lift_rotation(tr, geo, normal_z, lift, lead))
+    out.update(_peak_clearance(tr, clearance))
     out.update(_hold(record, tr, geo, bottom, clearance, normal_z))
 
     has_scored = tr.sfrom < n
@@ -239,6 +240,15 @@ def _lift_rotation(
         out[f"lift_{j}_deg"] = float(np.degrees(tr.q[b, k] - tr.q[a, k]))
     out["lift_palm_normal_z_change"] = float(normal_z[b] - normal_z[a])
     return out
+
+
+def _peak_clearance(tr: _Trace, clearance: F64) -> dict[str, float]:
+    """The object's highest clearance above the table over the trial and its time (the
+    first step at it; NaN for an empty trace)."""
+    if not np.any(np.isfinite(clearance)):
+        return {"peak_clearance_m": float("nan"), "peak_clearance_s": float("nan")}
+    i = int(np.nanargmax(clearance))
+    return {"peak_clearance_m": float(clearance[i]), "peak_clearance_s": float(tr.t[i])}
 
 
 def _hold(

@@ -48,6 +48,8 @@ BEHAVIOUR_COLUMNS: tuple[str, ...] = (
     "lift_wrist_flexion_deg",
     "lift_wrist_abduction_deg",
     "lift_palm_normal_z_change",
+    "peak_clearance_m",
+    "peak_clearance_s",
     "hold_table_touch_frac",
     "hold_object_table_frac",
     "hold_clearance_table_m",
