@@ -38,8 +38,8 @@ step ``i`` and ``dt`` one control step:
   wrist abduction (G) angles, and of the palm normal's z, from :data:`LIFT_LEAD_S` before
   the lift onset to :data:`LIFT_LAG_S` after it (clipped to the trial).
 - **highest point**: the object's highest clearance above the table over the whole trial
-  (its lowest point, as in the hold) and the time it is first reached: a lift that carries
-  the object sits near the hold's clearance, a toss or a bounce rises well above it.
+  (its lowest point, as in the hold) and the time it is first reached: a steady lift peaks
+  near the hold's clearance, a jerk, a toss or a bounce rises well above it.
 - **hold** (the scored steps, ``trials.score_from_step`` on): the fraction of steps in which
   the hand touches the table; the object's clearance above the table (its lowest point, from
   its pose and shape) and above the hand's lowest point (the lowest point of every collider
