@@ -141,6 +141,9 @@ def test_closing_lift_and_hold_of_the_scripted_trace() -> None:
     assert m["lift_wrist_flexion_deg"] == pytest.approx(10.0)
     assert m["lift_wrist_abduction_deg"] == pytest.approx(0.0)
     assert m["lift_palm_normal_z_change"] == pytest.approx(1.0)
+    # The shoulder and elbow, at 5 deg/s over the 80 steps (0.8 s) of the window.
+    for joint in ("shoulder_abduction", "shoulder_flexion", "shoulder_rotation", "elbow_flexion"):
+        assert m[f"lift_{joint}_deg"] == pytest.approx(4.0, rel=1e-9)
     # The highest point: the 3 cm of the lift, first reached at step 60.
     assert m["peak_clearance_m"] == pytest.approx(0.03)
     assert m["peak_clearance_s"] == pytest.approx(0.61)
@@ -155,6 +158,23 @@ def test_closing_lift_and_hold_of_the_scripted_trace() -> None:
     assert m["hold_thumb_opposition_frac"] == 1.0
     assert m["strategy"] == "cradled on the table"
     assert trial_behaviour(*scripted(BELL, hand_on_table=False))["strategy"] == "lifted clear"
+
+
+def test_a_knock_that_drops_the_object_back_is_no_lift() -> None:
+    """A knock lifts the object 1 cm for 0.49 s (steps 12-60), less than LIFT_MIN_S: the lift
+    starts at the second rise (step 70), which lasts to the end; a knock of 0.5 s (steps
+    12-61) is a lift."""
+    record, geo = scripted(BELL)
+    obj = record["object_pose"]
+    obj[60:70, 2] -= 0.03  # the 3 cm lift starts at step 70...
+    obj[12:61, 2] += 0.01  # ...after a 1 cm knock over steps 12-60
+    m = trial_behaviour(record, geo)
+    assert m["lift_onset_s"] == pytest.approx(0.71)  # step 70 ends at 0.71 s
+    assert m["closing_end_s"] == pytest.approx(0.40)  # 0.3 s before it: step 39
+    obj[61, 2] += 0.01
+    assert trial_behaviour(record, geo)["lift_onset_s"] == pytest.approx(0.13)
+    # The highest point is the lift's 3 cm, first at step 70.
+    assert m["peak_clearance_s"] == pytest.approx(0.71)
 
 
 def test_clearance_panel_clips_a_fall_off_the_table() -> None:

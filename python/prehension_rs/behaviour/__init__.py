@@ -25,8 +25,10 @@ step ``i`` and ``dt`` one control step:
   :data:`ONSET_FRACTION` of the peak before it (0 if none: the hand starts at rest) and ends
   at the first contact or at the first sample after the peak below that fraction, whichever
   comes first.
-- **lift onset**: the first step after the reach's end at which the object's lowest point is
-  more than :data:`LIFTED_M` above the table top (none if never).
+- **lift onset**: the first step after the reach's end at which the object's lowest point
+  rises more than :data:`LIFTED_M` above the table top and stays there for
+  :data:`LIFT_MIN_S` or to the trial's end (none if never): a knock that drops the object
+  back sooner starts no lift.
 - **closing window** (phase 2): from the reach's end to :data:`LIFT_LEAD_S` before the lift
   onset, where the lift's rotation starts (to the end of the trial without a lift): touch
   on, fingers closing, the arm expected still. Over it: the hand's mean and maximum speed,
@@ -34,9 +36,10 @@ step ``i`` and ``dt`` one control step:
   elbow; the forearm and wrist may turn the hand onto the object: the forearm twist's change
   is its own column), and the mean finger flexion (hand proprioception, 0 open, 1 closed) at
   its start and end.
-- **lift rotation** (phase 3): the change of the forearm twist (E), wrist flexion (F) and
-  wrist abduction (G) angles, and of the palm normal's z, from :data:`LIFT_LEAD_S` before
-  the lift onset to :data:`LIFT_LAG_S` after it (clipped to the trial).
+- **lift rotation** (phase 3): the change of each of the arm's seven joint angles (shoulder
+  and elbow A-D, forearm twist E, wrist flexion F and abduction G), and of the palm normal's
+  z, from :data:`LIFT_LEAD_S` before the lift onset to :data:`LIFT_LAG_S` after it (clipped
+  to the trial).
 - **highest point**: the object's highest clearance above the table over the whole trial
   (its lowest point, as in the hold) and the time it is first reached: a steady lift peaks
   near the hold's clearance, a jerk, a toss or a bounce rises well above it.
@@ -68,6 +71,7 @@ from prehension_rs.behaviour.definitions import (
     DECELERATED_BELOW,
     LIFT_LAG_S,
     LIFT_LEAD_S,
+    LIFT_MIN_S,
     LIFTED_M,
     ONSET_FRACTION,
     TOUCH_PARTS,
@@ -85,6 +89,7 @@ __all__ = [
     "LIFTED_M",
     "LIFT_LAG_S",
     "LIFT_LEAD_S",
+    "LIFT_MIN_S",
     "ONSET_FRACTION",
     "STRATEGIES",
     "TOUCH_PARTS",

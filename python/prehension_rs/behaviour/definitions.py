@@ -10,6 +10,7 @@ __all__ = [
     "LIFT_JOINTS",
     "LIFT_LAG_S",
     "LIFT_LEAD_S",
+    "LIFT_MIN_S",
     "MOST",
     "ONSET_FRACTION",
     "TOUCH_PARTS",
@@ -21,6 +22,9 @@ DECELERATED_BELOW = 0.3
 ONSET_FRACTION = 0.05
 #: The object is off the table once its lowest point is this far above the table top, m.
 LIFTED_M = 0.005
+#: A lift keeps the object off the table this long, s (or to the trial's end): a knock
+#: that drops it back sooner is no lift.
+LIFT_MIN_S = 0.5
 #: The lift's rotation is measured from this long before the lift onset, s...
 LIFT_LEAD_S = 0.3
 #: ...to this long after it, s.
@@ -37,5 +41,12 @@ ARM_STILL: tuple[str, ...] = (
     "shoulder_rotation",
     "elbow_flexion",
 )
-#: ...and the joints the lift rotates (E-G).
-LIFT_JOINTS: tuple[str, ...] = ("forearm_twist", "wrist_flexion", "wrist_abduction")
+#: ...and the joints whose rotation the lift measures: all seven of the arm (A-G), since
+#: a lift may come from the shoulder and elbow (the paper's "the arm rotates") as well as
+#: from the forearm and wrist.
+LIFT_JOINTS: tuple[str, ...] = (
+    *ARM_STILL,
+    "forearm_twist",
+    "wrist_flexion",
+    "wrist_abduction",
+)

@@ -16,6 +16,7 @@ from prehension_rs.behaviour.definitions import (
     LIFT_JOINTS,
     LIFT_LAG_S,
     LIFT_LEAD_S,
+    LIFT_MIN_S,
     LIFTED_M,
     MOST,
     ONSET_FRACTION,
@@ -44,6 +45,22 @@ def hand_speed(record: Mapping[str, Any], palm_link: int) -> F64:
 def _first(mask: Bools, start: int = 0) -> Optional[int]:
     hits = np.flatnonzero(mask[start:])
     return int(hits[0]) + start if len(hits) else None
+
+
+def _lift_onset(clearance: F64, start: int, min_steps: int) -> Optional[int]:
+    """The first step from ``start`` at which the object leaves the table (its lowest point
+    above :data:`LIFTED_M`) and stays off it for ``min_steps`` steps or to the trial's end;
+    None if it never does."""
+    off = clearance > LIFTED_M
+    n = len(off)
+    i = start
+    while (begin := _first(off, i)) is not None:
+        back = _first(~off, begin)
+        end = n if back is None else back
+        if end - begin >= min_steps or end == n:
+            return begin
+        i = end
+    return None
 
 
 def _onset(mask: Bools) -> Optional[int]:
@@ -120,7 +137,7 @@ def trial_behaviour(record: Mapping[str, Any], geo: TrialGeometry) -> dict[str, 
     out.update(reach)
     bottom = object_bottom(np.asarray(record["object_pose"], dtype=np.float64), geo.object)
     clearance = bottom - geo.table_top_z_m
-    lift = _first(clearance > LIFTED_M, end_i + 1)
+    lift = _lift_onset(clearance, end_i + 1, round(LIFT_MIN_S / tr.dt))
     lead = round(LIFT_LEAD_S / tr.dt)
     flex = np.asarray(record["sensors"], dtype=np.float64)[:, _hand_proprio()].mean(axis=1)
     out.update(_closing(tr, geo, flex, end_i, lift, lead))

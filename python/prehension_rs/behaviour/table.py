@@ -10,7 +10,7 @@ from typing import Any, Union
 import numpy as np
 
 from prehension_rs._files import naming
-from prehension_rs.behaviour.definitions import TOUCH_PARTS
+from prehension_rs.behaviour.definitions import LIFT_JOINTS, TOUCH_PARTS
 
 __all__ = ["BEHAVIOUR_COLUMNS", "write_behaviour_csv"]
 
@@ -44,9 +44,7 @@ BEHAVIOUR_COLUMNS: tuple[str, ...] = (
     "closing_flexion_start",
     "closing_flexion_end",
     "lift_onset_s",
-    "lift_forearm_twist_deg",
-    "lift_wrist_flexion_deg",
-    "lift_wrist_abduction_deg",
+    *(f"lift_{j}_deg" for j in LIFT_JOINTS),
     "lift_palm_normal_z_change",
     "peak_clearance_m",
     "peak_clearance_s",
