@@ -177,6 +177,24 @@ def test_a_knock_that_drops_the_object_back_is_no_lift() -> None:
     assert m["peak_clearance_s"] == pytest.approx(0.71)
 
 
+def test_summary_of_the_holding_trials() -> None:
+    """The summary spans the trials that hold the object (the bell and the impact reach,
+    both cradled on the table), not one that does not."""
+    from prehension_rs.behaviour_table import format_behaviour_summary
+
+    bell, impact = trial_behaviour(*scripted(BELL)), trial_behaviour(*scripted(IMPACT))
+    dropped = dict(bell, strategy="none", peak_speed_m_s=9.0)
+    lines = format_behaviour_summary([bell, impact, dropped]).splitlines()
+    assert lines[0].startswith("the 2 trials that hold the object")
+    assert "1 of 2 reaches decelerated" in lines[0]
+    by_label = dict(tuple(p.strip() for p in line.strip().split("  ", 1)) for line in lines[1:])
+    assert by_label["peak hand speed (m/s)"] == "2.50 to 4.00 (3.25)"
+    assert by_label["lift: shoulder flexion (deg)"] == "4.0 to 4.0 (4.0)"
+    assert by_label["lift: forearm twist (deg)"] == "-80.0 to -80.0 (-80.0)"
+    assert by_label["object's highest point above the table (cm)"] == "3.0 to 3.0 (3.0)"
+    assert format_behaviour_summary([dropped]) == "no trial holds the object"
+
+
 def test_clearance_panel_clips_a_fall_off_the_table() -> None:
     """The clearance panel keeps the held object's 3 cm readable when another trial's
     object falls off the table: the fall is clipped at the floor, marked where it crosses

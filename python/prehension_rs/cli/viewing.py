@@ -153,7 +153,7 @@ def _behaviour_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_behaviour(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import open_run
     from prehension_rs.behaviour import plot_behaviour, record_behaviour, write_behaviour_csv
-    from prehension_rs.behaviour_table import format_behaviour
+    from prehension_rs.behaviour_table import format_behaviour, format_behaviour_summary
 
     run = open_run(args.run_dir, args.overrides)
     genome, label, _ = chosen_genome(run, args)
@@ -173,6 +173,7 @@ def _run_behaviour(args: argparse.Namespace) -> int:
         score_from_s=score_from_s,
     )
     print(format_behaviour(rows))
+    print(format_behaviour_summary(rows))
     for path in [csv_path, *written]:
         print(f"wrote {path}")
     return 0
