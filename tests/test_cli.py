@@ -72,6 +72,19 @@ def test_figure_muscle_writes_a_png(tmp_path: Path) -> None:
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_a_redrawn_figure_has_the_same_bytes(tmp_path: Path) -> None:
+    """A figure drawn twice is the same file (an SVG without a date, its ids from a fixed
+    salt; a PNG), so redrawing a committed figure that did not change changes nothing."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    for name in ("muscle.svg", "muscle.png"):
+        first, second = tmp_path / "a" / name, tmp_path / "b" / name
+        assert main(["figure", "muscle", "--out", str(first)]) == 0
+        assert main(["figure", "muscle", "--out", str(second)]) == 0
+        assert first.read_bytes() == second.read_bytes()
+    assert b"<dc:date>" not in (tmp_path / "a" / "muscle.svg").read_bytes()
+
+
 def test_bench_json(capsys: pytest.CaptureFixture[str], tiny_file: Path) -> None:
     argv = ["bench", "--json", "--threads", "1", "--genomes", "2", "--config", str(tiny_file)]
     assert main(argv) == 0
