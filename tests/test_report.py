@@ -3,6 +3,7 @@ browser (tests/test_report_browser.py loads it in one)."""
 
 from __future__ import annotations
 
+import html
 import json
 import re
 from pathlib import Path
@@ -14,7 +15,7 @@ from conftest import one_error_line, tiny_config
 from prehension_rs import Config, Evaluator, evolve, model_info
 from prehension_rs._toml import dumps
 from prehension_rs.analysis import best_replication, open_run
-from prehension_rs.campaign import format_markdown, replication_table
+from prehension_rs.campaign import format_behaviour_markdown, format_markdown, replication_table
 from prehension_rs.cli import main
 from prehension_rs.config import preset_text
 from prehension_rs.demo import trial_table
@@ -43,12 +44,17 @@ def test_the_tables_are_the_table_command_and_the_champions_trials(
     run_dir: Path, page: str
 ) -> None:
     run = open_run(run_dir)
-    markdown = format_markdown(replication_table(run, threads=1))
-    for line in markdown.splitlines()[2:4]:
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        for cell in cells:
-            assert f">{cell}</td>" in page, cell
-    assert markdown.splitlines()[-1] in page
+    table = replication_table(run, threads=1)
+    for markdown, cls in (
+        (format_markdown(table), "replications"),
+        (format_behaviour_markdown(table), "behaviour"),
+    ):
+        html_table = page.split(f'<table class="{cls}">')[1].split("</table>")[0]
+        for line in markdown.splitlines()[2:4]:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            for cell in cells:
+                assert f">{cell}</td>" in html_table, cell
+        assert html.escape(markdown.splitlines()[-1]) in page
     rows = trial_table(run.config, run.best_genome(best_replication(run)), threads=1)
     trials = page.split('<table class="trials">')[1].split("</table>")[0]
     assert trials.count("<tr>") == 1 + len(rows) == 3

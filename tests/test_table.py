@@ -12,8 +12,8 @@ import pytest
 from conftest import tiny_config
 from prehension_rs import Config, Evaluator, evolve
 from prehension_rs.analysis import open_run
-from prehension_rs.behaviour import record_behaviour
-from prehension_rs.campaign import format_markdown, replication_table
+from prehension_rs.behaviour import SUMMARY_MEASURES, held_summary, record_behaviour
+from prehension_rs.campaign import format_behaviour_markdown, format_markdown, replication_table
 from prehension_rs.cli import main
 from prehension_rs.evolve import read_history
 
@@ -56,9 +56,46 @@ def test_rows_come_from_the_history_and_a_new_evaluation(run_dir: Path) -> None:
     )
 
 
+def test_behaviour_rows_are_the_medians_over_the_held_trials(run_dir: Path) -> None:
+    rows = replication_table(open_run(run_dir), threads=1)
+    lines = format_behaviour_markdown(rows).splitlines()
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    for row, line in zip(rows, lines[2:4]):
+        cells = dict(zip(head, (c.strip() for c in line.strip("|").split("|"))))
+        genome = np.load(run_dir / f"rep_{row['replication']:02d}" / "best_genomes.npy")[-1]
+        trials = record_behaviour(run_config(run_dir), genome, threads=1)
+        held = [t for t in trials if t["held"]]
+        assert cells["replication"] == str(row["replication"])
+        assert cells["trials held"] == f"{len(held)}/2"
+        peak = [t["peak_speed_m_s"] for t in held]
+        assert cells["peak hand speed (m/s)"] == (f"{np.median(peak):.2f}" if held else "-")
+        top = [100 * t["peak_clearance_m"] for t in held]
+        assert cells["object's highest point (cm)"] == (f"{np.median(top):.1f}" if held else "-")
+        slowed = sum(bool(t["decelerated"]) for t in held)
+        assert cells["reaches decelerated"] == (f"{slowed}/{len(held)}" if held else "-")
+    assert lines[5].startswith("Medians over the trials each best genome holds")
+
+
+def test_behaviour_table_of_a_made_up_replication() -> None:
+    """Known values: two held trials and one dropped; the medians are over the held two."""
+    trial = {column: 0.0 for _, column, _, _ in SUMMARY_MEASURES}
+    trials = [
+        dict(trial, held=True, decelerated=True, peak_speed_m_s=1.0, peak_clearance_m=0.02),
+        dict(trial, held=True, decelerated=False, peak_speed_m_s=2.0, peak_clearance_m=0.04),
+        dict(trial, held=False, decelerated=True, peak_speed_m_s=9.0, peak_clearance_m=0.5),
+    ]
+    trials[1]["lift_shoulder_flexion_deg"] = float("nan")  # defined in one held trial only
+    row = {"replication": 4, "trials": 3, "behaviour": held_summary(trials)}
+    line = format_behaviour_markdown([row]).splitlines()[2]
+    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 0.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
+    none = {"replication": 5, "trials": 3, "behaviour": held_summary(trials[2:])}
+    assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 10
+
+
 def test_cli_table_prints_it(run_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["table", str(run_dir), "--threads", "1"]) == 0
-    assert capsys.readouterr().out.strip() == format_markdown(
-        replication_table(open_run(run_dir), threads=1)
+    rows = replication_table(open_run(run_dir), threads=1)
+    assert capsys.readouterr().out.strip() == (
+        format_markdown(rows) + "\n\n" + format_behaviour_markdown(rows)
     )
     assert main(["table", str(run_dir / "nothing")]) == 2

@@ -1,6 +1,7 @@
-"""The table of a run's replications (``prehension-rs table RUN_DIR``): how far each went,
+"""The tables of a run's replications (``prehension-rs table RUN_DIR``): how far each went,
 its best fitness as logged and as re-evaluated from the best genome's genes, when F first
-reached 0.9, how many trials that genome holds, and the wall time."""
+reached 0.9, how many trials that genome holds, and the wall time; and how that genome
+behaves in the trials it holds, against the paper's three phases."""
 
 from __future__ import annotations
 
@@ -11,11 +12,18 @@ from typing import Any, Optional
 import numpy as np
 
 from prehension_rs._native import Config, Evaluator
-from prehension_rs.behaviour import record_behaviour
+from prehension_rs.behaviour import LIFT_LAG_S, LIFT_LEAD_S, held_summary, record_behaviour
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir import HISTORY_FILE, RunData
 
-__all__ = ["GOOD_F", "GOOD_HELD", "best_finished", "format_markdown", "replication_table"]
+__all__ = [
+    "GOOD_F",
+    "GOOD_HELD",
+    "best_finished",
+    "format_behaviour_markdown",
+    "format_markdown",
+    "replication_table",
+]
 
 #: The claim tested (issue 22): a replication succeeds when its champion, re-evaluated from
 #: its genes, has F >= GOOD_F and holds at least GOOD_HELD of 18 trials (the paper: "optimal
@@ -30,18 +38,16 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     ``f_again`` (its best genome re-evaluated now under the run's config), ``first_09``
     (the first generation whose best reached 0.9, or None), ``held`` (the re-evaluated
     genome's held trials), ``trials``, ``strategy`` (the strategy classes of its trials,
-    from their traces), ``wall_h`` (hours of evolution), ``success`` (F >=
-    GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are evaluated in one
-    call."""
+    from their traces), ``behaviour`` (:func:`~prehension_rs.behaviour.held_summary` of
+    those traces), ``wall_h`` (hours of evolution), ``success`` (F >= GOOD_F and held >=
+    GOOD_HELD, re-evaluated). The best genomes are evaluated in one call."""
     budget = _budget(run)
     reps, histories = _histories(run)
     if not reps:
         return []
     genes = np.stack([run.best_genome(rep) for rep in reps])
     out = Evaluator(run.config, threads).evaluate_trials(genes)
-    strategies = [
-        _strategy_counts(record_behaviour(run.config, genome, threads=threads)) for genome in genes
-    ]
+    behaviours = [record_behaviour(run.config, genome, threads=threads) for genome in genes]
     rows = []
     for i, (rep, history) in enumerate(zip(reps, histories)):
         best = history["best"]
@@ -60,7 +66,8 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
                 "held": held,
                 "trials": run.n_trials,
                 "wall_h": float(wall[-1]) / 3600.0 if wall is not None and wall.size else None,
-                "strategy": strategies[i],
+                "strategy": _strategy_counts(behaviours[i]),
+                "behaviour": held_summary(behaviours[i]),
                 "success": f_again >= GOOD_F and held >= GOOD_HELD,
             }
         )
@@ -146,5 +153,53 @@ def format_markdown(rows: list[dict[str, Any]]) -> str:
     lines.append(
         f"{good} of {len(done)} finished replications succeed "
         f"({len(rows) - len(done)} still running; the paper: 8 of 10)."
+    )
+    return "\n".join(lines)
+
+
+#: The behaviour table's columns after the replication and its held trials: a heading, the
+#: measure (a column of :data:`~prehension_rs.behaviour.SUMMARY_MEASURES`) and a format.
+_BEHAVIOUR_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("peak hand speed (m/s)", "peak_speed_m_s", ".2f"),
+    ("hand speed while closing (m/s)", "closing_hand_speed_mean_m_s", ".3f"),
+    ("lift: shoulder flexion (deg)", "lift_shoulder_flexion_deg", ".1f"),
+    ("lift: shoulder rotation (deg)", "lift_shoulder_rotation_deg", ".1f"),
+    ("lift: forearm twist (deg)", "lift_forearm_twist_deg", ".1f"),
+    ("lift: wrist flexion (deg)", "lift_wrist_flexion_deg", ".1f"),
+    ("object's highest point (cm)", "peak_clearance_m", ".1f"),
+    ("hold: object above the table (cm)", "hold_clearance_table_m", ".1f"),
+    ("hold: palm normal z", "hold_palm_normal_z", ".2f"),
+    ("hold: hand on the table", "hold_table_touch_frac", ".2f"),
+)
+
+
+def format_behaviour_markdown(rows: list[dict[str, Any]]) -> str:
+    """The ``behaviour`` of ``rows`` (of :func:`replication_table`) as a Markdown table:
+    per replication, over the trials its best genome holds, how many reaches arrive
+    decelerated and the median of the measures that compare with the paper's phases (the
+    reach, the closing, the lift's rotation, the hold)."""
+    head = ["replication", "trials held", "reaches decelerated"]
+    head += [name for name, _, _ in _BEHAVIOUR_COLUMNS]
+    lines = [
+        "| " + " | ".join(head) + " |",
+        "|" + "|".join("---:" for _ in head) + "|",
+    ]
+    for r in rows:
+        b = r["behaviour"]
+        n = b["held"]
+        cells = [
+            str(r["replication"]),
+            f"{n}/{r['trials']}",
+            f"{b['decelerated']}/{n}" if n else "-",
+        ]
+        for _, column, fmt in _BEHAVIOUR_COLUMNS:
+            span = b["measures"][column]
+            cells.append("-" if span is None else f"{span[2]:{fmt}}")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(
+        "Medians over the trials each best genome holds (`prehension-rs behaviour RUN_DIR "
+        f"--replication K` prints their ranges); the lift's rotation runs from {LIFT_LEAD_S} s "
+        f"before the lift onset to {LIFT_LAG_S} s after it."
     )
     return "\n".join(lines)

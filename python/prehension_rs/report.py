@@ -381,7 +381,11 @@ def run_report(
     ``overrides`` (``section.key=value``) keys set over the run's config for the
     re-evaluations, as ``table --set`` does.
     RunDirError for a missing or incomplete run directory or a bad replication or trial."""
-    from prehension_rs.campaign import format_markdown, replication_table
+    from prehension_rs.campaign import (
+        format_behaviour_markdown,
+        format_markdown,
+        replication_table,
+    )
     from prehension_rs.errors import RunDirError
     from prehension_rs.run_dir import best_replication, open_run
 
@@ -399,6 +403,8 @@ def run_report(
     figure = _fitness_figure(histories, run.n_trials)
     sections = [
         "<h2>Replications</h2>" + _markdown_table(format_markdown(rows), "replications"),
+        "<h2>Behaviour in the held trials</h2>"
+        + _markdown_table(format_behaviour_markdown(rows), "behaviour"),
         f'<h2>Figure 5</h2><img alt="fitness per generation" src="{figure}">',
         *_champion_sections(
             run.config, run.best_genome(rep), f"replication {rep}'s best genome", trial, threads

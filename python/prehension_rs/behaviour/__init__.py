@@ -62,7 +62,8 @@ step ``i`` and ``dt`` one control step:
 The package, by concern: :mod:`.definitions` (the thresholds and names above),
 :mod:`.geometry` (the scene and shapes a trial's metrics need), :mod:`.metrics` (the metrics
 of one trace), :mod:`.strategy` (the strategy classes), :mod:`.record` (recording a genome's
-trials), :mod:`.table` (the CSV) and :mod:`.figure` (the figure).
+trials), :mod:`.table` (the CSV), :mod:`.summary` (the held trials' ranges and medians) and
+:mod:`.figure` (the figure).
 """
 
 from __future__ import annotations
@@ -81,6 +82,7 @@ from prehension_rs.behaviour.geometry import TrialGeometry, object_bottom, trial
 from prehension_rs.behaviour.metrics import hand_speed, trial_behaviour
 from prehension_rs.behaviour.record import record_behaviour
 from prehension_rs.behaviour.strategy import STRATEGIES, strategy
+from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_summary
 from prehension_rs.behaviour.table import BEHAVIOUR_COLUMNS, write_behaviour_csv
 
 __all__ = [
@@ -92,9 +94,11 @@ __all__ = [
     "LIFT_MIN_S",
     "ONSET_FRACTION",
     "STRATEGIES",
+    "SUMMARY_MEASURES",
     "TOUCH_PARTS",
     "TrialGeometry",
     "hand_speed",
+    "held_summary",
     "object_bottom",
     "plot_behaviour",
     "record_behaviour",

@@ -78,13 +78,19 @@ def _table_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _run_table(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import open_run
-    from prehension_rs.campaign import format_markdown, replication_table
+    from prehension_rs.campaign import (
+        format_behaviour_markdown,
+        format_markdown,
+        replication_table,
+    )
 
     run = open_run(args.run_dir, args.overrides)
     rows = replication_table(run, args.threads)
     if not rows:
         return fail(f"{args.run_dir!r} has no replication with a generation yet")
     print(format_markdown(rows))
+    print()
+    print(format_behaviour_markdown(rows))
     return 0
 
 
@@ -233,7 +239,10 @@ TABLE = Command(
     "generations done, best F as logged and as re-evaluated now from the best genome's "
     "genes, the first generation whose best reached F >= 0.9, the trials that genome "
     "holds, the wall time, and whether it succeeds (F >= 0.9 and at least 15 of 18 "
-    "held); then how many finished replications succeed.",
+    "held); then how many finished replications succeed. A second table gives, per "
+    "replication, how that genome behaves in the trials it holds against the paper's "
+    "three phases: how many reaches arrive decelerated and the medians of the peak hand "
+    "speed, the hand speed while the fingers close, the lift's rotation and the hold.",
     add_arguments=_table_arguments,
     run=_run_table,
 )
