@@ -183,7 +183,7 @@ def test_summary_of_the_holding_trials() -> None:
     from prehension_rs.behaviour_table import format_behaviour_summary
 
     bell, impact = trial_behaviour(*scripted(BELL)), trial_behaviour(*scripted(IMPACT))
-    dropped = dict(bell, strategy="none", peak_speed_m_s=9.0)
+    dropped = dict(bell, held=False, strategy="none", peak_speed_m_s=9.0)
     lines = format_behaviour_summary([bell, impact, dropped]).splitlines()
     assert lines[0].startswith("the 2 trials that hold the object")
     assert "1 of 2 reaches decelerated" in lines[0]
