@@ -173,6 +173,12 @@ def test_a_knock_that_drops_the_object_back_is_no_lift() -> None:
     assert m["closing_end_s"] == pytest.approx(0.40)  # 0.3 s before it: step 39
     obj[61, 2] += 0.01
     assert trial_behaviour(record, geo)["lift_onset_s"] == pytest.approx(0.13)
+    # A rise in the trial's last 0.49 s, even one that lasts to the end, is no lift.
+    record, geo = scripted(BELL)
+    record["object_pose"][60:351, 2] -= 0.03
+    assert np.isnan(trial_behaviour(record, geo)["lift_onset_s"])
+    record["object_pose"][350, 2] += 0.03
+    assert trial_behaviour(record, geo)["lift_onset_s"] == pytest.approx(3.51)
     # The highest point is the lift's 3 cm, first at step 70.
     assert m["peak_clearance_s"] == pytest.approx(0.71)
 
@@ -218,7 +224,7 @@ def test_clearance_panel_clips_a_fall_off_the_table() -> None:
         assert bottom == _FELL_BELOW_CM
         assert top == pytest.approx(1.1 * 3.0)  # the held object's 3 cm, and a margin
         assert "1 fell off the table" in ax.get_title()
-        marks = [line for line in ax.get_lines() if line.get_marker() == "v"]
+        marks = [line for line in ax.get_lines() if line.get_marker() == "x"]
         assert len(marks) == 1
         assert marks[0].get_xdata()[0] == pytest.approx(record["time_s"][300])
         _clearance_panel(ax, rows[:1], 4.0)

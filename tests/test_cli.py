@@ -74,10 +74,11 @@ def test_figure_muscle_writes_a_png(tmp_path: Path) -> None:
 
 def test_a_redrawn_figure_has_the_same_bytes(tmp_path: Path) -> None:
     """A figure drawn twice is the same file (an SVG without a date, its ids from a fixed
-    salt; a PNG), so redrawing a committed figure that did not change changes nothing."""
+    salt; a PNG; a PDF without a date), so redrawing a figure that did not change changes
+    nothing."""
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    for name in ("muscle.svg", "muscle.png"):
+    for name in ("muscle.svg", "muscle.png", "muscle.pdf"):
         first, second = tmp_path / "a" / name, tmp_path / "b" / name
         assert main(["figure", "muscle", "--out", str(first)]) == 0
         assert main(["figure", "muscle", "--out", str(second)]) == 0

@@ -57,6 +57,9 @@ def test_rows_come_from_the_history_and_a_new_evaluation(run_dir: Path) -> None:
 
 
 def test_behaviour_rows_are_the_medians_over_the_held_trials(run_dir: Path) -> None:
+    """The table's cells against the traces of each best genome. The tiny run's genomes
+    hold nothing, so this checks the rows, the held counts and the empty cells; the values
+    of held trials are checked on made-up rows below."""
     rows = replication_table(open_run(run_dir), threads=1)
     lines = format_behaviour_markdown(rows).splitlines()
     head = [c.strip() for c in lines[0].strip("|").split("|")]
@@ -70,7 +73,8 @@ def test_behaviour_rows_are_the_medians_over_the_held_trials(run_dir: Path) -> N
         peak = [t["peak_speed_m_s"] for t in held]
         assert cells["peak hand speed (m/s)"] == (f"{np.median(peak):.2f}" if held else "-")
         top = [100 * t["peak_clearance_m"] for t in held]
-        assert cells["object's highest point (cm)"] == (f"{np.median(top):.1f}" if held else "-")
+        highest = "object's highest point above the table (cm)"
+        assert cells[highest] == (f"{np.median(top):.1f}" if held else "-")
         slowed = sum(bool(t["decelerated"]) for t in held)
         assert cells["reaches decelerated"] == (f"{slowed}/{len(held)}" if held else "-")
     assert lines[5].startswith("Medians over the trials each best genome holds")
@@ -84,10 +88,11 @@ def test_behaviour_table_of_a_made_up_replication() -> None:
         dict(trial, held=True, decelerated=False, peak_speed_m_s=2.0, peak_clearance_m=0.04),
         dict(trial, held=False, decelerated=True, peak_speed_m_s=9.0, peak_clearance_m=0.5),
     ]
+    trials[0]["lift_shoulder_flexion_deg"] = 7.0
     trials[1]["lift_shoulder_flexion_deg"] = float("nan")  # defined in one held trial only
     row = {"replication": 4, "trials": 3, "behaviour": held_summary(trials)}
     line = format_behaviour_markdown([row]).splitlines()[2]
-    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 0.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
+    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 7.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
     none = {"replication": 5, "trials": 3, "behaviour": held_summary(trials[2:])}
     assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 10
 

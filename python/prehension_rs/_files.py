@@ -94,12 +94,12 @@ def atomic_write_text(path: Path, text: str) -> None:
 def atomic_write_figure(figure: Any, path: Path) -> None:
     """:func:`atomic_write` for a matplotlib figure, in the format its suffix names (a full
     disk leaves the old file or none, never an empty image). The same figure gives the same
-    bytes every time: an SVG carries no date and its element ids come from a fixed salt,
-    so a redrawn figure that did not change leaves no change in git."""
+    bytes every time: an SVG or PDF carries no date and an SVG's element ids come from a
+    fixed salt, so a redrawn figure that did not change leaves no change in git."""
     import matplotlib
 
     kind = path.suffix[1:].lower() or None
-    metadata = {"Date": None} if kind == "svg" else None
+    metadata = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(kind or "")
     with matplotlib.rc_context({"svg.hashsalt": "prehension-rs"}):
         atomic_write(path, lambda handle: figure.savefig(handle, format=kind, metadata=metadata))
 

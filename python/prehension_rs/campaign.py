@@ -12,7 +12,13 @@ from typing import Any, Optional
 import numpy as np
 
 from prehension_rs._native import Config, Evaluator
-from prehension_rs.behaviour import LIFT_LAG_S, LIFT_LEAD_S, held_summary, record_behaviour
+from prehension_rs.behaviour import (
+    LIFT_LAG_S,
+    LIFT_LEAD_S,
+    SUMMARY_MEASURES,
+    held_summary,
+    record_behaviour,
+)
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir import HISTORY_FILE, RunData
 
@@ -157,19 +163,20 @@ def format_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-#: The behaviour table's columns after the replication and its held trials: a heading, the
-#: measure (a column of :data:`~prehension_rs.behaviour.SUMMARY_MEASURES`) and a format.
-_BEHAVIOUR_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("peak hand speed (m/s)", "peak_speed_m_s", ".2f"),
-    ("hand speed while closing (m/s)", "closing_hand_speed_mean_m_s", ".3f"),
-    ("lift: shoulder flexion (deg)", "lift_shoulder_flexion_deg", ".1f"),
-    ("lift: shoulder rotation (deg)", "lift_shoulder_rotation_deg", ".1f"),
-    ("lift: forearm twist (deg)", "lift_forearm_twist_deg", ".1f"),
-    ("lift: wrist flexion (deg)", "lift_wrist_flexion_deg", ".1f"),
-    ("object's highest point (cm)", "peak_clearance_m", ".1f"),
-    ("hold: object above the table (cm)", "hold_clearance_table_m", ".1f"),
-    ("hold: palm normal z", "hold_palm_normal_z", ".2f"),
-    ("hold: hand on the table", "hold_table_touch_frac", ".2f"),
+#: The measures of the behaviour table, after the replication, its held trials and its
+#: decelerated reaches: columns of :data:`~prehension_rs.behaviour.SUMMARY_MEASURES`,
+#: whose labels and formats the table takes.
+_TABLE_MEASURES: tuple[str, ...] = (
+    "peak_speed_m_s",
+    "closing_hand_speed_mean_m_s",
+    "lift_shoulder_flexion_deg",
+    "lift_shoulder_rotation_deg",
+    "lift_forearm_twist_deg",
+    "lift_wrist_flexion_deg",
+    "peak_clearance_m",
+    "hold_clearance_table_m",
+    "hold_palm_normal_z",
+    "hold_table_touch_frac",
 )
 
 
@@ -178,8 +185,9 @@ def format_behaviour_markdown(rows: list[dict[str, Any]]) -> str:
     per replication, over the trials its best genome holds, how many reaches arrive
     decelerated and the median of the measures that compare with the paper's phases (the
     reach, the closing, the lift's rotation, the hold)."""
+    spec = {column: (label, fmt) for label, column, _, fmt in SUMMARY_MEASURES}
     head = ["replication", "trials held", "reaches decelerated"]
-    head += [name for name, _, _ in _BEHAVIOUR_COLUMNS]
+    head += [spec[column][0] for column in _TABLE_MEASURES]
     lines = [
         "| " + " | ".join(head) + " |",
         "|" + "|".join("---:" for _ in head) + "|",
@@ -192,9 +200,9 @@ def format_behaviour_markdown(rows: list[dict[str, Any]]) -> str:
             f"{n}/{r['trials']}",
             f"{b['decelerated']}/{n}" if n else "-",
         ]
-        for _, column, fmt in _BEHAVIOUR_COLUMNS:
+        for column in _TABLE_MEASURES:
             span = b["measures"][column]
-            cells.append("-" if span is None else f"{span[2]:{fmt}}")
+            cells.append("-" if span is None else f"{span[2]:{spec[column][1]}}")
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(

@@ -26,9 +26,9 @@ step ``i`` and ``dt`` one control step:
   at the first contact or at the first sample after the peak below that fraction, whichever
   comes first.
 - **lift onset**: the first step after the reach's end at which the object's lowest point
-  rises more than :data:`LIFTED_M` above the table top and stays there for
-  :data:`LIFT_MIN_S` or to the trial's end (none if never): a knock that drops the object
-  back sooner starts no lift.
+  rises more than :data:`LIFTED_M` above the table top and stays there for at least
+  :data:`LIFT_MIN_S` (none if never): a knock that drops the object back sooner starts no
+  lift, nor does a rise in the trial's last :data:`LIFT_MIN_S`.
 - **closing window** (phase 2): from the reach's end to :data:`LIFT_LEAD_S` before the lift
   onset, where the lift's rotation starts (to the end of the trial without a lift): touch
   on, fingers closing, the arm expected still. Over it: the hand's mean and maximum speed,

@@ -22,8 +22,8 @@ DECELERATED_BELOW = 0.3
 ONSET_FRACTION = 0.05
 #: The object is off the table once its lowest point is this far above the table top, m.
 LIFTED_M = 0.005
-#: A lift keeps the object off the table this long, s (or to the trial's end): a knock
-#: that drops it back sooner is no lift.
+#: A lift keeps the object off the table at least this long, s: a knock that drops it back
+#: sooner is no lift, nor is a rise in the trial's last LIFT_MIN_S.
 LIFT_MIN_S = 0.5
 #: The lift's rotation is measured from this long before the lift onset, s...
 LIFT_LEAD_S = 0.3

@@ -202,14 +202,16 @@ def _clearance_panel(ax: Any, rows: Rows, t_end: float) -> None:
         below = np.flatnonzero(cm < _FELL_BELOW_CM)
         if below.size:
             fell += 1
-            ax.plot(s["time_s"][below[0]], _FELL_BELOW_CM, "v", color=_colour(r), ms=6)
+            ax.plot(
+                s["time_s"][below[0]], _FELL_BELOW_CM, "x", color=_colour(r), ms=7, clip_on=False
+            )
     ax.axhline(0, color="0.2", lw=0.8)
     ax.set_xlim(0, t_end)
     ax.set_ylim(_FELL_BELOW_CM, 1.1 * top)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("object bottom above table (cm)")
     table_frac = np.array([float(r["hold_table_touch_frac"]) for r in rows])
-    fallen = f"; {fell} fell off the table (v)" if fell else ""
+    fallen = f"; {fell} fell off the table (x)" if fell else ""
     ax.set_title(
         f"the object's clearance{fallen}\nhand on the table in "
         f"{100 * np.nanmean(table_frac):.0f}% of scored steps",

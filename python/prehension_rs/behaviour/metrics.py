@@ -49,15 +49,15 @@ def _first(mask: Bools, start: int = 0) -> Optional[int]:
 
 def _lift_onset(clearance: F64, start: int, min_steps: int) -> Optional[int]:
     """The first step from ``start`` at which the object leaves the table (its lowest point
-    above :data:`LIFTED_M`) and stays off it for ``min_steps`` steps or to the trial's end;
-    None if it never does."""
+    above :data:`LIFTED_M`) and stays off it for at least ``min_steps`` steps; None if it
+    never does (a NaN clearance, a broken-down trace, counts as on the table)."""
     off = clearance > LIFTED_M
     n = len(off)
     i = start
     while (begin := _first(off, i)) is not None:
         back = _first(~off, begin)
         end = n if back is None else back
-        if end - begin >= min_steps or end == n:
+        if end - begin >= min_steps:
             return begin
         i = end
     return None
@@ -261,7 +261,7 @@ def _lift_rotation(
 
 def _peak_clearance(tr: _Trace, clearance: F64) -> dict[str, float]:
     """The object's highest clearance above the table over the trial and its time (the
-    first step at it; NaN for an empty trace)."""
+    first step at it; NaN if no step has a clearance)."""
     if not np.any(np.isfinite(clearance)):
         return {"peak_clearance_m": float("nan"), "peak_clearance_s": float("nan")}
     i = int(np.nanargmax(clearance))

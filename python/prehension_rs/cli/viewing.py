@@ -273,12 +273,13 @@ BEHAVIOUR = Command(
     "from the traces (numpy over Evaluator.record, see prehension_rs.behaviour): the "
     "reach (peak hand speed and its time, the speed at the first hand-object and "
     "hand-table contacts as a fraction of the peak, its duration), the arm's stillness "
-    "while the fingers close, the forearm and wrist rotation of the lift, the hold "
-    "(hand on the table, the object's clearance above the table and the hand, the palm's "
-    "orientation, the parts that touch the object, thumb opposition) and a strategy "
-    "class. Writes behaviour_rKK.csv (one row per trial) and behaviour_rKK.png and .svg "
-    "(the hand speed profiles with the three phases beside the other measures), and "
-    "prints one line per trial.",
+    "while the fingers close, the rotation of the seven arm joints around the lift "
+    "onset, the object's highest point, the hold (hand on the table, the object's "
+    "clearance above the table and the hand, the palm's orientation, the parts that touch "
+    "the object, thumb opposition) and a strategy class. Writes behaviour_rKK.csv (one "
+    "row per trial) and behaviour_rKK.png and .svg (the hand speed profiles with the "
+    "three phases beside the other measures), and prints one line per trial and a "
+    "summary of the held trials (range and median of each measure).",
     add_arguments=_behaviour_arguments,
     run=_run_behaviour,
 )
