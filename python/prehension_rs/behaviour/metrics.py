@@ -154,7 +154,7 @@ def trial_behaviour(record: Mapping[str, Any], geo: TrialGeometry) -> dict[str, 
         object_touch_frac=float(tr.obj_c[tr.sfrom : n].mean()) if has_scored else 0.0,
         object_table_frac=out["hold_object_table_frac"],
         hand_table_frac=out["hold_table_touch_frac"],
-        left_table=bool(np.nanmax(clearance) > LIFTED_M) if n else False,
+        left_table=bool(out["peak_clearance_m"] > LIFTED_M),
         in_hand_at_end=bool(tr.obj_c[-1]) if n else False,
     )
     out["phases"] = (end_i, lift)
