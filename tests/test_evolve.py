@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -36,6 +37,25 @@ def history(out: Path, rep: int = 0) -> list[dict[str, float]]:
 
 def without_wall(rows: list[dict[str, float]]) -> list[dict[str, float]]:
     return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+
+
+def assert_identical_replications(da: Path, db: Path) -> None:
+    """Two replication directories hold byte-for-byte the same results, apart from the
+    measured wall times."""
+    lines_a, lines_b = (
+        [line.rsplit(",", 1)[0] for line in (d / "history.csv").read_text().splitlines()]
+        for d in (da, db)
+    )
+    assert lines_a == lines_b, da.name  # wall_s is the last column
+    for name in RESULT_FILES:
+        assert (da / name).read_bytes() == (db / name).read_bytes(), (da.name, name)
+    with np.load(da / "checkpoint.npz") as ca, np.load(db / "checkpoint.npz") as cb:
+        assert ca.files == cb.files
+        for key in ca.files:
+            left, right = ca[key], cb[key]
+            if key == "history":
+                left, right = left[:, :-1], right[:, :-1]
+            assert left.dtype == right.dtype and left.tobytes() == right.tobytes(), key
 
 
 @pytest.mark.slow
@@ -279,21 +299,7 @@ def sequential_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def assert_identical_runs(a: Path, b: Path, replications: int = 3) -> None:
     """Byte-for-byte the same results, apart from the measured wall times."""
     for rep in range(replications):
-        da, db = a / f"rep_{rep:02d}", b / f"rep_{rep:02d}"
-        lines_a, lines_b = (
-            [line.rsplit(",", 1)[0] for line in (d / "history.csv").read_text().splitlines()]
-            for d in (da, db)
-        )
-        assert lines_a == lines_b, rep  # wall_s is the last column
-        for name in RESULT_FILES:
-            assert (da / name).read_bytes() == (db / name).read_bytes(), (rep, name)
-        with np.load(da / "checkpoint.npz") as ca, np.load(db / "checkpoint.npz") as cb:
-            assert ca.files == cb.files
-            for key in ca.files:
-                left, right = ca[key], cb[key]
-                if key == "history":
-                    left, right = left[:, :-1], right[:, :-1]
-                assert left.dtype == right.dtype and left.tobytes() == right.tobytes(), key
+        assert_identical_replications(a / f"rep_{rep:02d}", b / f"rep_{rep:02d}")
     summaries = [json.loads((d / "summary.json").read_text()) for d in (a, b)]
     for summary in summaries:
         for result in summary["results"]:
@@ -781,6 +787,111 @@ def test_a_checkpoint_without_trial_fitness_resumes_in_trial_order_first(tmp_pat
         assert (out / "rep_00" / name).read_bytes() == (
             tmp_path / "reference" / "rep_00" / name
         ).read_bytes()
+
+
+def _with_order(config: dict[str, Any], order: str, **evolution: int) -> dict[str, Any]:
+    """``config`` with another ``evolution.trial_order`` (and other [evolution] keys)."""
+    return {**config, "evolution": {**config["evolution"], "trial_order": order, **evolution}}
+
+
+def _summary_orders(out: Path) -> list[str]:
+    summary = json.loads((out / "summary.json").read_text())
+    return [entry["trial_order"] for entry in summary["results"]]
+
+
+def test_a_resume_may_change_the_trial_order_of_the_replications_still_to_start(
+    tmp_path: Path,
+) -> None:
+    """Replication 0 in trial order, then a resume that adds replication 1 with its
+    parents' weakest trials first: each is, byte for byte, that replication of a run started
+    with its order (mean and worst columns too), and the files say which order each ran."""
+    two = {order: _with_order(ordered_config(order), order, replications=2) for order in TRIALS}
+    for order, config in two.items():
+        _counted_run(config, tmp_path / order)
+    out = tmp_path / "run"
+    _counted_run(_with_order(ordered_config("trial"), "trial", replications=1), out)
+    resumed = _counted_run(two["parent_weakest_first"], out, resume=True)
+    assert_identical_replications(out / "rep_00", tmp_path / "trial" / "rep_00")
+    assert_identical_replications(out / "rep_01", tmp_path / "parent_weakest_first" / "rep_01")
+    # The two orders do give replication 1 different files (so the test can tell them).
+    ft, fw = (np.load(tmp_path / order / "rep_01" / "final_fitness.npy") for order in TRIALS)
+    assert (ft != fw).any()
+    assert any(o is not None and (o != np.arange(6)).any() for o in resumed.orders)
+    # The saved config now schedules new replications weakest first; each replication's
+    # order is in its checkpoint and in the summary.
+    saved = Config((out / "config.toml").read_text()).get("evolution")
+    assert (saved["trial_order"], saved["replications"]) == ("parent_weakest_first", 2)
+    assert _summary_orders(out) == ["trial", "parent_weakest_first"]
+    with np.load(out / "rep_00" / "checkpoint.npz") as data:
+        assert str(data["trial_order"]) == "trial"
+
+
+def test_a_replication_keeps_the_trial_order_it_started_with(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Stopped part-way in trial order and resumed with weakest first: the replication
+    goes on in trial order (no orders given), the uninterrupted trial-order run bit for bit,
+    and the log says so."""
+    config = ordered_config("trial")
+    _counted_run(config, tmp_path / "reference")
+    out = tmp_path / "run"
+    _counted_run(config, out, stop_at=3)
+    assert len(history(out)) == 3
+    with caplog.at_level(logging.INFO, logger="prehension_rs.evolve"):
+        second = _counted_run(_with_order(config, "parent_weakest_first"), out, resume=True)
+    assert second.orders and all(o is None for o in second.orders)
+    assert_identical_replications(out / "rep_00", tmp_path / "reference" / "rep_00")
+    assert _summary_orders(out) == ["trial"]
+    assert (
+        "rep 00 keeps the trial order it started with (trial; the replications that start "
+        "now: parent_weakest_first)" in caplog.text
+    )
+
+
+def test_a_checkpoint_that_predates_its_trial_order_ran_under_the_saved_configs(
+    tmp_path: Path,
+) -> None:
+    """A checkpoint of a version before SCHEDULE_KEYS (no ``trial_order``, its digest taken
+    with the order in it) resumes, in the order of the config saved beside it, whatever the
+    resume asks for: the uninterrupted run bit for bit."""
+    from prehension_rs.config import run_digest
+
+    config = ordered_config("parent_weakest_first")
+    _counted_run(config, tmp_path / "reference")
+    out = tmp_path / "run"
+    _counted_run(config, out, stop_at=3)
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files if key != "trial_order"}
+    old_digest = run_digest((out / "config.toml").read_text(), with_schedule=True)
+    assert old_digest != str(arrays["config_sha256"])  # the order was in the old digest
+    arrays["config_sha256"] = np.array(old_digest)
+    np.savez(checkpoint, **arrays)
+    resumed = _counted_run(_with_order(config, "trial"), out, resume=True)
+    assert all(o is not None for o in resumed.orders)  # weakest first, as it started
+    assert without_wall(history(out)) == without_wall(history(tmp_path / "reference"))
+    for name in RESULT_FILES:
+        assert (out / "rep_00" / name).read_bytes() == (
+            tmp_path / "reference" / "rep_00" / name
+        ).read_bytes(), name
+    assert _summary_orders(out) == ["parent_weakest_first"]
+
+
+def test_a_checkpoint_with_an_unknown_trial_order_is_refused(tmp_path: Path) -> None:
+    config = ordered_config("trial", generations=3)
+    out = tmp_path / "run"
+    _counted_run(config, out, stop_at=2)
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files}
+    arrays["trial_order"] = np.array("weakest")
+    np.savez(checkpoint, **arrays)
+    with pytest.raises(CheckpointError) as raised:
+        _counted_run(config, out, resume=True)
+    assert str(raised.value) == (
+        f"checkpoint {str(checkpoint)!r} does not fit this run: its trial_order 'weakest' is "
+        "none of trial, parent_weakest_first"
+    )
 
 
 def test_trial_order_defaults_to_trial_and_needs_early_stop_to_matter(tmp_path: Path) -> None:

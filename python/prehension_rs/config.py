@@ -27,6 +27,8 @@ from prehension_rs._native import merge_layers as _merge_layers
 __all__ = [
     "BUDGET_KEYS",
     "PRESETS",
+    "SCHEDULE_KEYS",
+    "TRIAL_ORDERS",
     "Config",
     "ConfigSource",
     "EvolutionSettings",
@@ -189,16 +191,30 @@ def config_digest(config_toml: str) -> str:
 #: them (more generations, more replications) and they are not part of :func:`run_digest`.
 BUDGET_KEYS: tuple[str, ...] = ("generations", "replications")
 
+#: The ``[evolution]`` keys that schedule a run's work, not what it selects: a resume may
+#: change them, for the replications that start after it (one that has started keeps the
+#: value it started with, recorded in its checkpoint), and they are not part of
+#: :func:`run_digest`.
+SCHEDULE_KEYS: tuple[str, ...] = ("trial_order",)
 
-def run_digest(config_toml: str) -> str:
+
+#: The values of ``evolution.trial_order`` (Rust validates a config's; this list is for a
+#: replication's own, read from its checkpoint).
+TRIAL_ORDERS: tuple[str, ...] = ("trial", "parent_weakest_first")
+
+
+def run_digest(config_toml: str, *, with_schedule: bool = False) -> str:
     """SHA-256 of a run's identity (the digest ``evolve`` puts in checkpoints): of the
-    config's values without its budget (``BUDGET_KEYS``), so that a run extended to more
-    generations or replications keeps its checkpoints, byte for byte those of a run started
-    with the larger budget."""
+    config's values without its budget (``BUDGET_KEYS``) and its schedule
+    (``SCHEDULE_KEYS``), so that a run extended to more generations or replications keeps
+    its checkpoints, byte for byte those of a run started with the larger budget, and a
+    run may change its schedule. ``with_schedule``: the digest of the versions before
+    ``SCHEDULE_KEYS``, which kept them in it."""
+    left_out = BUDGET_KEYS if with_schedule else (*BUDGET_KEYS, *SCHEDULE_KEYS)
     doc = _toml.loads(config_toml)
     evolution = doc.get("evolution")
     if isinstance(evolution, dict):
-        doc["evolution"] = {k: v for k, v in evolution.items() if k not in BUDGET_KEYS}
+        doc["evolution"] = {k: v for k, v in evolution.items() if k not in left_out}
     canonical = json.dumps(doc, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 

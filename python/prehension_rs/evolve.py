@@ -11,7 +11,9 @@ without it) runs each new genome's trials in the order of its parent's per-trial
 fitness, weakest first, so that a genome that cannot be selected stops after fewer
 trials; the selection, the best genomes and the best fitness are those of the default
 ``"trial"`` order, bit for bit (the mean and worst columns, which hold the stopped
-genomes' upper bounds, may differ).
+genomes' upper bounds, may differ). So a resume may change it: the replications that
+start after the resume take the new order, and one that has started keeps its own (its
+checkpoint records it), so that each replication's files are those of one order.
 """
 
 from __future__ import annotations
@@ -130,9 +132,11 @@ def evolve(
     over the run's saved ``config.toml`` (``None``: the saved config as it is), and a key
     they set to another value is refused by name (ConfigError), except the budget:
     ``generations`` and ``replications`` may grow, which extends a finished run exactly as
-    if it had been started with the larger budget. Returns the summary that is also written to
-    ``out_dir/summary.json``. RunDirError if another process runs in ``out_dir`` (it holds
-    ``out_dir/.lock``) or if ``out_dir`` holds results and ``resume`` is false.
+    if it had been started with the larger budget; and ``trial_order`` may change, for the
+    replications that start after the resume (the module doc says why). Returns the
+    summary that is also written to ``out_dir/summary.json``. RunDirError if another
+    process runs in ``out_dir`` (it holds ``out_dir/.lock``) or if ``out_dir`` holds
+    results and ``resume`` is false.
 
     ``backend`` picks where genomes are evaluated: ``"local"`` (this machine's rayon pool),
     ``"ray"`` (:class:`~prehension_rs.ray_backend.RayEvaluator` on the Ray cluster at
@@ -226,9 +230,10 @@ def _evolve(
     return files.write_summary(settings, results, interrupted=not finished)
 
 
-def _orders_trials(settings: EvolutionSettings) -> bool:
-    """Whether the run orders new genomes' trials by their parents' (``trial_order``)."""
-    return settings.early_stop and settings.trial_order == "parent_weakest_first"
+def _orders_trials(settings: EvolutionSettings, rep: Replication) -> bool:
+    """Whether replication ``rep`` orders its new genomes' trials by their parents' (its
+    own ``trial_order``, under the run's ``early_stop``)."""
+    return settings.early_stop and rep.state.trial_order == "parent_weakest_first"
 
 
 class PopulationEvaluator(Protocol):
@@ -360,7 +365,17 @@ class _Run:
 
     def _open(self, replication: int) -> Replication:
         ga = self.new_ga(replication)
-        return self.files.open_replication(replication, ga, generations=self.settings.generations)
+        rep = self.files.open_replication(replication, ga, generations=self.settings.generations)
+        own, run = rep.state.trial_order, self.settings.trial_order
+        if self.settings.early_stop and own != run and not self._complete(rep):
+            LOG.info(
+                "rep %02d keeps the trial order it started with (%s; the replications that "
+                "start now: %s)",
+                rep.index,
+                own,
+                run,
+            )
+        return rep
 
     def _complete(self, rep: Replication) -> bool:
         return len(rep.state.history) >= self.settings.generations
@@ -379,16 +394,16 @@ class _Run:
         sizes = [len(genes) for genes in asked]
         genes = np.concatenate(asked)
         details = _evaluate(self.evaluator, self.settings, reps, genes, sizes, self.n_trials)
-        ordered = _orders_trials(self.settings)
         offsets = np.cumsum(sizes)[:-1]
         stopped = np.asarray(details.get("stopped", np.zeros(len(genes), dtype=bool)))
         totals = np.split(np.asarray(details["total"]), offsets)
-        if ordered:
+        if any(_orders_trials(self.settings, rep) for rep in reps):
             # Kept for the children's order: a stopped genome's trials are partial (NaN).
             trial_fitness = np.array(details["fitness"], dtype=np.float64)
             trial_fitness[stopped] = np.nan
             for rep, part, rows in zip(reps, totals, np.split(trial_fitness, offsets)):
-                rep.ga.tell(part, trial_fitness=rows)
+                kept = rows if _orders_trials(self.settings, rep) else None
+                rep.ga.tell(part, trial_fitness=kept)
         else:
             for rep, part in zip(reps, totals):
                 rep.ga.tell(part)
@@ -432,14 +447,22 @@ def _evaluate(
     n_trials: int,
 ) -> Mapping[str, Any]:
     """The per-trial outcomes of ``genes``, the new genomes of ``reps`` (``sizes`` of each),
-    in one call: bounded with ``early_stop``, in their parents' order with ``trial_order``."""
+    in one call: bounded with ``early_stop``, in their parents' order in the replications
+    whose ``trial_order`` says so (trial order, the same bits as none, in the others)."""
     if settings.early_stop:
         # Each replication's intact copies already have their fitness: a new genome
         # below the lowest of them cannot be selected (exact early termination).
         bounds = np.repeat([r.ga.stop_bound() for r in reps], sizes).tolist()
-        if _orders_trials(settings):
+        if any(_orders_trials(settings, r) for r in reps):
             # Each child's parent's weakest trials first: it stops sooner if it must.
-            orders = np.concatenate([r.ga.trial_orders(n_trials) for r in reps])
+            orders = np.concatenate(
+                [
+                    r.ga.trial_orders(n_trials)
+                    if _orders_trials(settings, r)
+                    else np.tile(np.arange(n_trials), (size, 1))
+                    for r, size in zip(reps, sizes)
+                ]
+            )
             return evaluator.evaluate_trials(genes, bounds=bounds, orders=orders.tolist())
         return evaluator.evaluate_trials(genes, bounds=bounds)
     return evaluator.evaluate_trials(genes)

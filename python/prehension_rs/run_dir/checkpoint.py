@@ -6,10 +6,13 @@ and the replication's index; it is written atomically, and a checkpoint of anoth
 config or replication is refused with a CheckpointError. A resumed run is identified by the
 config saved in its directory (``resume_identity``).
 
-With ``evolution.trial_order = "parent_weakest_first"`` (and ``early_stop``) it also holds
-the GA's per-trial fitness (``trial_fitness``, optional on load): without it (a checkpoint
-written before that key existed) the children of parents evaluated before the resume run
-their trials in trial order, which changes none of the run's results.
+It records the replication's ``evolution.trial_order`` (``trial_order``, which a resume
+may change for the replications that start after it: ``SCHEDULE_KEYS``); a checkpoint
+written before it did ran under the order of the config saved beside it. With
+``"parent_weakest_first"`` (and ``early_stop``) it also holds the GA's per-trial fitness
+(``trial_fitness``, optional on load): without it (a checkpoint written before that key
+existed) the children of parents evaluated before the resume run their trials in trial
+order, which changes none of the run's results.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from prehension_rs import _toml
 from prehension_rs._files import atomic_write
 from prehension_rs._inputs import load_npz, read_text
 from prehension_rs._native import Config, ConfigError
-from prehension_rs.config import BUDGET_KEYS, ConfigSource
+from prehension_rs.config import BUDGET_KEYS, SCHEDULE_KEYS, TRIAL_ORDERS, ConfigSource
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
 from prehension_rs.run_dir.history import COLUMN, HISTORY_COLUMNS, current_layout
@@ -39,7 +42,7 @@ __all__ = [
     "load_checkpoint",
     "resume_identity",
     "save_checkpoint",
-    "with_budget",
+    "with_resumed_keys",
 ]
 
 #: Version of the checkpoint layout; a checkpoint of another version is refused.
@@ -58,7 +61,7 @@ _CHECKPOINT_KEYS = (
 )
 
 #: Keys a checkpoint may lack (written before they were added).
-_OPTIONAL_KEYS = ("trial_fitness",)
+_OPTIONAL_KEYS = ("trial_fitness", "trial_order")
 
 
 @dataclass
@@ -67,6 +70,9 @@ class RepState:
 
     history: list[tuple[float, ...]] = field(default_factory=list)
     best_genomes: list[npt.NDArray[np.uint16]] = field(default_factory=list)
+    #: The replication's ``evolution.trial_order``, set when it starts and kept to its end;
+    #: None from a checkpoint written before checkpoints recorded it.
+    trial_order: Optional[str] = None
 
     @property
     def evaluations(self) -> int:
@@ -101,6 +107,8 @@ def save_checkpoint(
     }
     if snapshot.trial_fitness is not None:
         arrays["trial_fitness"] = snapshot.trial_fitness
+    if state.trial_order is not None:
+        arrays["trial_order"] = np.array(state.trial_order)
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
@@ -162,6 +170,14 @@ def load_checkpoint(
             "a value that is not a finite count"
         )
     rng_state = _checkpoint_rng_state(arrays, where)
+    trial_order = None
+    if "trial_order" in optional:
+        trial_order = _checkpoint_text(optional, "trial_order", where)
+        if trial_order not in TRIAL_ORDERS:
+            raise CheckpointError(
+                f"checkpoint {where!r} does not fit this run: its trial_order "
+                f"{trial_order[:40]!r} is none of {', '.join(TRIAL_ORDERS)}"
+            )
     try:
         ga.set_state(
             GAState(
@@ -177,6 +193,7 @@ def load_checkpoint(
     return RepState(
         history=[tuple(float(x) for x in row) for row in history],
         best_genomes=[row.copy() for row in best_genomes],
+        trial_order=trial_order,
     )
 
 
@@ -250,7 +267,9 @@ def resume_identity(saved_path: Path, resolved: ConfigSource) -> str:
     A config saved by an older version that lacks keys added since resumes when the current
     schema's defaults for them (which keep the old behaviour) are what is asked for now.
     RunDirError is the caller's (no saved config); CheckpointError if it cannot be read as
-    TOML, ConfigError if it is no longer valid or differs (naming the first difference).
+    TOML, ConfigError if it is no longer valid or differs (naming the first difference) in
+    any key but the budget (``BUDGET_KEYS``, which may only grow) and the schedule
+    (``SCHEDULE_KEYS``).
     """
     try:
         saved = read_text(saved_path, what="config", error=CheckpointError)
@@ -264,7 +283,7 @@ def resume_identity(saved_path: Path, resolved: ConfigSource) -> str:
             f"the config saved in {os.fspath(saved_path)!r} is not valid for this version: {exc}"
         ) from None
     now = Config(resolved).to_dict()
-    difference = _first_difference(_without_budget(completed), _without_budget(now))
+    difference = _first_difference(_without_resumed_keys(completed), _without_resumed_keys(now))
     if difference is not None:
         raise ConfigError(
             f"the config differs from the one saved in {os.fspath(saved_path)!r} "
@@ -279,20 +298,26 @@ def resume_identity(saved_path: Path, resolved: ConfigSource) -> str:
     return saved
 
 
-def with_budget(saved: str, resolved: ConfigSource) -> str:
-    """``saved`` (a run's config text) with the ``BUDGET_KEYS`` of ``resolved``: the config of
-    an extended run (``saved`` itself where the budget is the same)."""
+def with_resumed_keys(saved: str, resolved: ConfigSource) -> str:
+    """``saved`` (a run's config text) with the ``BUDGET_KEYS`` and ``SCHEDULE_KEYS`` of
+    ``resolved``: the config of an extended or rescheduled run (``saved`` itself where
+    they are the same)."""
     doc, now = _toml.loads(saved), Config(resolved).get("evolution")
+    before = Config(saved).get("evolution")  # with the defaults of keys it lacks
     evolution = doc.setdefault("evolution", {})
-    changed = {k: now[k] for k in BUDGET_KEYS if evolution.get(k) != now[k]}
+    changed = {k: now[k] for k in _RESUMED_KEYS if before[k] != now[k]}
     if not changed:
         return saved
     evolution.update(changed)
     return _toml.dumps(doc)
 
 
-def _without_budget(resolved: Mapping[str, Any]) -> dict[str, Any]:
-    evolution = {k: v for k, v in resolved["evolution"].items() if k not in BUDGET_KEYS}
+#: The ``[evolution]`` keys a resume may change.
+_RESUMED_KEYS = (*BUDGET_KEYS, *SCHEDULE_KEYS)
+
+
+def _without_resumed_keys(resolved: Mapping[str, Any]) -> dict[str, Any]:
+    evolution = {k: v for k, v in resolved["evolution"].items() if k not in _RESUMED_KEYS}
     return {**resolved, "evolution": evolution}
 
 

@@ -31,6 +31,7 @@ def replication_entry(
         "evaluations": state.evaluations,
         "wall_s": state.wall_s,
         "trials": n_trials,
+        "trial_order": state.trial_order,
     }
     if state.history:
         best = np.array([row[1] for row in state.history])

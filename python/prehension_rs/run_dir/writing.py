@@ -30,7 +30,7 @@ from prehension_rs.run_dir.checkpoint import (
     load_checkpoint,
     resume_identity,
     save_checkpoint,
-    with_budget,
+    with_resumed_keys,
 )
 from prehension_rs.run_dir.history import history_text
 from prehension_rs.run_dir.layout import (
@@ -118,8 +118,16 @@ class RunWriter:
         self._created = created
         #: The digest stamped on (and asked of) the checkpoints.
         self.config_sha256 = identity_digest(run_digest(identity), origin)
-        # Versions before run_digest stamped the digest of the whole saved config.
-        self._legacy_sha256 = identity_digest(config_digest(saved), origin)
+        # Versions before run_digest stamped the digest of the whole saved config; those
+        # before SCHEDULE_KEYS, one with them.
+        self._legacy_sha256 = tuple(
+            identity_digest(digest, origin)
+            for digest in (config_digest(saved), run_digest(saved, with_schedule=True))
+        )
+        #: The trial order of the replications that start now, and that of those that
+        #: started under ``saved`` and whose checkpoints do not record theirs.
+        self.trial_order = str(Config(identity).get("evolution")["trial_order"])
+        self._saved_trial_order = str(Config(saved).get("evolution")["trial_order"])
 
     @classmethod
     def open(
@@ -187,17 +195,20 @@ class RunWriter:
 
     def open_replication(self, index: int, ga: TruncationGA, *, generations: int) -> Replication:
         """Replication ``index`` with ``ga`` (its generator seeded), from its checkpoint on
-        a resume (its history rewritten from it), else from generation 0."""
+        a resume (its history rewritten from it, its own trial order kept), else from
+        generation 0 under the run's trial order."""
         rep_dir = own_subdir(self.path / rep_dir_name(index))
-        rep = Replication(index, rep_dir, ga, RepState())
+        rep = Replication(index, rep_dir, ga, RepState(trial_order=self.trial_order))
         if self.resume and rep.checkpoint.exists():
             rep.state = load_checkpoint(
                 rep.checkpoint,
                 rep.ga,
                 config_sha256=self.config_sha256,
                 replication=index,
-                also_accept=(self._legacy_sha256,),
+                also_accept=self._legacy_sha256,
             )
+            if rep.state.trial_order is None:  # ran under the saved config's
+                rep.state.trial_order = self._saved_trial_order
             self._write_logs(rep)
             if len(rep.state.history) < generations:  # the final files of a shorter budget
                 for name in (FINAL_POPULATION_FILE, FINAL_FITNESS_FILE):
@@ -282,8 +293,8 @@ def _prepare(
         for rep_dir in rep_dirs(out):  # before any replication resumes
             own_subdir(rep_dir)
         remove_stale_temporaries([out, *rep_dirs(out)])
-        identity = with_budget(saved, resolved)
-        if identity != saved:  # extended: more generations or replications
+        identity = with_resumed_keys(saved, resolved)
+        if identity != saved:  # extended, or rescheduled for the replications to come
             atomic_write_text(saved_path, identity)
         return identity, saved
     if holds_results(out):  # again under the lock: another process may have started
