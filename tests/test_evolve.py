@@ -29,6 +29,7 @@ from prehension_rs import (
 from prehension_rs._toml import dumps, loads
 from prehension_rs.cli import main
 from prehension_rs.evolve import BEST_TRIAL_COLUMNS, HISTORY_COLUMNS, describe_result, read_history
+from prehension_rs.run_dir import open_run
 
 
 def history(out: Path, rep: int = 0) -> list[dict[str, float]]:
@@ -802,15 +803,27 @@ def _summary_orders(out: Path) -> list[str]:
 def test_a_resume_may_change_the_trial_order_of_the_replications_still_to_start(
     tmp_path: Path,
 ) -> None:
-    """Replication 0 in trial order, then a resume that adds replication 1 with its
-    parents' weakest trials first: each is, byte for byte, that replication of a run started
-    with its order (mean and worst columns too), and the files say which order each ran."""
+    """Replication 0 in trial order, its checkpoint as versions before SCHEDULE_KEYS wrote
+    it, then a resume that adds replication 1 with its parents' weakest trials first: each
+    is, byte for byte, that replication of a run started with its order (mean and worst
+    columns too), and the files say which order each ran."""
+    from prehension_rs.config import run_digest
+
     two = {order: _with_order(ordered_config(order), order, replications=2) for order in TRIALS}
     for order, config in two.items():
         _counted_run(config, tmp_path / order)
     out = tmp_path / "run"
     _counted_run(_with_order(ordered_config("trial"), "trial", replications=1), out)
+    checkpoint = out / "rep_00" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files if key != "trial_order"}
+    arrays["config_sha256"] = np.array(
+        run_digest((out / "config.toml").read_text(), with_schedule=True)
+    )
+    np.savez(checkpoint, **arrays)
+    assert open_run(out).replications == (0,)  # an old run reads as it did
     resumed = _counted_run(two["parent_weakest_first"], out, resume=True)
+    assert open_run(out).replications == (0, 1)
     assert_identical_replications(out / "rep_00", tmp_path / "trial" / "rep_00")
     assert_identical_replications(out / "rep_01", tmp_path / "parent_weakest_first" / "rep_01")
     # The two orders do give replication 1 different files (so the test can tell them).
@@ -822,8 +835,12 @@ def test_a_resume_may_change_the_trial_order_of_the_replications_still_to_start(
     saved = Config((out / "config.toml").read_text()).get("evolution")
     assert (saved["trial_order"], saved["replications"]) == ("parent_weakest_first", 2)
     assert _summary_orders(out) == ["trial", "parent_weakest_first"]
+    # The resume wrote the old checkpoint's order into it before it changed the config's:
+    # a later resume still knows it.
     with np.load(out / "rep_00" / "checkpoint.npz") as data:
         assert str(data["trial_order"]) == "trial"
+    _counted_run(two["parent_weakest_first"], out, resume=True)
+    assert _summary_orders(out) == ["trial", "parent_weakest_first"]
 
 
 def test_a_replication_keeps_the_trial_order_it_started_with(

@@ -40,6 +40,7 @@ __all__ = [
     "CHECKPOINT_FORMAT",
     "RepState",
     "load_checkpoint",
+    "record_trial_order",
     "resume_identity",
     "save_checkpoint",
     "with_resumed_keys",
@@ -109,6 +110,30 @@ def save_checkpoint(
         arrays["trial_fitness"] = snapshot.trial_fitness
     if state.trial_order is not None:
         arrays["trial_order"] = np.array(state.trial_order)
+    atomic_write(path, lambda handle: np.savez(handle, **arrays))
+
+
+def record_trial_order(
+    path: Path, trial_order: str, *, config_sha256: str, accepted: tuple[str, ...]
+) -> None:
+    """Write ``trial_order`` into the checkpoint at ``path`` if it lacks one (it was written
+    before checkpoints recorded it, under the config saved beside it), stamped
+    ``config_sha256`` if its stamp is one of ``accepted`` (the digests that name the run):
+    what a resume does before it changes the saved config's order. Nothing else changes; a
+    checkpoint that is not one of the run's is left for :func:`load_checkpoint` to refuse."""
+    where = os.fspath(path)
+    try:
+        _, loaded = load_npz(
+            path, (*_CHECKPOINT_KEYS, *_OPTIONAL_KEYS), what="checkpoint", error=CheckpointError
+        )
+    except OSError as exc:
+        raise CheckpointError(f"cannot read checkpoint {where!r}: {exc.strerror or exc}") from None
+    arrays: dict[str, Any] = dict(loaded)
+    stamp = arrays.get("config_sha256")
+    if "trial_order" in arrays or stamp is None or stamp.shape != () or str(stamp) not in accepted:
+        return
+    arrays["trial_order"] = np.array(trial_order)
+    arrays["config_sha256"] = np.array(config_sha256)
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 

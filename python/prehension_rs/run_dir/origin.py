@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from prehension_rs._files import atomic_write, atomic_write_text
 from prehension_rs._inputs import load_npy, load_npz, open_regular, read_text
-from prehension_rs.config import config_digest
+from prehension_rs.config import config_digest, run_digest
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir.layout import (
     CHECKPOINT_FILE,
@@ -41,6 +41,7 @@ from prehension_rs.run_dir.layout import (
 
 __all__ = [
     "Origin",
+    "checkpoint_digests",
     "identity_digest",
     "read_origin",
     "read_source",
@@ -99,6 +100,19 @@ def identity_digest(config_sha256: str, origin: Union[Origin, str, None]) -> str
     population = origin if isinstance(origin, str) else origin.population_sha256
     both = f"{config_sha256}+population:{population}"
     return hashlib.sha256(both.encode("ascii")).hexdigest()
+
+
+def checkpoint_digests(config_toml: str, origin: Union[Origin, str, None]) -> tuple[str, ...]:
+    """The digests that name the run of config text ``config_toml`` and ``origin`` in its
+    checkpoints: the one this version stamps (:func:`identity_digest` of
+    :func:`~prehension_rs.config.run_digest`) first, then those older versions stamped:
+    the digest with ``SCHEDULE_KEYS`` in it, and the whole config's."""
+    digests = (
+        run_digest(config_toml),
+        run_digest(config_toml, with_schedule=True),
+        config_digest(config_toml),
+    )
+    return tuple(identity_digest(digest, origin) for digest in digests)
 
 
 def recorded_population_sha256(out: Path) -> Optional[str]:

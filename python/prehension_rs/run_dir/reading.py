@@ -17,7 +17,6 @@ import numpy.typing as npt
 from prehension_rs import _toml
 from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
-from prehension_rs.config import config_digest, run_digest
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir.history import read_history
 from prehension_rs.run_dir.layout import (
@@ -29,7 +28,7 @@ from prehension_rs.run_dir.layout import (
     rep_dir_name,
     replication_indices,
 )
-from prehension_rs.run_dir.origin import identity_digest, recorded_population_sha256
+from prehension_rs.run_dir.origin import checkpoint_digests, recorded_population_sha256
 
 __all__ = ["RunData", "best_replication", "load_genome", "open_run"]
 
@@ -140,11 +139,7 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
     """RunDirError unless every replication's checkpoint was written with the config saved
     in ``path`` (the digest ``evolve`` stamps, as a resume checks it): an emptied, truncated
     or edited ``config.toml`` would otherwise be read with defaults filled in."""
-    population = recorded_population_sha256(path)
-    accepted = {
-        identity_digest(run_digest(saved), population),
-        identity_digest(config_digest(saved), population),
-    }
+    accepted = set(checkpoint_digests(saved, recorded_population_sha256(path)))
     for entry in sorted(path.iterdir(), key=lambda e: e.name):
         checkpoint = entry / CHECKPOINT_FILE
         if not (REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):

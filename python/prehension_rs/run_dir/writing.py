@@ -22,12 +22,13 @@ from prehension_rs._files import (
 )
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config
-from prehension_rs.config import EvolutionSettings, config_digest, run_digest
+from prehension_rs.config import EvolutionSettings
 from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.ga import TruncationGA
 from prehension_rs.run_dir.checkpoint import (
     RepState,
     load_checkpoint,
+    record_trial_order,
     resume_identity,
     save_checkpoint,
     with_resumed_keys,
@@ -49,9 +50,10 @@ from prehension_rs.run_dir.layout import (
 from prehension_rs.run_dir.lock import DirectoryLock, own_subdir
 from prehension_rs.run_dir.origin import (
     Origin,
-    identity_digest,
+    checkpoint_digests,
     read_origin,
     read_source,
+    recorded_population_sha256,
     remove_origin,
     write_origin,
 )
@@ -116,14 +118,10 @@ class RunWriter:
         self.origin = origin
         self.resume = resume
         self._created = created
-        #: The digest stamped on (and asked of) the checkpoints.
-        self.config_sha256 = identity_digest(run_digest(identity), origin)
-        # Versions before run_digest stamped the digest of the whole saved config; those
-        # before SCHEDULE_KEYS, one with them.
-        self._legacy_sha256 = tuple(
-            identity_digest(digest, origin)
-            for digest in (config_digest(saved), run_digest(saved, with_schedule=True))
-        )
+        #: The digest stamped on (and asked of) the checkpoints; older versions stamped
+        #: the others that name the run saved before.
+        self.config_sha256 = checkpoint_digests(identity, origin)[0]
+        self._legacy_sha256 = checkpoint_digests(saved, origin)[1:]
         #: The trial order of the replications that start now, and that of those that
         #: started under ``saved`` and whose checkpoints do not record theirs.
         self.trial_order = str(Config(identity).get("evolution")["trial_order"])
@@ -295,6 +293,7 @@ def _prepare(
         remove_stale_temporaries([out, *rep_dirs(out)])
         identity = with_resumed_keys(saved, resolved)
         if identity != saved:  # extended, or rescheduled for the replications to come
+            _record_trial_orders(out, saved, identity, origin=recorded_population_sha256(out))
             atomic_write_text(saved_path, identity)
         return identity, saved
     if holds_results(out):  # again under the lock: another process may have started
@@ -307,6 +306,20 @@ def _prepare(
     text = resolved.to_toml()
     atomic_write_text(saved_path, text)
     return text, text
+
+
+def _record_trial_orders(out: Path, saved: str, identity: str, *, origin: Optional[str]) -> None:
+    """Before a resume changes the saved config's trial order, every checkpoint that does
+    not record its own gets the saved one (the order it ran), so that a checkpoint without
+    one always ran under the config saved beside it."""
+    before = str(Config(saved).get("evolution")["trial_order"])
+    if before == str(Config(identity).get("evolution")["trial_order"]):
+        return
+    digests = checkpoint_digests(saved, origin)
+    for rep_dir in rep_dirs(out):
+        checkpoint = rep_dir / CHECKPOINT_FILE
+        if checkpoint.is_file():
+            record_trial_order(checkpoint, before, config_sha256=digests[0], accepted=digests)
 
 
 def _check_resumed_origin(
