@@ -97,6 +97,36 @@ def test_behaviour_table_of_a_made_up_replication() -> None:
     assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 10
 
 
+def test_the_table_says_which_replications_ran_their_trials_in_which_order(
+    tmp_path: Path,
+) -> None:
+    """A run resumed with another ``evolution.trial_order`` for its later replications: each
+    row has the order its checkpoint records, and a line under the table names them."""
+    config = tiny_config(generations=2, replications=1)
+    config["evolution"]["early_stop"] = True
+    out = tmp_path / "run"
+    evolve(config, out, progress=False)
+    config["evolution"].update(replications=2, trial_order="parent_weakest_first")
+    evolve(config, out, progress=False, resume=True)
+    rows = replication_table(open_run(out), threads=1)
+    assert [r["trial_order"] for r in rows] == ["trial", "parent_weakest_first"]
+    assert format_markdown(rows).splitlines()[-1] == (
+        "Trials run in trial order in replication 0; their parent's weakest first in "
+        "replication 1 (`evolution.trial_order`: the same selection and best genomes, fewer "
+        "trials simulated, so wall times differ)."
+    )
+    made_up = [dict(rows[0], replication=k) for k in (0, 1, 2, 5)]
+    made_up += [dict(rows[1], replication=k) for k in (3, 4)]
+    assert (
+        format_markdown(made_up)
+        .splitlines()[-1]
+        .startswith(
+            "Trials run in trial order in replications 0-2, 5; their parent's weakest first in "
+            "replications 3-4 ("
+        )
+    )
+
+
 def test_cli_table_prints_it(run_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["table", str(run_dir), "--threads", "1"]) == 0
     rows = replication_table(open_run(run_dir), threads=1)

@@ -45,8 +45,10 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     (the first generation whose best reached 0.9, or None), ``held`` (the re-evaluated
     genome's held trials), ``trials``, ``strategy`` (the strategy classes of its trials,
     from their traces), ``behaviour`` (:func:`~prehension_rs.behaviour.held_summary` of
-    those traces), ``wall_h`` (hours of evolution), ``success`` (F >= GOOD_F and held >=
-    GOOD_HELD, re-evaluated). The best genomes are evaluated in one call."""
+    those traces), ``wall_h`` (hours of evolution), ``trial_order`` (the
+    ``evolution.trial_order`` it ran under: it changes the wall time, not the selection),
+    ``success`` (F >= GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are
+    evaluated in one call."""
     budget = _budget(run)
     reps, histories = _histories(run)
     if not reps:
@@ -74,6 +76,7 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
                 "wall_h": float(wall[-1]) / 3600.0 if wall is not None and wall.size else None,
                 "strategy": _strategy_counts(behaviours[i]),
                 "behaviour": held_summary(behaviours[i]),
+                "trial_order": run.trial_order(rep),
                 "success": f_again >= GOOD_F and held >= GOOD_HELD,
             }
         )
@@ -160,7 +163,46 @@ def format_markdown(rows: list[dict[str, Any]]) -> str:
         f"{good} of {len(done)} finished replications succeed "
         f"({len(rows) - len(done)} still running; the paper: 8 of 10)."
     )
+    orders = {r["trial_order"] for r in rows}
+    if orders != {"trial"}:
+        lines.append("")
+        lines.append(_orders_line(rows))
     return "\n".join(lines)
+
+
+def _orders_line(rows: list[dict[str, Any]]) -> str:
+    """Which replications ran their trials in which ``evolution.trial_order``: a line under
+    the table wherever an order other than the default was used."""
+    by_order: dict[str, list[int]] = {}
+    for r in rows:
+        by_order.setdefault(r["trial_order"], []).append(r["replication"])
+    parts = [
+        f"{_TRIAL_ORDER_NAMES.get(order, order)} in replication{'s' if len(reps) > 1 else ''} "
+        f"{_spans(reps)}"
+        for order, reps in by_order.items()
+    ]
+    return (
+        f"Trials run {'; '.join(parts)} (`evolution.trial_order`: the same selection and "
+        "best genomes, fewer trials simulated, so wall times differ)."
+    )
+
+
+#: How the table names the values of ``evolution.trial_order``.
+_TRIAL_ORDER_NAMES = {
+    "trial": "in trial order",
+    "parent_weakest_first": "their parent's weakest first",
+}
+
+
+def _spans(numbers: list[int]) -> str:
+    """``[0, 1, 2, 5]`` as ``0-2, 5``."""
+    spans: list[list[int]] = []
+    for n in numbers:
+        if spans and n == spans[-1][1] + 1:
+            spans[-1][1] = n
+        else:
+            spans.append([n, n])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in spans)
 
 
 #: The measures of the behaviour table, after the replication, its held trials and its

@@ -76,6 +76,18 @@ class RunData:
         names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
+    def trial_order(self, replication: int) -> str:
+        """The ``evolution.trial_order`` replication ``replication`` ran under: the one its
+        checkpoint records, else (a checkpoint of an older version, or none yet) the
+        config's."""
+        checkpoint = self.rep_dir(replication) / CHECKPOINT_FILE
+        if checkpoint.is_file():
+            _, arrays = load_npz(checkpoint, ("trial_order",), what="checkpoint", error=RunDirError)
+            value = arrays.get("trial_order")
+            if value is not None and value.shape == () and value.dtype.kind == "U":
+                return str(value)
+        return str(self.config.get("evolution.trial_order"))
+
     def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
         """The best genome of the last generation saved for ``replication``."""
         if replication not in self.replications:
