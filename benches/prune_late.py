@@ -31,9 +31,10 @@ import numpy as np
 
 from prehension_rs import Evaluator
 from prehension_rs.analysis import open_run
-from prehension_rs.config import ConfigSource, EvolutionSettings, config_digest, run_digest
+from prehension_rs.config import ConfigSource, EvolutionSettings
 from prehension_rs.ga import TruncationGA, make_rng, rank
 from prehension_rs.run_dir.checkpoint import load_checkpoint, resume_identity
+from prehension_rs.run_dir.origin import checkpoint_digests, recorded_population_sha256
 
 
 def _generation(
@@ -51,12 +52,13 @@ def _generation(
         rng=make_rng(settings.seed, replication),
     )
     identity = resume_identity(run / "config.toml", resolved)
+    digests = checkpoint_digests(identity, recorded_population_sha256(run))
     load_checkpoint(
         run / f"rep_{replication:02d}" / "checkpoint.npz",
         ga,
-        config_sha256=run_digest(identity),
+        config_sha256=digests[0],
         replication=replication,
-        also_accept=(config_digest(identity),),  # a checkpoint of a version before run_digest
+        also_accept=digests[1:],  # the stamps of older versions
     )
     ga.ask()  # breeds the next generation: its new genomes are ``ga.pending``
     return ga
