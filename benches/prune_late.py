@@ -52,13 +52,11 @@ def _generation(
         rng=make_rng(settings.seed, replication),
     )
     identity = resume_identity(run / "config.toml", resolved)
-    digests = checkpoint_digests(identity, recorded_population_sha256(run))
     load_checkpoint(
         run / f"rep_{replication:02d}" / "checkpoint.npz",
         ga,
-        config_sha256=digests[0],
+        digests=checkpoint_digests(identity, recorded_population_sha256(run)),
         replication=replication,
-        also_accept=digests[1:],  # the stamps of older versions
     )
     ga.ask()  # breeds the next generation: its new genomes are ``ga.pending``
     return ga

@@ -894,6 +894,92 @@ def test_a_checkpoint_that_predates_its_trial_order_ran_under_the_saved_configs(
     assert _summary_orders(out) == ["parent_weakest_first"]
 
 
+def _as_written_before_trial_order(out: Path, *, whole_config: bool = False) -> None:
+    """Make ``out`` look written by a version before ``evolution.trial_order`` existed (as
+    ``results/paper`` was): no such key in its config.toml, none in its checkpoints, which
+    are stamped with that config's digest (``whole_config``: with the digest of the whole
+    config, as versions before ``run_digest`` stamped)."""
+    from prehension_rs.config import config_digest, run_digest
+
+    config = out / "config.toml"
+    text = "".join(
+        line
+        for line in config.read_text().splitlines(keepends=True)
+        if not line.startswith("trial_order")
+    )
+    config.write_text(text)
+    stamp = config_digest(text) if whole_config else run_digest(text)
+    for checkpoint in sorted(out.glob("rep_*/checkpoint.npz")):
+        with np.load(checkpoint) as data:
+            arrays = {key: data[key] for key in data.files if key != "trial_order"}
+        arrays["config_sha256"] = np.array(stamp)
+        np.savez(checkpoint, **arrays)
+
+
+def test_an_order_typed_into_an_old_runs_config_is_refused(tmp_path: Path) -> None:
+    """A checkpoint that records no order ran under the config saved beside it: typing
+    another order into that config would make it seem to have run under that one, so the
+    checkpoint no longer names the run (resume and reading both refuse); given with --set,
+    the same change is a resume that keeps the replication's own order."""
+    config = ordered_config("trial")
+    _counted_run(config, tmp_path / "reference")
+    out = tmp_path / "run"
+    _counted_run(config, out, stop_at=3)
+    _as_written_before_trial_order(out)
+    assert open_run(out).trial_order(0) == "trial"  # the default, which it ran under
+    saved = (out / "config.toml").read_text()
+    (out / "config.toml").write_text(
+        saved.replace("[evolution]\n", '[evolution]\ntrial_order = "parent_weakest_first"\n')
+    )
+    with pytest.raises(RunDirError, match="is not the config"):
+        open_run(out)
+    with pytest.raises(CheckpointError, match="was written with another config"):
+        _counted_run(ordered_config("parent_weakest_first"), out, resume=True)
+    (out / "config.toml").write_text(saved)
+    resumed = _counted_run(ordered_config("parent_weakest_first"), out, resume=True)
+    assert all(o is None for o in resumed.orders)  # trial order, as it started
+    assert_identical_replications(out / "rep_00", tmp_path / "reference" / "rep_00")
+    assert open_run(out).trial_order(0) == "trial"
+
+
+def test_a_larger_budget_restamps_the_checkpoints_of_older_versions(tmp_path: Path) -> None:
+    """A finished replication's checkpoint stamped with the whole config's digest (versions
+    before run_digest) still names the run after a resume adds a replication (which rewrites
+    the config): the resume restamps it first, with the order it ran under."""
+    out = tmp_path / "run"
+    _counted_run(ordered_config("trial", generations=2), out)
+    _as_written_before_trial_order(out, whole_config=True)
+    _counted_run(
+        _with_order(ordered_config("trial", generations=2), "trial", replications=2),
+        out,
+        resume=True,
+    )
+    assert open_run(out).replications == (0, 1)
+    with np.load(out / "rep_00" / "checkpoint.npz") as data:
+        assert str(data["trial_order"]) == "trial"
+    assert _summary_orders(out) == ["trial", "trial"]
+
+
+def test_concurrent_replications_of_two_orders_are_each_their_own(tmp_path: Path) -> None:
+    """Replication 0 stopped part-way in trial order, then resumed beside a new replication
+    1 in weakest-first order (one batch per generation holds both): each is that
+    replication of a run of its own order, byte for byte."""
+    two = {order: _with_order(ordered_config(order), order, replications=2) for order in TRIALS}
+    for order, config in two.items():
+        _counted_run(config, tmp_path / order)
+    out = tmp_path / "run"
+    _counted_run(_with_order(ordered_config("trial"), "trial", replications=1), out, stop_at=3)
+    resumed = _counted_run(two["parent_weakest_first"], out, resume=True, concurrent=2)
+    assert_identical_replications(out / "rep_00", tmp_path / "trial" / "rep_00")
+    assert_identical_replications(out / "rep_01", tmp_path / "parent_weakest_first" / "rep_01")
+    # Batches of both after rep 1's generation 0 (8 new genomes each): rep 0's rows in
+    # trial order, rep 1's in its parents' orders.
+    mixed = [o for o in resumed.orders if o is not None and len(o) == 16]
+    assert mixed and all((o[:8] == np.arange(6)).all() for o in mixed)
+    assert any((o[8:] != np.arange(6)).any() for o in mixed)
+    assert _summary_orders(out) == ["trial", "parent_weakest_first"]
+
+
 def test_a_checkpoint_with_an_unknown_trial_order_is_refused(tmp_path: Path) -> None:
     config = ordered_config("trial", generations=3)
     out = tmp_path / "run"

@@ -46,13 +46,15 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     genome's held trials), ``trials``, ``strategy`` (the strategy classes of its trials,
     from their traces), ``behaviour`` (:func:`~prehension_rs.behaviour.held_summary` of
     those traces), ``wall_h`` (hours of evolution), ``trial_order`` (the
-    ``evolution.trial_order`` it ran under: it changes the wall time, not the selection),
+    ``evolution.trial_order`` it ran under, which changes the wall time, not the selection;
+    None without ``evolution.early_stop``, where no order changes anything),
     ``success`` (F >= GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are
     evaluated in one call."""
     budget = _budget(run)
     reps, histories = _histories(run)
     if not reps:
         return []
+    ordered = bool(Config(run.config).get("evolution.early_stop"))
     genes = np.stack([run.best_genome(rep) for rep in reps])
     out = Evaluator(run.config, threads).evaluate_trials(genes)
     behaviours = [record_behaviour(run.config, genome, threads=threads) for genome in genes]
@@ -76,7 +78,7 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
                 "wall_h": float(wall[-1]) / 3600.0 if wall is not None and wall.size else None,
                 "strategy": _strategy_counts(behaviours[i]),
                 "behaviour": held_summary(behaviours[i]),
-                "trial_order": run.trial_order(rep),
+                "trial_order": run.trial_order(rep) if ordered else None,
                 "success": f_again >= GOOD_F and held >= GOOD_HELD,
             }
         )
@@ -163,10 +165,9 @@ def format_markdown(rows: list[dict[str, Any]]) -> str:
         f"{good} of {len(done)} finished replications succeed "
         f"({len(rows) - len(done)} still running; the paper: 8 of 10)."
     )
-    orders = {r["trial_order"] for r in rows}
-    if orders != {"trial"}:
+    if {r["trial_order"] for r in rows} - {"trial", None}:
         lines.append("")
-        lines.append(_orders_line(rows))
+        lines.append(_orders_line([r for r in rows if r["trial_order"] is not None]))
     return "\n".join(lines)
 
 

@@ -1,10 +1,11 @@
 """A replication's checkpoint (``rep_XX/checkpoint.npz``) and a run's identity on resume.
 
 The checkpoint holds the GA's state and the replication's history and best genomes after
-its last finished generation, stamped with the layout's version, the run's config digest
-and the replication's index; it is written atomically, and a checkpoint of another version,
-config or replication is refused with a CheckpointError. A resumed run is identified by the
-config saved in its directory (``resume_identity``).
+its last finished generation, stamped with the layout's version, the run's digest (of its
+config without the budget and the schedule: ``run_digest``) and the replication's index;
+it is written atomically, and a checkpoint of another version, run or replication is
+refused with a CheckpointError. A resumed run is identified by the config saved in its
+directory (``resume_identity``).
 
 It records the replication's ``evolution.trial_order`` (``trial_order``, which a resume
 may change for the replications that start after it: ``SCHEDULE_KEYS``); a checkpoint
@@ -35,12 +36,13 @@ from prehension_rs.config import BUDGET_KEYS, SCHEDULE_KEYS, TRIAL_ORDERS, Confi
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
 from prehension_rs.run_dir.history import COLUMN, HISTORY_COLUMNS, current_layout
+from prehension_rs.run_dir.origin import names_the_run
 
 __all__ = [
     "CHECKPOINT_FORMAT",
     "RepState",
     "load_checkpoint",
-    "record_trial_order",
+    "restamp_checkpoint",
     "resume_identity",
     "save_checkpoint",
     "with_resumed_keys",
@@ -113,14 +115,14 @@ def save_checkpoint(
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
-def record_trial_order(
-    path: Path, trial_order: str, *, config_sha256: str, accepted: tuple[str, ...]
-) -> None:
-    """Write ``trial_order`` into the checkpoint at ``path`` if it lacks one (it was written
-    before checkpoints recorded it, under the config saved beside it), stamped
-    ``config_sha256`` if its stamp is one of ``accepted`` (the digests that name the run):
-    what a resume does before it changes the saved config's order. Nothing else changes; a
-    checkpoint that is not one of the run's is left for :func:`load_checkpoint` to refuse."""
+def restamp_checkpoint(path: Path, digests: tuple[str, ...], *, trial_order: str) -> None:
+    """Stamp the checkpoint at ``path`` with ``digests[0]`` and record its trial order in it
+    (``trial_order``, the saved config's, where it records none: it ran under that config),
+    if its stamp names the run of :func:`~prehension_rs.run_dir.origin.checkpoint_digests`
+    ``digests`` but is not that one or it records no order: what a resume does before it
+    rewrites the saved config (a larger budget, another order), so that every checkpoint
+    still names the run under the new one. Nothing else changes; a checkpoint that is not
+    one of the run's is left for :func:`load_checkpoint` to refuse."""
     where = os.fspath(path)
     try:
         _, loaded = load_npz(
@@ -130,10 +132,15 @@ def record_trial_order(
         raise CheckpointError(f"cannot read checkpoint {where!r}: {exc.strerror or exc}") from None
     arrays: dict[str, Any] = dict(loaded)
     stamp = arrays.get("config_sha256")
-    if "trial_order" in arrays or stamp is None or stamp.shape != () or str(stamp) not in accepted:
+    records = "trial_order" in arrays
+    if stamp is None or stamp.shape != () or stamp.dtype.kind != "U":
         return
-    arrays["trial_order"] = np.array(trial_order)
-    arrays["config_sha256"] = np.array(config_sha256)
+    if not names_the_run(str(stamp), digests, records_order=records):
+        return
+    if records and str(stamp) == digests[0]:
+        return
+    arrays.setdefault("trial_order", np.array(trial_order))
+    arrays["config_sha256"] = np.array(digests[0])
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
@@ -141,16 +148,16 @@ def load_checkpoint(
     path: Path,
     ga: TruncationGA,
     *,
-    config_sha256: str,
+    digests: tuple[str, ...],
     replication: int,
-    also_accept: tuple[str, ...] = (),
 ) -> RepState:
     """Restore ``ga`` from the checkpoint at ``path`` and return the replication's state.
 
     CheckpointError (one line naming the file) if it is not a readable checkpoint of this
-    layout, was written with another config (``config_sha256``) or for another replication,
-    or is inconsistent; a history of an older layout is brought to the current one.
-    ``also_accept``: other digests that name the same run (those of older versions).
+    layout, was written with another config (its stamp does not name the run of
+    :func:`~prehension_rs.run_dir.origin.checkpoint_digests` ``digests``) or for another
+    replication, or is inconsistent; a history of an older layout is brought to the
+    current one.
     """
     where = os.fspath(path)
     try:
@@ -167,7 +174,8 @@ def load_checkpoint(
     fmt = _checkpoint_int(arrays, "format", where)
     if fmt != CHECKPOINT_FORMAT:
         raise CheckpointError(f"checkpoint {where!r} has format {fmt}")
-    if _checkpoint_text(arrays, "config_sha256", where) not in (config_sha256, *also_accept):
+    stamp = _checkpoint_text(arrays, "config_sha256", where)
+    if not names_the_run(stamp, digests, records_order="trial_order" in optional):
         raise CheckpointError(f"checkpoint {where!r} was written with another config")
     saved_replication = _checkpoint_int(arrays, "replication", where)
     if saved_replication != replication:

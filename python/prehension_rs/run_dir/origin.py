@@ -43,6 +43,7 @@ __all__ = [
     "Origin",
     "checkpoint_digests",
     "identity_digest",
+    "names_the_run",
     "read_origin",
     "read_source",
     "recorded_population_sha256",
@@ -113,6 +114,14 @@ def checkpoint_digests(config_toml: str, origin: Union[Origin, str, None]) -> tu
         config_digest(config_toml),
     )
     return tuple(identity_digest(digest, origin) for digest in digests)
+
+
+def names_the_run(stamp: str, digests: tuple[str, ...], *, records_order: bool) -> bool:
+    """Whether a checkpoint's ``stamp`` names the run of :func:`checkpoint_digests`
+    ``digests``: any of them for a checkpoint that records its trial order; one of an older
+    version's for one that does not (it was written by a version before ``SCHEDULE_KEYS``,
+    whose stamps kept the order the config saved beside it gave it)."""
+    return stamp in (digests if records_order else digests[1:])
 
 
 def recorded_population_sha256(out: Path) -> Optional[str]:

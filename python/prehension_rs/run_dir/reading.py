@@ -28,7 +28,11 @@ from prehension_rs.run_dir.layout import (
     rep_dir_name,
     replication_indices,
 )
-from prehension_rs.run_dir.origin import checkpoint_digests, recorded_population_sha256
+from prehension_rs.run_dir.origin import (
+    checkpoint_digests,
+    names_the_run,
+    recorded_population_sha256,
+)
 
 __all__ = ["RunData", "best_replication", "load_genome", "open_run"]
 
@@ -151,14 +155,20 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
     """RunDirError unless every replication's checkpoint was written with the config saved
     in ``path`` (the digest ``evolve`` stamps, as a resume checks it): an emptied, truncated
     or edited ``config.toml`` would otherwise be read with defaults filled in."""
-    accepted = set(checkpoint_digests(saved, recorded_population_sha256(path)))
+    digests = checkpoint_digests(saved, recorded_population_sha256(path))
     for entry in sorted(path.iterdir(), key=lambda e: e.name):
         checkpoint = entry / CHECKPOINT_FILE
         if not (REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):
             continue
-        _, arrays = load_npz(checkpoint, ("config_sha256",), what="checkpoint", error=RunDirError)
+        _, arrays = load_npz(
+            checkpoint, ("config_sha256", "trial_order"), what="checkpoint", error=RunDirError
+        )
         stamp = arrays.get("config_sha256")
-        if stamp is None or stamp.shape != () or str(stamp) not in accepted:
+        if (
+            stamp is None
+            or stamp.shape != ()
+            or not names_the_run(str(stamp), digests, records_order="trial_order" in arrays)
+        ):
             raise RunDirError(
                 f"{os.fspath(path / CONFIG_FILE)!r} is not the config "
                 f"{os.fspath(checkpoint)!r} was written with (edited, emptied or from another "

@@ -28,7 +28,7 @@ from prehension_rs.ga import TruncationGA
 from prehension_rs.run_dir.checkpoint import (
     RepState,
     load_checkpoint,
-    record_trial_order,
+    restamp_checkpoint,
     resume_identity,
     save_checkpoint,
     with_resumed_keys,
@@ -53,7 +53,6 @@ from prehension_rs.run_dir.origin import (
     checkpoint_digests,
     read_origin,
     read_source,
-    recorded_population_sha256,
     remove_origin,
     write_origin,
 )
@@ -109,7 +108,6 @@ class RunWriter:
         path: Path,
         *,
         identity: str,
-        saved: str,
         origin: Optional[Origin],
         resume: bool,
         created: bool,
@@ -118,14 +116,14 @@ class RunWriter:
         self.origin = origin
         self.resume = resume
         self._created = created
-        #: The digest stamped on (and asked of) the checkpoints; older versions stamped
-        #: the others that name the run saved before.
-        self.config_sha256 = checkpoint_digests(identity, origin)[0]
-        self._legacy_sha256 = checkpoint_digests(saved, origin)[1:]
-        #: The trial order of the replications that start now, and that of those that
-        #: started under ``saved`` and whose checkpoints do not record theirs.
+        #: The digests that name the run in its checkpoints (the one stamped now first,
+        #: then older versions'); when a resume rewrote the config, the checkpoints were
+        #: restamped first (:func:`_prepare`).
+        self._digests = checkpoint_digests(identity, origin)
+        self.config_sha256 = self._digests[0]
+        #: The trial order of the replications that start now, and of those whose
+        #: checkpoints record none (written by an older version under this config).
         self.trial_order = str(Config(identity).get("evolution")["trial_order"])
-        self._saved_trial_order = str(Config(saved).get("evolution")["trial_order"])
 
     @classmethod
     def open(
@@ -144,9 +142,10 @@ class RunWriter:
         under its lock (held until ``stack`` closes).
 
         A fresh start refuses a directory that holds results and writes the origin (read
-        from ``from_run``, if given) and the config; a resume checks the saved config
-        (``resume_identity``) and origin, and writes the larger budget of an extended run
-        into its ``config.toml``. Both first remove the temporaries of killed writes.
+        from ``from_run``, if given) and the config; a resume checks the saved origin and
+        config (``resume_identity``), and writes the larger budget of an extended run or
+        the new trial order of a rescheduled one into its ``config.toml``, once every
+        checkpoint is restamped for it. Both first remove the temporaries of killed writes.
         """
         shape = {"population": population, "n_params": n_params}
         origin = None
@@ -160,13 +159,13 @@ class RunWriter:
         stack.enter_context(DirectoryLock(out / LOCK_FILE, what="run"))
         # The config before the evaluator: a run killed during a slow backend start-up (a
         # Ray cluster) resumes, and config.toml alone is no result (a fresh start reuses it).
-        identity, saved = _prepare(out, resolved, resume=resume, origin=origin)
-        if resume:
+        if resume:  # before anything is written
+            if not (out / CONFIG_FILE).is_file():
+                raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
             origin = read_origin(out, **shape)
             _check_resumed_origin(out, origin, from_run, from_replication)
-        return cls(
-            out, identity=identity, saved=saved, origin=origin, resume=resume, created=created
-        )
+        identity = _prepare(out, resolved, resume=resume, origin=origin)
+        return cls(out, identity=identity, origin=origin, resume=resume, created=created)
 
     @contextlib.contextmanager
     def undone_on_failure(self) -> Iterator[None]:
@@ -201,12 +200,11 @@ class RunWriter:
             rep.state = load_checkpoint(
                 rep.checkpoint,
                 rep.ga,
-                config_sha256=self.config_sha256,
+                digests=self._digests,
                 replication=index,
-                also_accept=self._legacy_sha256,
             )
-            if rep.state.trial_order is None:  # ran under the saved config's
-                rep.state.trial_order = self._saved_trial_order
+            if rep.state.trial_order is None:  # ran under the saved config, this one
+                rep.state.trial_order = self.trial_order
             self._write_logs(rep)
             if len(rep.state.history) < generations:  # the final files of a shorter budget
                 for name in (FINAL_POPULATION_FILE, FINAL_FITNESS_FILE):
@@ -271,31 +269,33 @@ def _refuse_results(out: Path) -> None:
     )
 
 
-def _prepare(
-    out: Path, resolved: Config, *, resume: bool, origin: Optional[Origin]
-) -> tuple[str, str]:
+def _prepare(out: Path, resolved: Config, *, resume: bool, origin: Optional[Origin]) -> str:
     """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills.
 
-    Returns the config text that identifies the run in its checkpoints, and the one saved
-    before: the saved ``config.toml`` on a resume (with the larger budget of ``resolved``
-    written into it when the run is extended), ``resolved`` (then saved) on a fresh start.
-    A config saved by an older version that lacks keys added since resumes as
-    ``resume_identity`` says. A fresh start writes its ``origin`` (or removes a stale one)
-    before its config.
+    Returns the config text that identifies the run in its checkpoints: on a resume the
+    saved ``config.toml`` (of the run of ``origin``), with the larger budget or the new trial
+    order of ``resolved`` written into it when they change, after every checkpoint is
+    restamped for it (:func:`~prehension_rs.run_dir.checkpoint.restamp_checkpoint`, each
+    with the order it ran under); on a fresh start ``resolved``, then saved. A config saved
+    by an older version that lacks keys added since resumes as ``resume_identity`` says. A
+    fresh start writes its ``origin`` (or removes a stale one) before its config.
     """
     saved_path = out / CONFIG_FILE
     if resume:
-        if not saved_path.is_file():
-            raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
         saved = resume_identity(saved_path, resolved)
         for rep_dir in rep_dirs(out):  # before any replication resumes
             own_subdir(rep_dir)
         remove_stale_temporaries([out, *rep_dirs(out)])
         identity = with_resumed_keys(saved, resolved)
         if identity != saved:  # extended, or rescheduled for the replications to come
-            _record_trial_orders(out, saved, identity, origin=recorded_population_sha256(out))
+            # A kill in between leaves checkpoints that name the run under either config.
+            digests = checkpoint_digests(saved, origin)
+            order = str(Config(saved).get("evolution")["trial_order"])
+            for rep_dir in rep_dirs(out):
+                if (rep_dir / CHECKPOINT_FILE).is_file():
+                    restamp_checkpoint(rep_dir / CHECKPOINT_FILE, digests, trial_order=order)
             atomic_write_text(saved_path, identity)
-        return identity, saved
+        return identity
     if holds_results(out):  # again under the lock: another process may have started
         _refuse_results(out)
     remove_stale_temporaries([out, *rep_dirs(out)])
@@ -305,21 +305,7 @@ def _prepare(
         write_origin(out, origin)
     text = resolved.to_toml()
     atomic_write_text(saved_path, text)
-    return text, text
-
-
-def _record_trial_orders(out: Path, saved: str, identity: str, *, origin: Optional[str]) -> None:
-    """Before a resume changes the saved config's trial order, every checkpoint that does
-    not record its own gets the saved one (the order it ran), so that a checkpoint without
-    one always ran under the config saved beside it."""
-    before = str(Config(saved).get("evolution")["trial_order"])
-    if before == str(Config(identity).get("evolution")["trial_order"]):
-        return
-    digests = checkpoint_digests(saved, origin)
-    for rep_dir in rep_dirs(out):
-        checkpoint = rep_dir / CHECKPOINT_FILE
-        if checkpoint.is_file():
-            record_trial_order(checkpoint, before, config_sha256=digests[0], accepted=digests)
+    return text
 
 
 def _check_resumed_origin(
