@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import tiny_config
-from prehension_rs import Config, Evaluator, evolve
+from prehension_rs import Config, Evaluator, RunDirError, evolve
 from prehension_rs.analysis import open_run
 from prehension_rs.behaviour import SUMMARY_MEASURES, held_summary, record_behaviour
 from prehension_rs.campaign import format_behaviour_markdown, format_markdown, replication_table
@@ -114,6 +114,17 @@ def test_the_table_says_which_replications_ran_their_trials_in_which_order(
         "Trials run in trial order in replication 0; their parent's weakest first in "
         "replication 1 (`evolution.trial_order`: the same selection and best genomes, fewer "
         "trials simulated, so wall times differ)."
+    )
+    # A checkpoint that records an order no version writes is refused by name.
+    checkpoint = out / "rep_01" / "checkpoint.npz"
+    with np.load(checkpoint) as data:
+        arrays = {key: data[key] for key in data.files}
+    np.savez(checkpoint, **dict(arrays, trial_order=np.array("sideways")))
+    with pytest.raises(RunDirError) as raised:
+        open_run(out).trial_order(1)
+    assert str(raised.value) == (
+        f"checkpoint {str(checkpoint)!r} records the trial order 'sideways', none of trial, "
+        "parent_weakest_first"
     )
     made_up = [dict(rows[0], replication=k) for k in (0, 1, 2, 5)]
     made_up += [dict(rows[1], replication=k) for k in (3, 4)]

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from prehension_rs import _toml
 from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
+from prehension_rs.config import TRIAL_ORDERS
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir.history import read_history
 from prehension_rs.run_dir.layout import (
@@ -88,8 +89,15 @@ class RunData:
         if checkpoint.is_file():
             _, arrays = load_npz(checkpoint, ("trial_order",), what="checkpoint", error=RunDirError)
             value = arrays.get("trial_order")
-            if value is not None and value.shape == () and value.dtype.kind == "U":
-                return str(value)
+            if value is not None:
+                text = str(value) if value.shape == () and value.dtype.kind == "U" else None
+                if text not in TRIAL_ORDERS:
+                    shown = repr(text[:40]) if text is not None else f"a {value.dtype} array"
+                    raise RunDirError(
+                        f"checkpoint {os.fspath(checkpoint)!r} records the trial order "
+                        f"{shown}, none of {', '.join(TRIAL_ORDERS)}"
+                    )
+                return str(text)
         return str(self.config.get("evolution.trial_order"))
 
     def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
