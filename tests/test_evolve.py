@@ -40,6 +40,15 @@ def without_wall(rows: list[dict[str, float]]) -> list[dict[str, float]]:
     return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
 
 
+def rewrite_checkpoint(path: Path, *, drop: tuple[str, ...] = (), **arrays: Any) -> None:
+    """Rewrite the checkpoint at ``path`` as an older version (or a hand) would have written
+    it: without the arrays ``drop``, with ``arrays`` set."""
+    with np.load(path) as data:
+        kept = {key: data[key] for key in data.files if key not in drop}
+    kept.update((key, np.array(value)) for key, value in arrays.items())
+    np.savez(path, **kept)
+
+
 def assert_identical_replications(da: Path, db: Path) -> None:
     """Two replication directories hold byte-for-byte the same results, apart from the
     measured wall times."""
@@ -774,9 +783,7 @@ def test_a_checkpoint_without_trial_fitness_resumes_in_trial_order_first(tmp_pat
     out = tmp_path / "run"
     _counted_run(config, out, stop_at=3)
     checkpoint = out / "rep_00" / "checkpoint.npz"
-    with np.load(checkpoint) as data:
-        arrays = {key: data[key] for key in data.files if key != "trial_fitness"}
-    np.savez(checkpoint, **arrays)
+    rewrite_checkpoint(checkpoint, drop=("trial_fitness",))
     second = _counted_run(config, out, resume=True)
     given = [o for o in second.orders if o is not None]
     assert (given[0] == np.arange(6)).all()  # no parent's row known: trial order
@@ -815,12 +822,8 @@ def test_a_resume_may_change_the_trial_order_of_the_replications_still_to_start(
     out = tmp_path / "run"
     _counted_run(_with_order(ordered_config("trial"), "trial", replications=1), out)
     checkpoint = out / "rep_00" / "checkpoint.npz"
-    with np.load(checkpoint) as data:
-        arrays = {key: data[key] for key in data.files if key != "trial_order"}
-    arrays["config_sha256"] = np.array(
-        run_digest((out / "config.toml").read_text(), with_schedule=True)
-    )
-    np.savez(checkpoint, **arrays)
+    old_digest = run_digest((out / "config.toml").read_text(), with_schedule=True)
+    rewrite_checkpoint(checkpoint, drop=("trial_order",), config_sha256=old_digest)
     assert open_run(out).replications == (0,)  # an old run reads as it did
     resumed = _counted_run(two["parent_weakest_first"], out, resume=True)
     assert open_run(out).replications == (0, 1)
@@ -878,12 +881,10 @@ def test_a_checkpoint_that_predates_its_trial_order_ran_under_the_saved_configs(
     out = tmp_path / "run"
     _counted_run(config, out, stop_at=3)
     checkpoint = out / "rep_00" / "checkpoint.npz"
-    with np.load(checkpoint) as data:
-        arrays = {key: data[key] for key in data.files if key != "trial_order"}
     old_digest = run_digest((out / "config.toml").read_text(), with_schedule=True)
-    assert old_digest != str(arrays["config_sha256"])  # the order was in the old digest
-    arrays["config_sha256"] = np.array(old_digest)
-    np.savez(checkpoint, **arrays)
+    with np.load(checkpoint) as data:
+        assert old_digest != str(data["config_sha256"])  # the order was in the old digest
+    rewrite_checkpoint(checkpoint, drop=("trial_order",), config_sha256=old_digest)
     resumed = _counted_run(_with_order(config, "trial"), out, resume=True)
     assert all(o is not None for o in resumed.orders)  # weakest first, as it started
     assert without_wall(history(out)) == without_wall(history(tmp_path / "reference"))
@@ -910,10 +911,7 @@ def _as_written_before_trial_order(out: Path, *, whole_config: bool = False) -> 
     config.write_text(text)
     stamp = config_digest(text) if whole_config else run_digest(text)
     for checkpoint in sorted(out.glob("rep_*/checkpoint.npz")):
-        with np.load(checkpoint) as data:
-            arrays = {key: data[key] for key in data.files if key != "trial_order"}
-        arrays["config_sha256"] = np.array(stamp)
-        np.savez(checkpoint, **arrays)
+        rewrite_checkpoint(checkpoint, drop=("trial_order",), config_sha256=stamp)
 
 
 def test_an_order_typed_into_an_old_runs_config_is_refused(tmp_path: Path) -> None:
@@ -985,10 +983,7 @@ def test_a_checkpoint_with_an_unknown_trial_order_is_refused(tmp_path: Path) -> 
     out = tmp_path / "run"
     _counted_run(config, out, stop_at=2)
     checkpoint = out / "rep_00" / "checkpoint.npz"
-    with np.load(checkpoint) as data:
-        arrays = {key: data[key] for key in data.files}
-    arrays["trial_order"] = np.array("weakest")
-    np.savez(checkpoint, **arrays)
+    rewrite_checkpoint(checkpoint, trial_order="weakest")
     with pytest.raises(CheckpointError) as raised:
         _counted_run(config, out, resume=True)
     assert str(raised.value) == (

@@ -115,6 +115,18 @@ def save_checkpoint(
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
+def _read_checkpoint(path: Path) -> tuple[list[str], dict[str, npt.NDArray[Any]]]:
+    """The names of the arrays in the checkpoint at ``path``, and those of them this layout
+    knows; CheckpointError (one line naming the file) if it cannot be read."""
+    try:
+        return load_npz(
+            path, (*_CHECKPOINT_KEYS, *_OPTIONAL_KEYS), what="checkpoint", error=CheckpointError
+        )
+    except OSError as exc:
+        where = os.fspath(path)
+        raise CheckpointError(f"cannot read checkpoint {where!r}: {exc.strerror or exc}") from None
+
+
 def restamp_checkpoint(path: Path, digests: tuple[str, ...], *, trial_order: str) -> None:
     """Stamp the checkpoint at ``path`` with ``digests[0]`` and record its trial order in it
     (``trial_order``, the saved config's, where it records none: it ran under that config),
@@ -123,13 +135,7 @@ def restamp_checkpoint(path: Path, digests: tuple[str, ...], *, trial_order: str
     rewrites the saved config (a larger budget, another order), so that every checkpoint
     still names the run under the new one. Nothing else changes; a checkpoint that is not
     one of the run's is left for :func:`load_checkpoint` to refuse."""
-    where = os.fspath(path)
-    try:
-        _, loaded = load_npz(
-            path, (*_CHECKPOINT_KEYS, *_OPTIONAL_KEYS), what="checkpoint", error=CheckpointError
-        )
-    except OSError as exc:
-        raise CheckpointError(f"cannot read checkpoint {where!r}: {exc.strerror or exc}") from None
+    _, loaded = _read_checkpoint(path)
     arrays: dict[str, Any] = dict(loaded)
     stamp = arrays.get("config_sha256")
     records = "trial_order" in arrays
@@ -160,12 +166,7 @@ def load_checkpoint(
     current one.
     """
     where = os.fspath(path)
-    try:
-        files, loaded = load_npz(
-            path, (*_CHECKPOINT_KEYS, *_OPTIONAL_KEYS), what="checkpoint", error=CheckpointError
-        )
-    except OSError as exc:
-        raise CheckpointError(f"cannot read checkpoint {where!r}: {exc.strerror or exc}") from None
+    files, loaded = _read_checkpoint(path)
     missing = [key for key in _CHECKPOINT_KEYS if key not in files]
     if missing:
         raise CheckpointError(f"checkpoint {where!r} lacks {', '.join(missing)}")
