@@ -160,6 +160,25 @@ def test_closing_lift_and_hold_of_the_scripted_trace() -> None:
     assert trial_behaviour(*scripted(BELL, hand_on_table=False))["strategy"] == "lifted clear"
 
 
+def test_the_object_moved_before_the_grasp() -> None:
+    """The object's horizontal distance from its start at the first grasp step (60): a push
+    of 3 cm along x and 4 cm along y over steps 30-50 is 5 cm, whatever it does after the
+    grasp; none without a grasp."""
+    record, geo = scripted(BELL)
+    assert trial_behaviour(record, geo)["object_moved_at_grasp_m"] == 0.0
+    obj = record["object_pose"]
+    obj[30:, 0] += np.interp(np.arange(30, STEPS), [30, 50], [0.0, 0.03])
+    obj[30:, 1] += np.interp(np.arange(30, STEPS), [30, 50], [0.0, 0.04])
+    obj[61:, 1] += 0.2  # carried on after the grasp
+    assert trial_behaviour(record, geo)["object_moved_at_grasp_m"] == pytest.approx(0.05)
+    record["grasp"][55] = True  # an earlier grasp step, as the push goes on
+    assert trial_behaviour(record, geo)["object_moved_at_grasp_m"] == pytest.approx(0.05)
+    record["grasp"][40] = True  # half-way: (1.5, 2) cm
+    assert trial_behaviour(record, geo)["object_moved_at_grasp_m"] == pytest.approx(0.025)
+    record["grasp"][:] = False
+    assert np.isnan(trial_behaviour(record, geo)["object_moved_at_grasp_m"])
+
+
 def test_a_knock_that_drops_the_object_back_is_no_lift() -> None:
     """A knock lifts the object 1 cm for 0.49 s (steps 12-60), less than LIFT_MIN_S: the lift
     starts at the second rise (step 70), which lasts to the end; a knock of 0.5 s (steps

@@ -90,11 +90,13 @@ def test_behaviour_table_of_a_made_up_replication() -> None:
     ]
     trials[0]["lift_shoulder_flexion_deg"] = 7.0
     trials[1]["lift_shoulder_flexion_deg"] = float("nan")  # defined in one held trial only
+    for t, moved in zip(trials, (0.1, 0.3, 0.9)):
+        t["object_moved_at_grasp_m"] = moved
     row = {"replication": 4, "trials": 3, "behaviour": held_summary(trials)}
     line = format_behaviour_markdown([row]).splitlines()[2]
-    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 7.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
+    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 20.0 | 7.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
     none = {"replication": 5, "trials": 3, "behaviour": held_summary(trials[2:])}
-    assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 10
+    assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 11
 
 
 def test_the_table_says_which_replications_ran_their_trials_in_which_order(

@@ -14,12 +14,13 @@ __all__ = ["format_behaviour", "format_behaviour_summary"]
 
 def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
     """A header and one line per trial: the reach's peak and the speed at its first contact
-    as a fraction of it, the stillness while closing, the lift's twist, the object's highest
+    as a fraction of it, the stillness while closing, how far the object was moved before
+    the grasp, the lift's twist, the object's highest
     point and the hold."""
     lines = [
         f"{'trial':>5} {'object':<8} {'peak m/s':>8} {'at s':>5} {'first':<6} {'arrive':>6} "
-        f"{'close m/s':>9} {'arm deg/s':>9} {'twist':>6} {'top cm':>6} {'table':>5} "
-        f"{'clear cm':>8} {'palm z':>6} {'oppose':>6}  digits / strategy"
+        f"{'close m/s':>9} {'arm deg/s':>9} {'moved cm':>8} {'twist':>6} {'top cm':>6} "
+        f"{'table':>5} {'clear cm':>8} {'palm z':>6} {'oppose':>6}  digits / strategy"
     ]
     for r in rows:
         first = str(r["first_contact"])
@@ -29,6 +30,7 @@ def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
             f"{r['peak_time_s']:>5.2f} {first[:6]:<6} {frac:>6.2f} "
             f"{r['closing_hand_speed_mean_m_s']:>9.3f} "
             f"{r['closing_arm_joint_speed_mean_deg_s']:>9.1f} "
+            f"{100 * r['object_moved_at_grasp_m']:>8.1f} "
             f"{r['lift_forearm_twist_deg']:>6.0f} {100 * r['peak_clearance_m']:>6.1f} "
             f"{r['hold_table_touch_frac']:>5.2f} "
             f"{100 * r['hold_clearance_table_m']:>8.2f} {r['hold_palm_normal_z']:>6.2f} "

@@ -212,6 +212,7 @@ def _spans(numbers: list[int]) -> str:
 _TABLE_MEASURES: tuple[str, ...] = (
     "peak_speed_m_s",
     "closing_hand_speed_mean_m_s",
+    "object_moved_at_grasp_m",
     "lift_shoulder_flexion_deg",
     "lift_shoulder_rotation_deg",
     "lift_forearm_twist_deg",

@@ -25,6 +25,9 @@ step ``i`` and ``dt`` one control step:
   :data:`ONSET_FRACTION` of the peak before it (0 if none: the hand starts at rest) and ends
   at the first contact or at the first sample after the peak below that fraction, whichever
   comes first.
+- **object moved at the grasp**: the horizontal distance of the object's centre at the
+  first grasp step (scored or not) from where it was after step 0: how far the hand pushed
+  or swept it along the table before grasping it (none if it never grasps it).
 - **lift onset**: the first step after the reach's end at which the object's lowest point
   rises more than :data:`LIFTED_M` above the table top and stays there for at least
   :data:`LIFT_MIN_S` (none if never): a knock that drops the object back sooner starts no

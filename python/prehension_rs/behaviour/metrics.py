@@ -141,6 +141,7 @@ def trial_behaviour(record: Mapping[str, Any], geo: TrialGeometry) -> dict[str, 
     lead = round(LIFT_LEAD_S / tr.dt)
     flex = np.asarray(record["sensors"], dtype=np.float64)[:, _hand_proprio()].mean(axis=1)
     out.update(_closing(tr, geo, flex, end_i, lift, lead))
+    out["object_moved_at_grasp_m"] = _moved_at_grasp(record)
     # The palm faces +y of its link.
     normal_z = rotation_matrices(tr.poses[:, geo.palm_link, 3:])[:, 2, 1]
     out["lift_onset_s"] = _nan_if_none(None if lift is None else tr.t[lift])
@@ -237,6 +238,17 @@ def _closing(
         closing_flexion_start=float(flex[end_i]),
         closing_flexion_end=float(flex[close_end - 1]),
     )
+
+
+def _moved_at_grasp(record: Mapping[str, Any]) -> float:
+    """How far the object's centre is, horizontally, at the first grasp step (scored or not)
+    from where it was after step 0 (m): what the hand pushed or swept it along the table
+    before it grasped it; NaN if it never grasps it."""
+    first = _first(np.asarray(record["grasp"], dtype=bool))
+    if first is None:
+        return float("nan")
+    xy = np.asarray(record["object_pose"], dtype=np.float64)[:, :2]
+    return float(np.linalg.norm(xy[first] - xy[0]))
 
 
 def _lift_rotation(

@@ -19,6 +19,7 @@ SUMMARY_MEASURES: tuple[tuple[str, str, float, str], ...] = (
     ("its time (s)", "peak_time_s", 1.0, ".2f"),
     ("closing: mean hand speed (m/s)", "closing_hand_speed_mean_m_s", 1.0, ".3f"),
     ("closing: mean arm joint speed A-D (deg/s)", "closing_arm_joint_speed_mean_deg_s", 1.0, ".1f"),
+    ("grasp: object moved from its start (cm)", "object_moved_at_grasp_m", 100.0, ".1f"),
     ("lift onset (s)", "lift_onset_s", 1.0, ".2f"),
     *((f"lift: {j.replace('_', ' ')} (deg)", f"lift_{j}_deg", 1.0, ".1f") for j in LIFT_JOINTS),
     ("lift: palm normal z change", "lift_palm_normal_z_change", 1.0, ".2f"),

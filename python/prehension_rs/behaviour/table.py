@@ -43,6 +43,7 @@ BEHAVIOUR_COLUMNS: tuple[str, ...] = (
     "closing_forearm_twist_deg",
     "closing_flexion_start",
     "closing_flexion_end",
+    "object_moved_at_grasp_m",
     "lift_onset_s",
     *(f"lift_{j}_deg" for j in LIFT_JOINTS),
     "lift_palm_normal_z_change",
