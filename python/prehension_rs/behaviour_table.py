@@ -15,8 +15,7 @@ __all__ = ["format_behaviour", "format_behaviour_summary"]
 def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
     """A header and one line per trial: the reach's peak and the speed at its first contact
     as a fraction of it, the stillness while closing, how far the object was moved before
-    the grasp, the lift's twist, the object's highest
-    point and the hold."""
+    the grasp, the lift's twist, the object's highest point and the hold."""
     lines = [
         f"{'trial':>5} {'object':<8} {'peak m/s':>8} {'at s':>5} {'first':<6} {'arrive':>6} "
         f"{'close m/s':>9} {'arm deg/s':>9} {'moved cm':>8} {'twist':>6} {'top cm':>6} "
