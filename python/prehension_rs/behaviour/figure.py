@@ -89,8 +89,8 @@ def _shade_phases(ax: Any, bounds: Sequence[float]) -> None:
 
 
 def _speed_panel(ax: Any, rows: Rows, t_end: float, score_from_s: float) -> None:
-    """The hand speed of every trial over the whole trial (log scale), with the arrival at
-    the reach's end and the lift onset marked."""
+    """The hand speed of every trial over the whole trial (log scale), with the reach's end
+    (its first contact or its stop) and the lift onset marked."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -115,7 +115,7 @@ def _speed_panel(ax: Any, rows: Rows, t_end: float, score_from_s: float) -> None
             Line2D([], [], ls="", marker="v", color="k"),
             Line2D([], [], ls="", marker="^", color="k"),
         ],
-        [*_PHASE_NAMES, *_OBJECT_COLOURS, "first contact (arrival)", "lift onset"],
+        [*_PHASE_NAMES, *_OBJECT_COLOURS, "end of the reach (contact or stop)", "lift onset"],
         fontsize=7,
         loc="lower left",
         ncol=2,
@@ -123,7 +123,9 @@ def _speed_panel(ax: Any, rows: Rows, t_end: float, score_from_s: float) -> None
 
 
 def _reach_panel(ax: Any, rows: Rows) -> None:
-    """Phase 1 on a linear scale: the speed profiles, their peaks and the arrivals."""
+    """Phase 1 on a linear scale: the speed profiles, their peaks and the reach's ends (the
+    first contact, or the first sample after the peak below ONSET_FRACTION of it, whichever
+    comes first: a reach may stop short of the object)."""
     for r in rows:
         t, v = r["series"]["time_s"], r["series"]["speed_m_s"]
         c = _colour(r)
@@ -137,7 +139,9 @@ def _reach_panel(ax: Any, rows: Rows) -> None:
     ax.set_ylim(bottom=0)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("hand speed, m/s")
-    ax.set_title("phase 1: the reach (dot: peak, triangle: arrival at first contact)", fontsize=10)
+    ax.set_title(
+        "phase 1: the reach (dot: peak; triangle: its end, first contact or stop)", fontsize=10
+    )
 
 
 def _arrival_panel(ax: Any, rows: Rows) -> None:
