@@ -125,7 +125,7 @@ def _speed_panel(ax: Any, rows: Rows, t_end: float, score_from_s: float) -> None
 def _reach_panel(ax: Any, rows: Rows) -> None:
     """Phase 1 on a linear scale: the speed profiles, their peaks and the reach's ends (the
     first contact, or the first sample after the peak below ONSET_FRACTION of it, whichever
-    comes first: a reach may stop short of the object)."""
+    comes first: a reach may stop before it touches anything)."""
     for r in rows:
         t, v = r["series"]["time_s"], r["series"]["speed_m_s"]
         c = _colour(r)
