@@ -3,6 +3,7 @@ speed, finger flexion, touch and grasp) stacked on one time axis."""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Optional
@@ -16,6 +17,9 @@ import numpy.typing as npt
 
 from prehension_rs.viz._common import FINGERS, TOUCH_NAMES, PathLike, _save_file, _sensor_group
 from prehension_rs.viz.geometry import NEAR_M, _hand_links, _object_note, object_near
+
+#: Characters per line of the figure's title (9 inches wide at the default font size).
+_TITLE_CHARS = 95
 
 __all__ = ["plot_time_series"]
 
@@ -53,7 +57,9 @@ def plot_time_series(
     if left_s is not None:
         for ax in (axes[1], axes[5]):
             ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
-    axes[0].set_title(title + ("  (shaded: scored steps)" if score_from_s is not None else ""))
+    # The title wrapped to the figure's width (a long one was cut at both edges).
+    full = title + ("  (shaded: scored steps)" if score_from_s is not None else "")
+    axes[0].set_title("\n".join(textwrap.wrap(full, width=_TITLE_CHARS)) or full)
     fig.tight_layout()
     return _save_file(fig, out_file)
 
@@ -119,11 +125,12 @@ def _distance_panel(
 def _hand_speed_panel(
     ax: Any, t: npt.NDArray[np.float64], record: Mapping[str, Any], names: list[str]
 ) -> None:
-    """The speed of the mean position of the hand's links, m/s."""
+    """The speed of the mean position of the hand's link origins, m/s. It is not
+    ``behaviour``'s hand speed (the palm link origin's), so its peaks differ from those."""
     hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
     speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
     ax.plot(t, speed, color="tab:red")
-    ax.set_ylabel("hand speed (m/s)")
+    ax.set_ylabel("hand speed (m/s),\nmean of its links")
     ax.set_ylim(bottom=0)
 
 
