@@ -59,7 +59,7 @@ def plot_time_series(
             ax.axvline(left_s, color="0.4", linewidth=0.9, linestyle=":")
     # The title wrapped to the figure's width (a long one was cut at both edges).
     full = title + ("  (shaded: scored steps)" if score_from_s is not None else "")
-    axes[0].set_title("\n".join(textwrap.wrap(full, width=_TITLE_CHARS)) or full)
+    axes[0].set_title(textwrap.fill(full, width=_TITLE_CHARS))
     fig.tight_layout()
     return _save_file(fig, out_file)
 
