@@ -23,8 +23,10 @@ The hand motors' biases are -10 and their time constants 1: the hand stays open 
 Each pattern runs from each of the config's starting postures (18) for ``--steps``
 control steps with the trial's object on the table, through ``Evaluator.record`` (the
 native core steps the physics; Python only reads the trace). The hand's speed is that of
-the mean position of the hand's link origins (wrist abduction link onwards, as in the
-Figure 6 time series), differentiated with ``numpy.gradient`` over the recorded steps.
+the mean position of the hand's link origins (wrist abduction link onwards; this study's
+own measure, a point nearer the fingers than the palm link origin whose speed ``behaviour``
+and the replay's time series give), differentiated with ``numpy.gradient`` over the
+recorded steps.
 The hand's first touch is the first step after the first recorded one at which any touch
 sensor counts a contact (the sensors count contacts with the world outside the robot:
 table, torso, object).

@@ -252,6 +252,34 @@ def test_clearance_panel_clips_a_fall_off_the_table() -> None:
         plt.close(fig)
 
 
+def test_replay_series_plots_the_behaviour_hand_speed() -> None:
+    """The time series of ``replay`` draws ``behaviour``'s hand speed (the palm link
+    origin's), so its peak is the CSV's: the scripted bell's 2.5 m/s, although the digit
+    tips, carried with the object, move otherwise."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from prehension_rs.viz._common import link_tree
+    from prehension_rs.viz.geometry import _palm_link
+    from prehension_rs.viz.time_series import _hand_speed_panel
+
+    record, geo = scripted(BELL)
+    names = [str(link["name"]) for link in link_tree()]
+    assert _palm_link(names) == geo.palm_link
+    assert _palm_link(names[:3]) == 6  # a hand-made record without the palm: link 6
+    fig, ax = plt.subplots()
+    try:
+        _hand_speed_panel(ax, record["time_s"], record, names)
+        (line,) = ax.get_lines()
+        drawn = np.asarray(line.get_ydata(), dtype=np.float64)
+        np.testing.assert_array_equal(drawn, hand_speed(record, geo.palm_link))
+        assert np.nanmax(drawn) == pytest.approx(2.5, rel=1e-9)
+    finally:
+        plt.close(fig)
+
+
 def test_object_bottom_of_a_standing_and_a_lying_cylinder() -> None:
     cylinder = {"shape": "cylinder", "size_m": [0.02, 0.06]}
     standing = np.array([[0.0, 0.0, 0.5, np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)]])

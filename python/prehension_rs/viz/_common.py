@@ -53,6 +53,13 @@ def link_tree() -> tuple[Mapping[str, Any], ...]:
     return tuple(model_info(Config())["links"])
 
 
+@functools.lru_cache(maxsize=1)
+def _palm_name() -> Optional[str]:
+    """The name of the paper's body's palm link (``model_info``'s ``scene.palm_link``)."""
+    palm = model_info(Config())["scene"]["palm_link"]
+    return None if palm is None else str(palm)
+
+
 def link_parents(
     names: Sequence[str], links: Optional[Sequence[Mapping[str, Any]]] = None
 ) -> list[Optional[int]]:

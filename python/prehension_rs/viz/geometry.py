@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs.viz._common import *  # noqa: F403
-from prehension_rs.viz._common import link_parents, link_tree
+from prehension_rs.viz._common import _palm_name, link_parents, link_tree
 from prehension_rs.viz._mesh import object_mesh, posed
 
 # --- Figure 6: 3-D skeleton -------------------------------------------------------------------
@@ -118,6 +118,16 @@ NEAR_M = 0.15
 def _hand_links(names: Sequence[str]) -> slice:
     """The links from the wrist onwards: the hand."""
     return slice(list(names).index("wrist_abduction") if "wrist_abduction" in names else 6, None)
+
+
+def _palm_link(names: Sequence[str]) -> int:
+    """Index in a record's links of the palm's link (the core's ``scene.palm_link``, whose
+    origin ``behaviour`` takes as the hand's point); in a hand-made record without it, the
+    first link of the hand."""
+    palm, names = _palm_name(), list(names)
+    return (
+        names.index(palm) if palm is not None and palm in names else int(_hand_links(names).start)
+    )
 
 
 def _hand_distance(record: Mapping[str, Any]) -> npt.NDArray[np.float64]:

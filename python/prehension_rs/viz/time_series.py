@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs.viz._common import FINGERS, TOUCH_NAMES, PathLike, _save_file, _sensor_group
-from prehension_rs.viz.geometry import NEAR_M, _hand_links, _object_note, object_near
+from prehension_rs.viz.geometry import NEAR_M, _object_note, _palm_link, object_near
 
 #: Characters per line of the figure's title (9 inches wide at the default font size).
 _TITLE_CHARS = 95
@@ -35,8 +35,8 @@ def plot_time_series(
     """Joint angles, hand-object distance, hand speed, finger flexion, touch and grasp of
     one recorded trial, stacked on one time axis. If the object left the table
     (``object_near``), a dotted line marks when, and the distance and height scales stop at
-    what it did near the table (down to 16 cm below the table top). The hand speed is that
-    of the mean position of the hand's links."""
+    what it did near the table (down to 16 cm below the table top). The hand speed is
+    ``behaviour``'s: the palm link origin's."""
     t = np.asarray(record["time_s"])
     names = list(record["link_names"])
     sensors = np.asarray(record["sensors"])
@@ -125,12 +125,12 @@ def _distance_panel(
 def _hand_speed_panel(
     ax: Any, t: npt.NDArray[np.float64], record: Mapping[str, Any], names: list[str]
 ) -> None:
-    """The speed of the mean position of the hand's link origins, m/s. It is not
-    ``behaviour``'s hand speed (the palm link origin's), so its peaks differ from those."""
-    hand = np.asarray(record["link_poses"])[:, _hand_links(names), :3].mean(axis=1)
-    speed = np.linalg.norm(np.gradient(hand, t, axis=0), axis=1)
-    ax.plot(t, speed, color="tab:red")
-    ax.set_ylabel("hand speed (m/s),\nmean of its links")
+    """The hand's speed, m/s: ``behaviour``'s (the palm link origin's mean speed over each
+    step), so the panel's peaks are the ``behaviour`` CSV's."""
+    from prehension_rs.behaviour.metrics import hand_speed
+
+    ax.plot(t, hand_speed(record, _palm_link(names)), color="tab:red")
+    ax.set_ylabel("hand speed (m/s),\npalm link origin")
     ax.set_ylim(bottom=0)
 
 
