@@ -4,6 +4,7 @@ the strategy classes, and the ``behaviour`` command on a tiny run."""
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 from typing import Any
 
@@ -207,17 +208,40 @@ def test_summary_of_the_holding_trials() -> None:
     both cradled on the table), not one that does not."""
     from prehension_rs.behaviour_table import format_behaviour_summary
 
-    bell, impact = trial_behaviour(*scripted(BELL)), trial_behaviour(*scripted(IMPACT))
-    dropped = dict(bell, held=False, strategy="none", peak_speed_m_s=9.0)
+    bell = dict(trial_behaviour(*scripted(BELL)), object="sphere")
+    impact = dict(trial_behaviour(*scripted(IMPACT)), object="sphere")
+    dropped = dict(bell, held=False, strategy="none", peak_speed_m_s=9.0, object="cylinder")
     lines = format_behaviour_summary([bell, impact, dropped]).splitlines()
     assert lines[0].startswith("the 2 trials that hold the object")
-    assert "1 of 2 reaches decelerated" in lines[0]
+    assert lines[0].endswith("1 of 2 reaches decelerated (arrival below 0.3 of the peak)")
     by_label = dict(tuple(p.strip() for p in line.strip().split("  ", 1)) for line in lines[1:])
     assert by_label["peak hand speed (m/s)"] == "2.50 to 4.00 (3.25)"
     assert by_label["lift: shoulder flexion (deg)"] == "4.0 to 4.0 (4.0)"
     assert by_label["lift: forearm twist (deg)"] == "-80.0 to -80.0 (-80.0)"
     assert by_label["object's highest point above the table (cm)"] == "3.0 to 3.0 (3.0)"
     assert format_behaviour_summary([dropped]) == "no trial holds the object"
+
+
+def test_summary_has_a_column_per_held_object() -> None:
+    """With both objects held, the summary gives every measure over all held trials and
+    then over each object's: here the sphere's bell reach and the cylinder's impact."""
+    from prehension_rs.behaviour_table import format_behaviour_summary
+
+    bell = dict(trial_behaviour(*scripted(BELL)), object="sphere")
+    impact = dict(trial_behaviour(*scripted(IMPACT)), object="cylinder")
+    dropped = dict(bell, held=False, peak_speed_m_s=9.0)
+    lines = format_behaviour_summary([bell, impact, dropped]).splitlines()
+    assert lines[0].endswith("; sphere: 1 held, 1 decelerated; cylinder: 1 held, 0 decelerated")
+    assert lines[1].split() == ["all", "(2)", "sphere", "(1)", "cylinder", "(1)"]
+    by_label = {
+        label: cells for label, *cells in (re.split(r"\s{2,}", x.strip()) for x in lines[2:])
+    }
+    assert by_label["peak hand speed (m/s)"] == [
+        "2.50 to 4.00 (3.25)",
+        "2.50 to 2.50 (2.50)",
+        "4.00 to 4.00 (4.00)",
+    ]
+    assert by_label["lift: forearm twist (deg)"] == ["-80.0 to -80.0 (-80.0)"] * 3
 
 
 def test_clearance_panel_clips_a_fall_off_the_table() -> None:

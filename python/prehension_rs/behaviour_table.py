@@ -4,7 +4,7 @@ per trial, and a summary of the trials that hold the object (``prehension-rs beh
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Optional
 
 from prehension_rs.behaviour.definitions import DECELERATED_BELOW
 from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_summary
@@ -41,21 +41,46 @@ def format_behaviour(rows: Sequence[Mapping[str, Any]]) -> str:
 def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
     """Over the held trials: the range and median of the reach, the closing, the lift's
     rotation (from ``LIFT_LEAD_S`` before the lift onset to ``LIFT_LAG_S`` after it) and the
-    hold (:func:`held_summary`), and how many reaches arrive decelerated; one line each."""
+    hold (:func:`held_summary`), and how many reaches arrive decelerated; one line each.
+    When the held trials have more than one object, a column per object follows the one of
+    all held trials (the objects in the order of their first trial), since a genome may
+    move differently with each (e.g. lift the sphere with the shoulder, the cylinder with
+    the elbow)."""
     summary = held_summary(rows)
     n = summary["held"]
     if not n:
         return "no trial holds the object"
-    lines = [
+    head = (
         f"the {n} trials that hold the object, range (median); {summary['decelerated']} of "
         f"{n} reaches decelerated (arrival below {DECELERATED_BELOW} of the peak)"
-    ]
+    )
+    objects = list(dict.fromkeys(str(r["object"]) for r in rows if r["held"]))
+    columns = [("all", summary)]
+    if len(objects) > 1:
+        columns += [(o, held_summary([r for r in rows if r["object"] == o])) for o in objects]
+        head += "; " + "; ".join(
+            f"{o}: {c['held']} held, {c['decelerated']} decelerated" for o, c in columns[1:]
+        )
     width = max(len(label) for label, _, _, _ in SUMMARY_MEASURES)
-    for label, column, _, fmt in SUMMARY_MEASURES:
-        span = summary["measures"][column]
-        if span is None:
-            lines.append(f"  {label:<{width}}  -")
-            continue
-        lo, hi, mid = span
-        lines.append(f"  {label:<{width}}  {lo:{fmt}} to {hi:{fmt}} ({mid:{fmt}})")
+    lines = [head]
+    cells: list[list[str]] = [
+        [_span(c["measures"][col], fmt) for _, c in columns] for _, col, _, fmt in SUMMARY_MEASURES
+    ]
+    if len(columns) == 1:
+        for (label, _, _, _), (cell,) in zip(SUMMARY_MEASURES, cells):
+            lines.append(f"  {label:<{width}}  {cell}")
+        return "\n".join(lines)
+    names = [f"{name} ({c['held']})" for name, c in columns]
+    wide = max(len(x) for x in [*names, *(cell for row in cells for cell in row)])
+    lines.append(f"  {'':<{width}}  " + "  ".join(f"{x:<{wide}}" for x in names).rstrip())
+    for (label, _, _, _), row in zip(SUMMARY_MEASURES, cells):
+        lines.append(f"  {label:<{width}}  " + "  ".join(f"{x:<{wide}}" for x in row).rstrip())
     return "\n".join(lines)
+
+
+def _span(span: Optional[tuple[float, float, float]], fmt: str) -> str:
+    """``lo to hi (median)`` in ``fmt``; ``-`` for a measure defined in none of the trials."""
+    if span is None:
+        return "-"
+    lo, hi, mid = span
+    return f"{lo:{fmt}} to {hi:{fmt}} ({mid:{fmt}})"

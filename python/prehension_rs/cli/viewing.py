@@ -279,7 +279,8 @@ BEHAVIOUR = Command(
     "the object, thumb opposition) and a strategy class. Writes behaviour_rKK.csv (one "
     "row per trial) and behaviour_rKK.png and .svg (the hand speed profiles with the "
     "three phases beside the other measures), and prints one line per trial and a "
-    "summary of the held trials (range and median of each measure).",
+    "summary of the held trials (range and median of each measure), over all of them "
+    "and, when both objects are held, over each object's.",
     add_arguments=_behaviour_arguments,
     run=_run_behaviour,
 )
