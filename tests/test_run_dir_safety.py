@@ -346,3 +346,35 @@ def test_figure_out_naming_a_directory_is_refused(
     assert main(["figure", "muscle", "--out", str(out)]) == 2
     one_error_line(capsys, f"--out {str(out)!r} is a directory", "muscle.png")
     assert os.listdir(tmp_path) == ["figs"] and os.listdir(out) == []
+
+
+# --- outputs of the analysis commands: never written through a planted symlink -----------
+
+
+def test_replay_and_behaviour_outputs_replace_planted_symlinks(
+    tmp_path: Path, victim: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Every file ``replay`` and ``behaviour`` write (series, snapshots, GIF, glTF; CSV,
+    PNG, SVG) replaces a symlink planted at its name (a shared figures directory): the
+    link's target is never written through."""
+    run = tmp_path / "run"
+    assert main(_evolve_argv(tmp_path, run, generations=1)) == 0
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    names = [
+        *(f"replay_r00_t00{s}" for s in ("_series.png", "_snapshots.png", ".gif", ".glb")),
+        *(f"behaviour_r00.{s}" for s in ("csv", "png", "svg")),
+    ]
+    for name in names:
+        (figs / name).symlink_to(victim)
+    out = ["--out", str(figs)]
+    assert main(["replay", str(run), "--trial", "0", "--every", "10", "--no-progress", *out]) == 0
+    assert main(["behaviour", str(run), *out]) == 0
+    capsys.readouterr()
+    assert victim.read_bytes() == VICTIM_TEXT
+    for name in names:
+        path = figs / name
+        assert stat.S_ISREG(path.lstat().st_mode) and path.stat().st_size > 0, name
+    assert (figs / "replay_r00_t00.gif").read_bytes().startswith(b"GIF8")
+    assert (figs / "behaviour_r00.csv").read_text().startswith("trial,object,")
+    assert sorted(os.listdir(figs)) == sorted(names)  # no temporary left

@@ -9,7 +9,9 @@ import errno
 import os
 import re
 import secrets
+import shutil
 import stat
+import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any, Union
@@ -19,6 +21,7 @@ from prehension_rs.errors import RunDirError
 __all__ = [
     "atomic_write",
     "atomic_write_figure",
+    "atomic_write_staged",
     "atomic_write_text",
     "check_out_path",
     "make_dir",
@@ -102,6 +105,18 @@ def atomic_write_figure(figure: Any, path: Path) -> None:
     metadata = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(kind or "")
     with matplotlib.rc_context({"svg.hashsalt": "prehension-rs"}):
         atomic_write(path, lambda handle: figure.savefig(handle, format=kind, metadata=metadata))
+
+
+def atomic_write_staged(path: Path, write_file: Callable[[Path], None]) -> None:
+    """:func:`atomic_write` for a writer that takes only a file name (matplotlib's animation
+    writers): ``write_file`` writes a file of ``path``'s name in a new private temporary
+    directory, whose bytes then replace ``path``. Nothing is written through a symlink
+    planted at ``path``."""
+    with tempfile.TemporaryDirectory(prefix="prehension-rs-") as tmp:
+        staged = Path(tmp) / path.name
+        write_file(staged)
+        with open(staged, "rb") as source:
+            atomic_write(path, lambda handle: shutil.copyfileobj(source, handle))
 
 
 def remove_stale_temporaries(directories: Iterable[Path]) -> list[Path]:

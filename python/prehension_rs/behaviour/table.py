@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any, Union
 
 import numpy as np
 
-from prehension_rs._files import naming
+from prehension_rs._files import atomic_write_text
 from prehension_rs.behaviour.definitions import LIFT_JOINTS, TOUCH_PARTS
 
 __all__ = ["BEHAVIOUR_COLUMNS", "write_behaviour_csv"]
@@ -66,11 +68,12 @@ def write_behaviour_csv(
     path: Union[str, os.PathLike[str]], rows: Sequence[Mapping[str, Any]]
 ) -> None:
     """``rows`` (of :func:`record_behaviour`) as a CSV of :data:`BEHAVIOUR_COLUMNS`."""
-    with naming(path), open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, BEHAVIOUR_COLUMNS, extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: _cell(row[k]) for k in BEHAVIOUR_COLUMNS})
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, BEHAVIOUR_COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _cell(row[k]) for k in BEHAVIOUR_COLUMNS})
+    atomic_write_text(Path(path), buffer.getvalue())
 
 
 def _cell(value: Any) -> Any:

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
-from prehension_rs._files import make_dir, naming
+from prehension_rs._files import atomic_write_staged, make_dir
 from prehension_rs.analysis import trial_object
 from prehension_rs.viz._common import (
     PathLike,
@@ -333,8 +333,8 @@ def animate_trial(
     anim = FuncAnimation(fig, update, frames=frames, init_func=lambda: [], blit=False)
     out_file = Path(out_file)
     make_dir(out_file.parent)
-    with naming(out_file):
-        anim.save(out_file, writer=PillowWriter(fps=max(1, round(1.0 / (dt * max(every, 1))))))
+    fps = max(1, round(1.0 / (dt * max(every, 1))))
+    atomic_write_staged(out_file, lambda staged: anim.save(staged, writer=PillowWriter(fps=fps)))
     if bar is not None:
         bar.close()
     plt.close(fig)

@@ -21,12 +21,12 @@ import os
 import struct
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import IO, Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs._files import make_dir, naming
+from prehension_rs._files import atomic_write, make_dir
 from prehension_rs._native import __version__, model_info
 from prehension_rs.analysis import trial_object
 from prehension_rs.config import ConfigSource, as_config
@@ -267,10 +267,18 @@ class _Builder:
         text += b" " * (-len(text) % 4)
         length = 12 + 8 + len(text) + 8 + len(self.bin)
         make_dir(path.parent)
-        with naming(path), open(path, "wb") as out:
-            out.write(_MAGIC + struct.pack("<II", 2, length))
-            out.write(struct.pack("<II", len(text), _JSON_CHUNK) + text)
-            out.write(struct.pack("<II", len(self.bin), _BIN_CHUNK) + bytes(self.bin))
+        data = b"".join(
+            (
+                _MAGIC + struct.pack("<II", 2, length),
+                struct.pack("<II", len(text), _JSON_CHUNK) + text,
+                struct.pack("<II", len(self.bin), _BIN_CHUNK) + bytes(self.bin),
+            )
+        )
+
+        def write(out: IO[bytes]) -> None:
+            out.write(data)
+
+        atomic_write(path, write)
         return path
 
 
