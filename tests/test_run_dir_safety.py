@@ -378,3 +378,39 @@ def test_replay_and_behaviour_outputs_replace_planted_symlinks(
     assert (figs / "replay_r00_t00.gif").read_bytes().startswith(b"GIF8")
     assert (figs / "behaviour_r00.csv").read_text().startswith("trial,object,")
     assert sorted(os.listdir(figs)) == sorted(names)  # no temporary left
+
+
+@pytest.mark.parametrize(
+    ("verb", "options"),
+    [
+        (["plot"], []),
+        (["replay"], ["--no-gif"]),
+        (["behaviour"], []),
+        (["test", "positions"], []),
+        (["test", "objects"], []),
+    ],
+    ids=["plot", "replay", "behaviour", "test-positions", "test-objects"],
+)
+def test_a_figs_directory_planted_as_a_symlink_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], verb: list[str], options: list[str]
+) -> None:
+    """A run's ``figs`` that links out of it (a shared or downloaded run) is refused by
+    every command that writes there by default, before it simulates anything: a file of
+    the same name in the linked directory is never replaced. ``--out`` still writes."""
+    run = tmp_path / "run"
+    assert main(_evolve_argv(tmp_path, run, generations=1)) == 0
+    outside = tmp_path / "outside_dir"
+    outside.mkdir()
+    names = ("fitness.png", "behaviour_r00.csv", "replay_r00_t00_series.png")
+    for name in names:
+        (outside / name).write_bytes(VICTIM_TEXT)
+    (run / "figs").symlink_to(outside, target_is_directory=True)
+    argv = [*verb, str(run), *options]
+    capsys.readouterr()
+    assert main(argv) == 2
+    one_error_line(capsys, repr(os.fspath(run / "figs")), "is a symlink", "--out DIR")
+    assert sorted(os.listdir(outside)) == sorted(names)
+    assert all((outside / name).read_bytes() == VICTIM_TEXT for name in names)
+    mine = tmp_path / "mine"
+    assert main([*argv, "--out", str(mine)]) == 0
+    assert os.listdir(mine)

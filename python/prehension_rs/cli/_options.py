@@ -284,5 +284,10 @@ def add_run_options(
 
 
 def figs_dir(args: argparse.Namespace) -> Path:
-    """Where a run command writes its files: ``--out``, else ``RUN_DIR/figs``."""
-    return Path(args.out) if args.out else Path(args.run_dir) / "figs"
+    """Where a run command writes its files: ``--out``, else ``RUN_DIR/figs``, which must
+    not be a symlink (RunDirError: a planted one would send the files anywhere)."""
+    from prehension_rs.run_dir import FIGS_DIR, not_a_symlink
+
+    if args.out:
+        return Path(args.out)
+    return not_a_symlink(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")

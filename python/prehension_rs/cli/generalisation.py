@@ -83,9 +83,9 @@ def _run_positions(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import position_grid, position_test, write_positions_csv
 
     run, reps, genomes, names = _tested_genomes(args)
+    out = figs_dir(args)
     rows = position_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     xs, ys = position_grid(run.config)
-    out = figs_dir(args)
     out.mkdir(parents=True, exist_ok=True)
     for rep, genome_rows in zip(reps, rows):
         csv_path = out / f"positions_rep_{rep:02d}.csv"
@@ -122,8 +122,8 @@ def _run_objects(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import object_test, write_objects_csv
 
     run, reps, genomes, names = _tested_genomes(args)
-    rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     out = figs_dir(args)
+    rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     out.mkdir(parents=True, exist_ok=True)
     for rep, genome_rows in zip(reps, rows):
         test = [r for r in genome_rows if r["group"] == "test"]

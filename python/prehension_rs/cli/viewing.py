@@ -122,6 +122,7 @@ def _run_replay(args: argparse.Namespace) -> int:
             f"--trial {args.trial} is out of range: the config has trials 0..{run.n_trials - 1}"
         )
     genome, label, rep = chosen_genome(run, args)
+    out = figs_dir(args)
     rows = trial_rows(run.config, genome, args.threads)
     trial = pick_trial(rows, args.trial)
     if trial is None:
@@ -141,7 +142,7 @@ def _run_replay(args: argparse.Namespace) -> int:
         f"{Path(args.run_dir).name} {replay.label}, trial {trial} ({replay.object['name']}): "
         f"{trial_score_text(float(outcome['fitness']), run.n_trials)}; {hold_text(outcome)}"
     )
-    stem = figs_dir(args) / f"replay_{replay.label}_t{trial:02d}"
+    stem = out / f"replay_{replay.label}_t{trial:02d}"
     for path in write_replay_files(
         replay.record, stem, title, replay.config, replay.object_kind, **replay_options(args)
     ):
@@ -163,8 +164,8 @@ def _run_behaviour(args: argparse.Namespace) -> int:
 
     run = open_run(args.run_dir, args.overrides)
     genome, label, _ = chosen_genome(run, args)
-    rows = record_behaviour(run.config, genome, threads=args.threads)
     out = figs_dir(args)
+    rows = record_behaviour(run.config, genome, threads=args.threads)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / f"behaviour_{label}.csv"
     write_behaviour_csv(csv_path, rows)

@@ -28,8 +28,8 @@ run directory from before it reads or writes anything there until it returns; a 
 process on the same directory is refused (RunDirError). The kernel releases the lock when
 its process dies, so a run killed by SIGKILL resumes at once. Temporary files of
 interrupted writes (``.NAME.tmpPID-HEX``) are removed when a run starts or resumes. A run
-writes only inside directories of its own: a ``rep_XX`` or lock that is a symlink is
-refused, never followed.
+writes only inside directories of its own: a ``rep_XX``, lock or (for the analysis
+commands' default output) ``figs`` that is a symlink is refused, never followed.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ from prehension_rs.run_dir.layout import (
     SUMMARY_FILE,
     rep_dir_name,
 )
-from prehension_rs.run_dir.lock import DirectoryLock, own_subdir
+from prehension_rs.run_dir.lock import DirectoryLock, not_a_symlink, own_subdir
 from prehension_rs.run_dir.origin import Origin
 from prehension_rs.run_dir.reading import RunData, best_replication, load_genome, open_run
 from prehension_rs.run_dir.summary import describe_result
@@ -95,6 +95,7 @@ __all__ = [
     "best_replication",
     "describe_result",
     "load_genome",
+    "not_a_symlink",
     "np_save",
     "open_run",
     "out_dir_path",

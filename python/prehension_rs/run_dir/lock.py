@@ -13,18 +13,25 @@ from typing import Optional
 from prehension_rs._files import _file_kind, _link_target
 from prehension_rs.errors import RunDirError
 
-__all__ = ["DirectoryLock", "own_subdir"]
+__all__ = ["DirectoryLock", "not_a_symlink", "own_subdir"]
+
+
+def not_a_symlink(path: Path, remedy: str = "remove it or choose another directory") -> Path:
+    """``path``; RunDirError if it is a symlink: a directory of a run's own (``rep_XX``,
+    ``figs``) is never written through one, since a planted link would send its files
+    anywhere (and replace the files of the same names there). ``remedy`` ends the message."""
+    if path.is_symlink():
+        raise RunDirError(
+            f"{os.fspath(path)!r} is a symlink (to {_link_target(path)!r}), not a directory "
+            f"of this run; a run never writes through one: {remedy}"
+        )
+    return path
 
 
 def own_subdir(path: Path) -> Path:
     """``path``, a directory a run creates inside its own (``rep_XX``), made if missing;
-    RunDirError if it is a symlink (a run writes only inside its own directory: a planted
-    link would send its files anywhere) or anything but a directory."""
-    if path.is_symlink():
-        raise RunDirError(
-            f"{os.fspath(path)!r} is a symlink (to {_link_target(path)!r}), not a directory "
-            "of this run; a run never writes through one: remove it or choose another directory"
-        )
+    RunDirError if it is a symlink (:func:`not_a_symlink`) or anything but a directory."""
+    not_a_symlink(path)
     if path.exists() and not path.is_dir():
         raise RunDirError(f"{os.fspath(path)!r} is not a directory; remove it or choose another")
     path.mkdir(exist_ok=True)
