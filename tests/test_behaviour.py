@@ -292,7 +292,10 @@ def test_replay_series_plots_the_behaviour_hand_speed() -> None:
     record, geo = scripted(BELL)
     names = [str(link["name"]) for link in link_tree()]
     assert _palm_link(names) == geo.palm_link
-    assert _palm_link(names[:3]) == 6  # a hand-made record without the palm: link 6
+    renamed = [f"link_{i}" for i in range(len(names))]
+    assert _palm_link(renamed) == 6  # a hand-made record without the palm: the hand's first
+    with pytest.raises(ValueError, match="3 links have no palm link"):
+        _palm_link(names[:3])
     fig, ax = plt.subplots()
     try:
         _hand_speed_panel(ax, record["time_s"], record, names)

@@ -3,6 +3,8 @@ it are refused or removed, never followed, and no file outside it changes."""
 
 from __future__ import annotations
 
+import errno
+import importlib
 import os
 import secrets
 import signal
@@ -10,7 +12,7 @@ import stat
 import subprocess
 import sys
 from pathlib import Path
-from typing import IO
+from typing import IO, Optional
 
 import pytest
 
@@ -19,6 +21,7 @@ from prehension_rs import RunDirError, evolve
 from prehension_rs._files import (
     _TEMPORARY,
     atomic_write,
+    atomic_write_staged,
     atomic_write_text,
     remove_stale_temporaries,
 )
@@ -381,22 +384,29 @@ def test_replay_and_behaviour_outputs_replace_planted_symlinks(
 
 
 @pytest.mark.parametrize(
-    ("verb", "options"),
+    ("verb", "options", "simulates"),
     [
-        (["plot"], []),
-        (["replay"], ["--no-gif"]),
-        (["behaviour"], []),
-        (["test", "positions"], []),
-        (["test", "objects"], []),
+        (["plot"], [], None),
+        (["replay"], ["--no-gif"], "prehension_rs.trial_choice.trial_rows"),
+        (["behaviour"], [], "prehension_rs.behaviour.record_behaviour"),
+        (["test", "positions"], [], "prehension_rs.analysis.position_test"),
+        (["test", "positions"], ["--best", "1"], "prehension_rs.campaign.best_finished"),
+        (["test", "objects"], [], "prehension_rs.analysis.object_test"),
     ],
-    ids=["plot", "replay", "behaviour", "test-positions", "test-objects"],
+    ids=["plot", "replay", "behaviour", "test-positions", "test-positions-best", "test-objects"],
 )
 def test_a_figs_directory_planted_as_a_symlink_is_refused(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], verb: list[str], options: list[str]
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    verb: list[str],
+    options: list[str],
+    simulates: Optional[str],
 ) -> None:
     """A run's ``figs`` that links out of it (a shared or downloaded run) is refused by
-    every command that writes there by default, before it simulates anything: a file of
-    the same name in the linked directory is never replaced. ``--out`` still writes."""
+    every command that writes there by default, before it simulates anything (``simulates``,
+    the command's first simulation, is never called): a file of the same name in the
+    linked directory is never replaced. ``--out`` still writes."""
     run = tmp_path / "run"
     assert main(_evolve_argv(tmp_path, run, generations=1)) == 0
     outside = tmp_path / "outside_dir"
@@ -407,10 +417,47 @@ def test_a_figs_directory_planted_as_a_symlink_is_refused(
     (run / "figs").symlink_to(outside, target_is_directory=True)
     argv = [*verb, str(run), *options]
     capsys.readouterr()
-    assert main(argv) == 2
+    with monkeypatch.context() as patch:
+        if simulates is not None:
+            module, name = simulates.rsplit(".", 1)
+
+            def never(*args: object, **kwargs: object) -> None:
+                raise AssertionError(f"{simulates} ran before the figs directory was checked")
+
+            patch.setattr(importlib.import_module(module), name, never)
+        assert main(argv) == 2
     one_error_line(capsys, repr(os.fspath(run / "figs")), "is a symlink", "--out DIR")
     assert sorted(os.listdir(outside)) == sorted(names)
     assert all((outside / name).read_bytes() == VICTIM_TEXT for name in names)
     mine = tmp_path / "mine"
     assert main([*argv, "--out", str(mine)]) == 0
     assert os.listdir(mine)
+
+
+def test_a_figs_file_is_refused_with_its_name(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "run"
+    assert main(_evolve_argv(tmp_path, run, generations=1)) == 0
+    (run / "figs").write_bytes(VICTIM_TEXT)
+    capsys.readouterr()
+    assert main(["replay", str(run), "--no-gif"]) == 2
+    one_error_line(capsys, repr(os.fspath(run / "figs")), "is not a directory", "--out DIR")
+    assert (run / "figs").read_bytes() == VICTIM_TEXT
+
+
+def test_a_staged_write_that_fails_names_the_output_and_leaves_nothing(tmp_path: Path) -> None:
+    """``atomic_write_staged`` (the GIF's writer takes only a file name): a full disk in the
+    writer names the output file, not the staged one, and leaves no output, no temporary."""
+    out = tmp_path / "replay.gif"
+
+    def full_disk(staged: Path) -> None:
+        staged.write_bytes(b"GIF8")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(OSError, match="No space left") as caught:
+        atomic_write_staged(out, full_disk)
+    assert caught.value.filename == os.fspath(out)
+    assert os.listdir(tmp_path) == []
+    atomic_write_staged(out, lambda staged: staged.write_bytes(b"GIF89a"))
+    assert out.read_bytes() == b"GIF89a" and os.listdir(tmp_path) == ["replay.gif"]

@@ -114,7 +114,8 @@ def atomic_write_staged(path: Path, write_file: Callable[[Path], None]) -> None:
     planted at ``path``."""
     with tempfile.TemporaryDirectory(prefix="prehension-rs-") as tmp:
         staged = Path(tmp) / path.name
-        write_file(staged)
+        with naming(path):  # a full disk names the output, not the staged file
+            write_file(staged)
         with open(staged, "rb") as source:
             atomic_write(path, lambda handle: shutil.copyfileobj(source, handle))
 

@@ -42,10 +42,10 @@ def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
     """Over the held trials: the range and median of the reach, the closing, the lift's
     rotation (from ``LIFT_LEAD_S`` before the lift onset to ``LIFT_LAG_S`` after it) and the
     hold (:func:`held_summary`), and how many reaches arrive decelerated; one line each.
-    When the held trials have more than one object, a column per object follows the one of
-    all held trials (the objects in the order of their first trial), since a genome may
-    move differently with each (e.g. lift the sphere with the shoulder, the cylinder with
-    the elbow)."""
+    When the held trials have more than one object (a row's ``object``), a column per
+    object follows the one of all held trials (the objects in the order of their first
+    trial), since a genome may move differently with each (e.g. lift the sphere with the
+    shoulder, the cylinder with the elbow)."""
     summary = held_summary(rows)
     n = summary["held"]
     if not n:
@@ -54,10 +54,10 @@ def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
         f"the {n} trials that hold the object, range (median); {summary['decelerated']} of "
         f"{n} reaches decelerated (arrival below {DECELERATED_BELOW} of the peak)"
     )
-    objects = list(dict.fromkeys(str(r["object"]) for r in rows if r["held"]))
+    objects = list(dict.fromkeys(_object(r) for r in rows if r["held"]))
     columns = [("all", summary)]
     if len(objects) > 1:
-        columns += [(o, held_summary([r for r in rows if r["object"] == o])) for o in objects]
+        columns += [(o, held_summary([r for r in rows if _object(r) == o])) for o in objects]
         head += "; " + "; ".join(
             f"{o}: {c['held']} held, {c['decelerated']} decelerated" for o, c in columns[1:]
         )
@@ -76,6 +76,12 @@ def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
     for (label, _, _, _), row in zip(SUMMARY_MEASURES, cells):
         lines.append(f"  {label:<{width}}  " + "  ".join(f"{x:<{wide}}" for x in row).rstrip())
     return "\n".join(lines)
+
+
+def _object(row: Mapping[str, Any]) -> str:
+    """A row's object (``record_behaviour`` names it; a bare ``trial_behaviour`` row has
+    none, and counts as one unnamed object)."""
+    return str(row.get("object", ""))
 
 
 def _span(span: Optional[tuple[float, float, float]], fmt: str) -> str:

@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
 from prehension_rs._native import Config
 from prehension_rs.config import PRESETS, load_config
+from prehension_rs.errors import RunDirError
 
 if TYPE_CHECKING:
     from prehension_rs.analysis import RunData
@@ -290,4 +292,10 @@ def figs_dir(args: argparse.Namespace) -> Path:
 
     if args.out:
         return Path(args.out)
-    return not_a_symlink(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")
+    figs = not_a_symlink(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")
+    if figs.exists() and not figs.is_dir():
+        raise RunDirError(
+            f"{os.fspath(figs)!r} is not a directory, so the run's figures cannot be written "
+            "there: remove it, or pass --out DIR"
+        )
+    return figs

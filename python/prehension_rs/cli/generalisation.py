@@ -82,8 +82,8 @@ def _run_positions(args: argparse.Namespace) -> int:
     from prehension_rs import plots
     from prehension_rs.analysis import position_grid, position_test, write_positions_csv
 
-    run, reps, genomes, names = _tested_genomes(args)
     out = figs_dir(args)
+    run, reps, genomes, names = _tested_genomes(args)
     rows = position_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     xs, ys = position_grid(run.config)
     out.mkdir(parents=True, exist_ok=True)
@@ -121,8 +121,8 @@ def _run_objects(args: argparse.Namespace) -> int:
     from prehension_rs import plots
     from prehension_rs.analysis import object_test, write_objects_csv
 
-    run, reps, genomes, names = _tested_genomes(args)
     out = figs_dir(args)
+    run, reps, genomes, names = _tested_genomes(args)
     rows = object_test(run.config, genomes, threads=args.threads, progress=not args.no_progress)
     out.mkdir(parents=True, exist_ok=True)
     for rep, genome_rows in zip(reps, rows):

@@ -281,7 +281,7 @@ BEHAVIOUR = Command(
     "row per trial) and behaviour_rKK.png and .svg (the hand speed profiles with the "
     "three phases beside the other measures), and prints one line per trial and a "
     "summary of the held trials (range and median of each measure), over all of them "
-    "and, when both objects are held, over each object's.",
+    "and, when more than one object is held, over each object's.",
     add_arguments=_behaviour_arguments,
     run=_run_behaviour,
 )

@@ -123,11 +123,14 @@ def _hand_links(names: Sequence[str]) -> slice:
 def _palm_link(names: Sequence[str]) -> int:
     """Index in a record's links of the palm's link (the core's ``scene.palm_link``, whose
     origin ``behaviour`` takes as the hand's point); in a hand-made record without it, the
-    first link of the hand."""
+    first link of the hand; ValueError if the record has no such link."""
     palm, names = _palm_name(), list(names)
-    return (
-        names.index(palm) if palm is not None and palm in names else int(_hand_links(names).start)
-    )
+    if palm is not None and palm in names:
+        return names.index(palm)
+    first = int(_hand_links(names).start)
+    if first >= len(names):
+        raise ValueError(f"the record's {len(names)} links have no palm link ({palm!r})")
+    return first
 
 
 def _hand_distance(record: Mapping[str, Any]) -> npt.NDArray[np.float64]:
