@@ -32,8 +32,14 @@ def _sensor_group(name: str) -> slice:
 
 
 @functools.lru_cache(maxsize=1)
+def _paper_model() -> Mapping[str, Any]:
+    """``model_info`` of the paper's body, read once per process."""
+    return model_info(Config())
+
+
+@functools.lru_cache(maxsize=1)
 def _sensor_layout() -> tuple[Mapping[str, Any], ...]:
-    return tuple(model_info(Config())["sensors"])
+    return tuple(_paper_model()["sensors"])
 
 
 def _channels(name: str) -> tuple[str, ...]:
@@ -50,13 +56,13 @@ FINGERS: tuple[str, ...] = _channels("hand_proprio")
 def link_tree() -> tuple[Mapping[str, Any], ...]:
     """The paper's body's link tree (``model_info``'s ``links``: names, parents, touch
     sensors, ...), parents before children."""
-    return tuple(model_info(Config())["links"])
+    return tuple(_paper_model()["links"])
 
 
 @functools.lru_cache(maxsize=1)
 def _palm_name() -> Optional[str]:
     """The name of the paper's body's palm link (``model_info``'s ``scene.palm_link``)."""
-    palm = model_info(Config())["scene"]["palm_link"]
+    palm = _paper_model()["scene"]["palm_link"]
     return None if palm is None else str(palm)
 
 
