@@ -446,6 +446,36 @@ def test_a_figs_file_is_refused_with_its_name(
     assert (run / "figs").read_bytes() == VICTIM_TEXT
 
 
+def test_demo_refuses_a_planted_demo_symlink_before_it_evaluates(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``demo`` writes to ``./demo`` when ``--out`` is not given: a ``demo`` symlink planted
+    in the working directory (a cloned repository's, say) is refused before the champion is
+    even loaded, and a file of the same name in the linked directory is kept."""
+    outside = tmp_path / "outside_dir"
+    outside.mkdir()
+    (outside / "report.html").write_bytes(VICTIM_TEXT)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "demo").symlink_to(outside, target_is_directory=True)
+    monkeypatch.chdir(work)
+
+    def never() -> None:
+        raise AssertionError("the champion was loaded before ./demo was checked")
+
+    monkeypatch.setattr(importlib.import_module("prehension_rs.demo"), "champion", never)
+    capsys.readouterr()
+    assert main(["demo", "--no-gif"]) == 2
+    one_error_line(capsys, "'demo' is a symlink", "--out DIR")
+    assert os.listdir(outside) == ["report.html"]
+    assert (outside / "report.html").read_bytes() == VICTIM_TEXT
+    (work / "demo").unlink()
+    (work / "demo").write_bytes(VICTIM_TEXT)
+    assert main(["demo", "--no-gif"]) == 2
+    one_error_line(capsys, "'demo' exists and is not a directory", "--out DIR")
+    assert (work / "demo").read_bytes() == VICTIM_TEXT
+
+
 def test_a_staged_write_that_fails_names_the_output_and_leaves_nothing(tmp_path: Path) -> None:
     """``atomic_write_staged`` (the GIF's writer takes only a file name): a full disk in the
     writer names the output file, not the staged one, and leaves no output, no temporary."""

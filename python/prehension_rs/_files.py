@@ -24,6 +24,7 @@ __all__ = [
     "atomic_write_staged",
     "atomic_write_text",
     "check_out_path",
+    "default_dir",
     "make_dir",
     "naming",
     "remove_stale_temporaries",
@@ -171,10 +172,28 @@ def make_dir(path: Path, option: str = "--out") -> Path:
     """``mkdir -p path`` after :func:`check_out_path`; RunDirError if ``path`` (or a parent)
     is a file."""
     path = check_out_path(path, option)
-    if path.exists() and not path.is_dir():
-        raise RunDirError(f"{option} {os.fspath(path)!r} exists and is not a directory")
+    _dir_or_absent(path, f"{option} {os.fspath(path)!r}")
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def default_dir(path: Path, remedy: str) -> Path:
+    """``path``, the directory a command writes to when the user names none (``RUN_DIR/figs``,
+    ``./demo``); RunDirError, ending in ``remedy``, if it is a symlink (a planted one would
+    send the files anywhere and replace the files of the same names there) or exists as
+    anything but a directory. The directory is not made here."""
+    if path.is_symlink():
+        raise RunDirError(
+            f"{os.fspath(path)!r} is a symlink (to {_link_target(path)!r}); files are never "
+            f"written through one to a directory the user did not name: {remedy}"
+        )
+    _dir_or_absent(path, repr(os.fspath(path)), f": {remedy}")
+    return path
+
+
+def _dir_or_absent(path: Path, label: str, remedy: str = "") -> None:
+    if path.exists() and not path.is_dir():
+        raise RunDirError(f"{label} exists and is not a directory{remedy}")
 
 
 def _link_target(path: Path) -> str:

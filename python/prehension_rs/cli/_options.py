@@ -7,13 +7,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
 from prehension_rs._native import Config
 from prehension_rs.config import PRESETS, load_config
-from prehension_rs.errors import RunDirError
 
 if TYPE_CHECKING:
     from prehension_rs.analysis import RunData
@@ -288,14 +286,9 @@ def add_run_options(
 def figs_dir(args: argparse.Namespace) -> Path:
     """Where a run command writes its files: ``--out``, else ``RUN_DIR/figs``, which must
     not be a symlink (RunDirError: a planted one would send the files anywhere)."""
-    from prehension_rs.run_dir import FIGS_DIR, not_a_symlink
+    from prehension_rs._files import default_dir
+    from prehension_rs.run_dir import FIGS_DIR
 
     if args.out:
         return Path(args.out)
-    figs = not_a_symlink(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")
-    if figs.exists() and not figs.is_dir():
-        raise RunDirError(
-            f"{os.fspath(figs)!r} is not a directory, so the run's figures cannot be written "
-            "there: remove it, or pass --out DIR"
-        )
-    return figs
+    return default_dir(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")

@@ -9,7 +9,7 @@ from typing import Optional
 
 import numpy as np
 
-from prehension_rs._files import make_dir
+from prehension_rs._files import default_dir, make_dir
 from prehension_rs._native import Config, ConfigError, Evaluator, __version__
 from prehension_rs.cli._command import Command
 from prehension_rs.cli._options import (
@@ -215,10 +215,9 @@ def _print_next_commands(out: str, replication: int, threads: Optional[int]) -> 
 def _demo_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out",
-        default="demo",
         type=nonempty,
         metavar="DIR",
-        help="where to write the replay files (default: ./demo)",
+        help="where to write the replay files (default: ./demo, which must not be a symlink)",
     )
     add_trial_option(parser, "the trial to replay (default: the held trial with the highest F)")
     add_threads_option(parser)
@@ -231,6 +230,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     from prehension_rs.demo import champion, format_table, trial_table
     from prehension_rs.replay_files import hold_text, write_replay_files
 
+    out = Path(args.out) if args.out else default_dir(Path("demo"), "remove it, or pass --out DIR")
     best = champion()
     rows = trial_table(best.config, best.genome, args.threads)
     n = len(rows)
@@ -256,7 +256,6 @@ def _run_demo(args: argparse.Namespace) -> int:
         f"champion, trial {trial} ({obj}), trial F {n * float(record['outcome']['fitness']):.3f}"
         f" of 1; {hold_text(record['outcome'])}"
     )
-    out = Path(args.out)
     make_dir(out)
     stem = out / f"champion_t{trial:02d}"
     kind = trial_kind(doc, trial)
