@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import spy_replay_titles, tiny_config
+from conftest import one_error_line, spy_replay_titles, tiny_config
 from prehension_rs import Config, Evaluator, evolve, model_info
 from prehension_rs._toml import dumps, loads
 from prehension_rs.analysis import (
@@ -38,15 +38,6 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("analysis") / "run"
     evolve(tiny_config(generations=3, replications=2), out, progress=False, threads=2)
     return out
-
-
-def one_error_line(capsys: pytest.CaptureFixture[str], *needles: str) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("prehension-rs: error: "), err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
 
 
 # --- plot -----------------------------------------------------------------------------------

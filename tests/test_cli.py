@@ -7,18 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import tiny_config
+from conftest import one_error_line, tiny_config
 from prehension_rs._toml import dumps
 from prehension_rs.cli import build_parser, main
-
-
-def one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("prehension-rs: error: "), err
-    assert "Traceback" not in err
-    return lines[0]
 
 
 @pytest.fixture
