@@ -12,7 +12,7 @@ import pytest
 from conftest import tiny_config
 from prehension_rs import Config, Evaluator, RunDirError, evolve
 from prehension_rs.analysis import open_run
-from prehension_rs.behaviour import SUMMARY_MEASURES, held_summary, record_behaviour
+from prehension_rs.behaviour import SUMMARY_MEASURES, held_by_object, record_behaviour
 from prehension_rs.campaign import format_behaviour_markdown, format_markdown, replication_table
 from prehension_rs.cli import main
 from prehension_rs.evolve import read_history
@@ -57,19 +57,25 @@ def test_rows_come_from_the_history_and_a_new_evaluation(run_dir: Path) -> None:
 
 
 def test_behaviour_rows_are_the_medians_over_the_held_trials(run_dir: Path) -> None:
-    """The table's cells against the traces of each best genome. The tiny run's genomes
-    hold nothing, so this checks the rows, the held counts and the empty cells; the values
-    of held trials are checked on made-up rows below."""
+    """The table's cells against the traces of each best genome, one row per replication
+    and object. The tiny run's genomes hold nothing, so this checks the rows, the held
+    counts and the empty cells; the values of held trials are checked on made-up rows
+    below."""
     rows = replication_table(open_run(run_dir), threads=1)
     lines = format_behaviour_markdown(rows).splitlines()
     head = [c.strip() for c in lines[0].strip("|").split("|")]
-    for row, line in zip(rows, lines[2:4]):
-        cells = dict(zip(head, (c.strip() for c in line.strip("|").split("|"))))
+    expected = []
+    for row in rows:
         genome = np.load(run_dir / f"rep_{row['replication']:02d}" / "best_genomes.npy")[-1]
         trials = record_behaviour(run_config(run_dir), genome, threads=1)
-        held = [t for t in trials if t["held"]]
-        assert cells["replication"] == str(row["replication"])
-        assert cells["trials held"] == f"{len(held)}/2"
+        for name in ("sphere", "cylinder"):  # the tiny config's two trials, in trial order
+            expected.append((row["replication"], name, [t for t in trials if t["object"] == name]))
+    assert len(lines) == 2 + len(expected) + 2
+    for (rep, name, mine), line in zip(expected, lines[2:]):
+        cells = dict(zip(head, (c.strip() for c in line.strip("|").split("|"))))
+        held = [t for t in mine if t["held"]]
+        assert (cells["replication"], cells["object"]) == (str(rep), name)
+        assert cells["trials held"] == f"{len(held)}/{len(mine)}"
         peak = [t["peak_speed_m_s"] for t in held]
         assert cells["peak hand speed (m/s)"] == (f"{np.median(peak):.2f}" if held else "-")
         top = [100 * t["peak_clearance_m"] for t in held]
@@ -77,26 +83,42 @@ def test_behaviour_rows_are_the_medians_over_the_held_trials(run_dir: Path) -> N
         assert cells[highest] == (f"{np.median(top):.1f}" if held else "-")
         slowed = sum(bool(t["decelerated"]) for t in held)
         assert cells["reaches decelerated"] == (f"{slowed}/{len(held)}" if held else "-")
-    assert lines[5].startswith("Medians over the trials each best genome holds")
+    assert lines[-1].startswith("Medians over the trials each best genome holds, per object")
 
 
 def test_behaviour_table_of_a_made_up_replication() -> None:
-    """Known values: two held trials and one dropped; the medians are over the held two."""
+    """Known values: two sphere trials held and one dropped, one cylinder trial held; the
+    medians are over each object's held trials."""
     trial = {column: 0.0 for _, column, _, _ in SUMMARY_MEASURES}
     trials = [
         dict(trial, held=True, decelerated=True, peak_speed_m_s=1.0, peak_clearance_m=0.02),
         dict(trial, held=True, decelerated=False, peak_speed_m_s=2.0, peak_clearance_m=0.04),
         dict(trial, held=False, decelerated=True, peak_speed_m_s=9.0, peak_clearance_m=0.5),
+        dict(trial, held=True, decelerated=False, peak_speed_m_s=4.0, peak_clearance_m=0.1),
     ]
+    for t, name in zip(trials, ("sphere", "sphere", "sphere", "cylinder")):
+        t["object"] = name
     trials[0]["lift_shoulder_flexion_deg"] = 7.0
     trials[1]["lift_shoulder_flexion_deg"] = float("nan")  # defined in one held trial only
-    for t, moved in zip(trials, (0.1, 0.3, 0.9)):
+    for t, moved in zip(trials, (0.1, 0.3, 0.9, 0.5)):
         t["object_moved_at_grasp_m"] = moved
-    row = {"replication": 4, "trials": 3, "behaviour": held_summary(trials)}
-    line = format_behaviour_markdown([row]).splitlines()[2]
-    assert line.startswith("| 4 | 2/3 | 1/2 | 1.50 | 0.000 | 20.0 | 7.0 | 0.0 | 0.0 | 0.0 | 3.0 |")
-    none = {"replication": 5, "trials": 3, "behaviour": held_summary(trials[2:])}
-    assert format_behaviour_markdown([none]).splitlines()[2] == "| 5 | 0/3 | - |" + " - |" * 11
+    row = {"replication": 4, "behaviour": held_by_object(trials)}
+    lines = format_behaviour_markdown([row]).splitlines()
+    assert lines[2].startswith(
+        "| 4 | sphere | 2/3 | 1/2 | 1.50 | 0.000 | 20.0 | 7.0 | 0.0 | 0.0 | 0.0 | 3.0 |"
+    )
+    assert lines[3].startswith(
+        "| 4 | cylinder | 1/1 | 0/1 | 4.00 | 0.000 | 50.0 | 0.0 | 0.0 | 0.0 | 0.0 | 10.0 |"
+    )
+    none = {"replication": 5, "behaviour": held_by_object(trials[2:3])}
+    assert format_behaviour_markdown([none]).splitlines()[2:3] == [
+        "| 5 | sphere | 0/1 | - |" + " - |" * 11
+    ]
+    # Rows that name no object (bare trial_behaviour rows) make one unnamed group.
+    bare = [{k: v for k, v in t.items() if k != "object"} for t in trials]
+    assert [(o, n, s["held"]) for o, n, s in held_by_object(bare)] == [("", 4, 3)]
+    unnamed = format_behaviour_markdown([{"replication": 6, "behaviour": held_by_object(bare)}])
+    assert unnamed.splitlines()[2].startswith("| 6 | - | 3/4 | 1/3 | 2.00 |")
 
 
 def test_the_table_says_which_replications_ran_their_trials_in_which_order(

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, Optional
 
 from prehension_rs.behaviour.definitions import DECELERATED_BELOW
-from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_summary
+from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_by_object, held_summary
 
 __all__ = ["format_behaviour", "format_behaviour_summary"]
 
@@ -54,10 +54,10 @@ def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
         f"the {n} trials that hold the object, range (median); {summary['decelerated']} of "
         f"{n} reaches decelerated (arrival below {DECELERATED_BELOW} of the peak)"
     )
-    objects = list(dict.fromkeys(_object(r) for r in rows if r["held"]))
     columns = [("all", summary)]
-    if len(objects) > 1:
-        columns += [(o, held_summary([r for r in rows if _object(r) == o])) for o in objects]
+    per_object = [(o, c) for o, _, c in held_by_object(rows) if c["held"]]
+    if len(per_object) > 1:
+        columns += per_object
         head += "; " + "; ".join(
             f"{o}: {c['held']} held, {c['decelerated']} decelerated" for o, c in columns[1:]
         )
@@ -76,12 +76,6 @@ def format_behaviour_summary(rows: Sequence[Mapping[str, Any]]) -> str:
     for (label, _, _, _), row in zip(SUMMARY_MEASURES, cells):
         lines.append(f"  {label:<{width}}  " + "  ".join(f"{x:<{wide}}" for x in row).rstrip())
     return "\n".join(lines)
-
-
-def _object(row: Mapping[str, Any]) -> str:
-    """A row's object (``record_behaviour`` names it; a bare ``trial_behaviour`` row has
-    none, and counts as one unnamed object)."""
-    return str(row.get("object", ""))
 
 
 def _span(span: Optional[tuple[float, float, float]], fmt: str) -> str:

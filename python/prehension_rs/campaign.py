@@ -16,7 +16,7 @@ from prehension_rs.behaviour import (
     LIFT_LAG_S,
     LIFT_LEAD_S,
     SUMMARY_MEASURES,
-    held_summary,
+    held_by_object,
     record_behaviour,
 )
 from prehension_rs.errors import RunDirError
@@ -44,10 +44,11 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     ``f_again`` (its best genome re-evaluated now under the run's config), ``first_09``
     (the first generation whose best reached 0.9, or None), ``held`` (the re-evaluated
     genome's held trials), ``trials``, ``strategy`` (the strategy classes of its trials,
-    from their traces), ``behaviour`` (:func:`~prehension_rs.behaviour.held_summary` of
-    those traces), ``wall_h`` (hours of evolution), ``trial_order`` (the
-    ``evolution.trial_order`` it ran under, which changes the wall time, not the selection;
-    None without ``evolution.early_stop``, where no order changes anything),
+    from their traces), ``behaviour`` (:func:`~prehension_rs.behaviour.held_by_object` of
+    those traces: per object, its trials and their held summary), ``wall_h`` (hours of
+    evolution), ``trial_order`` (the ``evolution.trial_order`` it ran under, which changes
+    the wall time, not the selection; None without ``evolution.early_stop``, where no order
+    changes anything),
     ``success`` (F >= GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are
     evaluated in one call."""
     budget = _budget(run)
@@ -77,7 +78,7 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
                 "trials": run.n_trials,
                 "wall_h": float(wall[-1]) / 3600.0 if wall is not None and wall.size else None,
                 "strategy": _strategy_counts(behaviours[i]),
-                "behaviour": held_summary(behaviours[i]),
+                "behaviour": held_by_object(behaviours[i]),
                 "trial_order": run.trial_order(rep) if ordered else None,
                 "success": f_again >= GOOD_F and held >= GOOD_HELD,
             }
@@ -226,32 +227,34 @@ _TABLE_MEASURES: tuple[str, ...] = (
 
 def format_behaviour_markdown(rows: list[dict[str, Any]]) -> str:
     """The ``behaviour`` of ``rows`` (of :func:`replication_table`) as a Markdown table:
-    per replication, over the trials its best genome holds, how many reaches arrive
-    decelerated and the median of the measures that compare with the paper's phases (the
-    reach, the closing, the lift's rotation, the hold)."""
+    per replication and object, over the trials its best genome holds, how many reaches
+    arrive decelerated and the median of the measures that compare with the paper's phases
+    (the reach, the closing, the lift's rotation, the hold). One row per object, since a
+    genome may lift the sphere one way and the cylinder another."""
     spec = {column: (label, fmt) for label, column, _, fmt in SUMMARY_MEASURES}
-    head = ["replication", "trials held", "reaches decelerated"]
+    head = ["replication", "object", "trials held", "reaches decelerated"]
     head += [spec[column][0] for column in _TABLE_MEASURES]
     lines = [
         "| " + " | ".join(head) + " |",
-        "|" + "|".join("---:" for _ in head) + "|",
+        "|" + "|".join(":---" if h == "object" else "---:" for h in head) + "|",
     ]
     for r in rows:
-        b = r["behaviour"]
-        n = b["held"]
-        cells = [
-            str(r["replication"]),
-            f"{n}/{r['trials']}",
-            f"{b['decelerated']}/{n}" if n else "-",
-        ]
-        for column in _TABLE_MEASURES:
-            span = b["measures"][column]
-            cells.append("-" if span is None else f"{span[2]:{spec[column][1]}}")
-        lines.append("| " + " | ".join(cells) + " |")
+        for name, trials, b in r["behaviour"]:
+            n = b["held"]
+            cells = [
+                str(r["replication"]),
+                name or "-",
+                f"{n}/{trials}",
+                f"{b['decelerated']}/{n}" if n else "-",
+            ]
+            for column in _TABLE_MEASURES:
+                span = b["measures"][column]
+                cells.append("-" if span is None else f"{span[2]:{spec[column][1]}}")
+            lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(
-        "Medians over the trials each best genome holds (`prehension-rs behaviour RUN_DIR "
-        f"--replication K` prints their ranges); the lift's rotation runs from {LIFT_LEAD_S} s "
-        f"before the lift onset to {LIFT_LAG_S} s after it."
+        "Medians over the trials each best genome holds, per object (`prehension-rs behaviour "
+        "RUN_DIR --replication K` prints their ranges); the lift's rotation runs from "
+        f"{LIFT_LEAD_S} s before the lift onset to {LIFT_LAG_S} s after it."
     )
     return "\n".join(lines)

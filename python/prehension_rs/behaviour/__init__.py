@@ -85,7 +85,7 @@ from prehension_rs.behaviour.geometry import TrialGeometry, object_bottom, trial
 from prehension_rs.behaviour.metrics import hand_speed, trial_behaviour
 from prehension_rs.behaviour.record import record_behaviour
 from prehension_rs.behaviour.strategy import STRATEGIES, strategy
-from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_summary
+from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_by_object, held_summary
 from prehension_rs.behaviour.table import BEHAVIOUR_COLUMNS, write_behaviour_csv
 
 __all__ = [
@@ -101,6 +101,7 @@ __all__ = [
     "TOUCH_PARTS",
     "TrialGeometry",
     "hand_speed",
+    "held_by_object",
     "held_summary",
     "object_bottom",
     "plot_behaviour",

@@ -10,7 +10,7 @@ import numpy as np
 
 from prehension_rs.behaviour.definitions import LIFT_JOINTS
 
-__all__ = ["SUMMARY_MEASURES", "held_summary"]
+__all__ = ["SUMMARY_MEASURES", "held_by_object", "held_summary"]
 
 #: The summarised measures: a label, the column, the factor to the label's unit and the
 #: format of a value.
@@ -51,3 +51,17 @@ def held_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "decelerated": sum(bool(r["decelerated"]) for r in held),
         "measures": measures,
     }
+
+
+def held_by_object(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, int, dict[str, Any]]]:
+    """Per object of ``rows`` (a row's ``object``; rows without one count as one unnamed
+    object ``""``), in the order of its first trial: the object, its number of trials and
+    the :func:`held_summary` of its trials. A genome may move differently with each object
+    (lift the sphere with the shoulder, the cylinder with the elbow), which a summary over
+    both would blur."""
+    names = list(dict.fromkeys(str(r.get("object", "")) for r in rows))
+    out = []
+    for name in names:
+        mine = [r for r in rows if str(r.get("object", "")) == name]
+        out.append((name, len(mine), held_summary(mine)))
+    return out

@@ -241,7 +241,7 @@ TABLE = Command(
     "genes, the first generation whose best reached F >= 0.9, the trials that genome "
     "holds, the wall time, and whether it succeeds (F >= 0.9 and at least 15 of 18 "
     "held); then how many finished replications succeed. A second table gives, per "
-    "replication, how that genome behaves in the trials it holds against the paper's "
+    "replication and object, how that genome behaves in the trials it holds against the paper's "
     "three phases: how many reaches arrive decelerated and the medians of the peak hand "
     "speed, the hand speed while the fingers close, the lift's rotation and the hold.",
     add_arguments=_table_arguments,
