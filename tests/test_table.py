@@ -110,9 +110,12 @@ def test_behaviour_table_of_a_made_up_replication() -> None:
     assert lines[3].startswith(
         "| 4 | cylinder | 1/1 | 0/1 | 4.00 | 0.000 | 50.0 | 0.0 | 0.0 | 0.0 | 0.0 | 10.0 |"
     )
-    none = {"replication": 5, "behaviour": held_by_object(trials[2:3])}
-    assert format_behaviour_markdown([none]).splitlines()[2:3] == [
-        "| 5 | sphere | 0/1 | - |" + " - |" * 11
+    # One object held, the other not: the dropped one has its row, with only its count.
+    half = {"replication": 5, "behaviour": held_by_object(trials[2:])}
+    assert format_behaviour_markdown([half]).splitlines()[2:4] == [
+        "| 5 | sphere | 0/1 | - |" + " - |" * 11,
+        "| 5 | cylinder | 1/1 | 0/1 | 4.00 | 0.000 | 50.0 | 0.0 | 0.0 | 0.0 | 0.0 | 10.0 | 0.0 "
+        "| 0.00 | 0.00 |",
     ]
     # Rows that name no object (bare trial_behaviour rows) make one unnamed group.
     bare = [{k: v for k, v in t.items() if k != "object"} for t in trials]

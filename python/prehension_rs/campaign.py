@@ -207,8 +207,8 @@ def _spans(numbers: list[int]) -> str:
     return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in spans)
 
 
-#: The measures of the behaviour table, after the replication, its held trials and its
-#: decelerated reaches: columns of :data:`~prehension_rs.behaviour.SUMMARY_MEASURES`,
+#: The measures of the behaviour table, after the replication, the object, its held trials
+#: and their decelerated reaches: columns of :data:`~prehension_rs.behaviour.SUMMARY_MEASURES`,
 #: whose labels and formats the table takes.
 _TABLE_MEASURES: tuple[str, ...] = (
     "peak_speed_m_s",

@@ -267,7 +267,7 @@ def add_run_options(
         "--out",
         type=nonempty,
         metavar="DIR",
-        help="where to write the files (default: RUN_DIR/figs)",
+        help="where to write the files (default: RUN_DIR/figs, which must not be a symlink)",
     )
     add_set_option(
         parser,
@@ -285,7 +285,8 @@ def add_run_options(
 
 def figs_dir(args: argparse.Namespace) -> Path:
     """Where a run command writes its files: ``--out``, else ``RUN_DIR/figs``, which must
-    not be a symlink (RunDirError: a planted one would send the files anywhere)."""
+    not be a symlink (a planted one would send the files anywhere) nor exist as anything but
+    a directory (RunDirError: :func:`~prehension_rs._files.default_dir`)."""
     from prehension_rs._files import default_dir
     from prehension_rs.run_dir import FIGS_DIR
 

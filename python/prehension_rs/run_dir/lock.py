@@ -17,9 +17,10 @@ __all__ = ["DirectoryLock", "not_a_symlink", "own_subdir"]
 
 
 def not_a_symlink(path: Path, remedy: str = "remove it or choose another directory") -> Path:
-    """``path``; RunDirError if it is a symlink: a directory of a run's own (``rep_XX``,
-    ``figs``) is never written through one, since a planted link would send its files
-    anywhere (and replace the files of the same names there). ``remedy`` ends the message."""
+    """``path``; RunDirError if it is a symlink: a directory of a run's own (``rep_XX``) is
+    never written through one, since a planted link would send its files anywhere (and
+    replace the files of the same names there). ``remedy`` ends the message. (A command's
+    default output directory, ``figs`` among them, is checked by ``_files.default_dir``.)"""
     if path.is_symlink():
         raise RunDirError(
             f"{os.fspath(path)!r} is a symlink (to {_link_target(path)!r}), not a directory "
