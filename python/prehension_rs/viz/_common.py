@@ -37,7 +37,6 @@ def _paper_model() -> Mapping[str, Any]:
     return model_info(Config())
 
 
-@functools.lru_cache(maxsize=1)
 def _sensor_layout() -> tuple[Mapping[str, Any], ...]:
     return tuple(_paper_model()["sensors"])
 
@@ -52,14 +51,12 @@ TOUCH_NAMES: tuple[str, ...] = _channels("touch")
 FINGERS: tuple[str, ...] = _channels("hand_proprio")
 
 
-@functools.lru_cache(maxsize=1)
 def link_tree() -> tuple[Mapping[str, Any], ...]:
     """The paper's body's link tree (``model_info``'s ``links``: names, parents, touch
     sensors, ...), parents before children."""
     return tuple(_paper_model()["links"])
 
 
-@functools.lru_cache(maxsize=1)
 def _palm_name() -> Optional[str]:
     """The name of the paper's body's palm link (``model_info``'s ``scene.palm_link``)."""
     palm = _paper_model()["scene"]["palm_link"]
