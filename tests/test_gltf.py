@@ -14,7 +14,8 @@ import pytest
 
 from prehension_rs import Config, Evaluator, PrehensionError, model_info
 from prehension_rs.errors import GltfError
-from prehension_rs.viz._mesh import link_mesh, rotation_matrices
+from prehension_rs.trace import rotation_matrices
+from prehension_rs.viz._mesh import link_mesh
 from prehension_rs.viz.gltf import OBJECT_NODE, ROOT_NODE, TABLE_NODE, read_glb, write_glb
 
 STEPS = 12

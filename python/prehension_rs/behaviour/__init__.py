@@ -82,11 +82,12 @@ from prehension_rs.behaviour.definitions import (
 )
 from prehension_rs.behaviour.figure import plot_behaviour
 from prehension_rs.behaviour.geometry import TrialGeometry, object_bottom, trial_geometry
-from prehension_rs.behaviour.metrics import hand_speed, trial_behaviour
+from prehension_rs.behaviour.metrics import trial_behaviour
 from prehension_rs.behaviour.record import record_behaviour
 from prehension_rs.behaviour.strategy import STRATEGIES, strategy
 from prehension_rs.behaviour.summary import SUMMARY_MEASURES, held_by_object, held_summary
 from prehension_rs.behaviour.table import BEHAVIOUR_COLUMNS, write_behaviour_csv
+from prehension_rs.trace import hand_speed
 
 __all__ = [
     "BEHAVIOUR_COLUMNS",

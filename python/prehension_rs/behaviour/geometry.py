@@ -13,7 +13,7 @@ import numpy.typing as npt
 from prehension_rs._native import Config, model_info
 from prehension_rs.behaviour.definitions import ARM_STILL, LIFT_JOINTS
 from prehension_rs.config import ConfigSource
-from prehension_rs.viz._mesh import rotation_matrices
+from prehension_rs.trace import rotation_matrices
 
 __all__ = ["F64", "TrialGeometry", "link_shape_bottom", "object_bottom", "trial_geometry"]
 

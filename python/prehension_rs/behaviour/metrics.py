@@ -24,22 +24,11 @@ from prehension_rs.behaviour.definitions import (
 )
 from prehension_rs.behaviour.geometry import F64, TrialGeometry, link_shape_bottom, object_bottom
 from prehension_rs.behaviour.strategy import strategy
-from prehension_rs.viz._mesh import rotation_matrices
+from prehension_rs.trace import hand_speed, rotation_matrices
 
-__all__ = ["hand_speed", "trial_behaviour"]
+__all__ = ["trial_behaviour"]
 
 Bools = npt.NDArray[np.bool_]
-
-
-def hand_speed(record: Mapping[str, Any], palm_link: int) -> F64:
-    """(T,) the hand's speed (m/s) at the end of each step: the palm link origin's mean
-    speed over the step; NaN at step 0 (its start is not recorded)."""
-    t = np.asarray(record["time_s"], dtype=np.float64)
-    p = np.asarray(record["link_poses"], dtype=np.float64)[:, palm_link, :3]
-    speed = np.full(len(t), np.nan)
-    if len(t) > 1:
-        speed[1:] = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
-    return speed
 
 
 def _first(mask: Bools, start: int = 0) -> Optional[int]:

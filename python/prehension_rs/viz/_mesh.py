@@ -1,8 +1,8 @@
-"""Triangle meshes and rotations shared by the 3-D views (:mod:`.geometry`), the glTF export
-(:mod:`.gltf`) and the report's viewer: unit quaternions (x y z w) as rotation matrices, the
-balls, capsules, boxes, ellipsoids and cylinders the drawings are made of, and the collider
-shapes as data (``model_info``'s shape dicts: a link's in its body's frame, an object's as the
-simulation builds it) with the mesh of each."""
+"""Triangle meshes shared by the 3-D views (:mod:`.geometry`), the glTF export (:mod:`.gltf`)
+and the report's viewer: the balls, capsules, boxes, ellipsoids and cylinders the drawings
+are made of, and the collider shapes as data (``model_info``'s shape dicts: a link's in its
+body's frame, an object's as the simulation builds it) with the mesh of each. A pose's
+rotation is :func:`prehension_rs.trace.rotation_matrices`."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ from typing import Any, NamedTuple, Optional
 
 import numpy as np
 import numpy.typing as npt
+
+from prehension_rs.trace import rotation_matrices
 
 __all__ = [
     "POINT_KEYS",
@@ -25,7 +27,6 @@ __all__ = [
     "object_mesh",
     "object_shapes",
     "posed",
-    "rotation_matrices",
     "shape_mesh",
     "sphere_rings",
     "turned",
@@ -45,19 +46,6 @@ class Mesh(NamedTuple):
     positions: F64
     normals: F64
     triangles: npt.NDArray[np.int64]
-
-
-def rotation_matrices(q: F64) -> F64:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) x y z w."""
-    x, y, z, w = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 def sphere_rings(radius: float, length: float) -> Mesh:

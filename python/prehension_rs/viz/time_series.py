@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import numpy.typing as npt
 
+from prehension_rs.trace import hand_speed
 from prehension_rs.viz._common import FINGERS, TOUCH_NAMES, PathLike, _save_file, _sensor_group
 from prehension_rs.viz.geometry import NEAR_M, _object_note, _palm_link, object_near
 
@@ -127,8 +128,6 @@ def _hand_speed_panel(
 ) -> None:
     """The hand's speed, m/s: ``behaviour``'s (the palm link origin's mean speed over each
     step), so the panel's peaks are the ``behaviour`` CSV's."""
-    from prehension_rs.behaviour.metrics import hand_speed
-
     ax.plot(t, hand_speed(record, _palm_link(names)), color="tab:red")
     ax.set_ylabel("hand speed (m/s),\npalm link origin")
     ax.set_ylim(bottom=0)
