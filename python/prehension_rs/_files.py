@@ -23,6 +23,7 @@ __all__ = [
     "atomic_write_figure",
     "atomic_write_staged",
     "atomic_write_text",
+    "check_out_file",
     "check_out_path",
     "default_dir",
     "make_dir",
@@ -63,13 +64,24 @@ def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
 
 def _create_temporary(path: Path) -> tuple[Path, int]:
     """A new file beside ``path`` with a name no other process can guess (a symlink planted
-    at a predictable name would be followed), opened for writing."""
+    at a predictable name would be followed), opened for writing. An OSError names ``path``,
+    never the temporary file: its directory missing or not a directory, or ``path`` itself a
+    directory."""
+    if path.is_dir() and not path.is_symlink():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; give a file name", os.fspath(path))
     for _ in range(100):
         tmp = path.with_name(f".{path.name}.tmp{os.getpid()}-{secrets.token_hex(8)}")
         try:
             return tmp, os.open(tmp, _CREATE_NEW, 0o666)
         except FileExistsError:
             continue
+        except (FileNotFoundError, NotADirectoryError) as exc:
+            missing = isinstance(exc, FileNotFoundError)
+            reason = "does not exist" if missing else "is not a directory"
+            where = f"its directory {os.fspath(path.parent)!r} {reason}"
+            raise type(exc)(exc.errno, where, os.fspath(path)) from None
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), os.fspath(path)) from None
     raise OSError(errno.EEXIST, "cannot create a temporary file", os.fspath(path))
 
 
@@ -165,6 +177,21 @@ def check_out_path(value: object, option: str) -> Path:
             f"{option} {text!r} is a symlink to {os.readlink(path)!r}, which does not exist; "
             "create its target or choose another path"
         )
+    return path
+
+
+def check_out_file(value: object, option: str) -> Path:
+    """``value``, a file a command is about to write, as a Path, checked before the work
+    that fills it starts (:func:`check_out_path`, then RunDirError if it is a directory or
+    its directory is missing or not a directory), so that a typo costs no run."""
+    path = check_out_path(value, option)
+    text = os.fspath(path)
+    if path.is_dir() and not path.is_symlink():
+        raise RunDirError(f"{option} {text!r} is a directory; give a file name")
+    parent = path.parent
+    if not parent.is_dir():
+        reason = "is not a directory" if parent.exists() else "does not exist"
+        raise RunDirError(f"{option} {text!r}: its directory {os.fspath(parent)!r} {reason}")
     return path
 
 

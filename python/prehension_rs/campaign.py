@@ -20,7 +20,7 @@ from prehension_rs.behaviour import (
     record_behaviour,
 )
 from prehension_rs.errors import RunDirError
-from prehension_rs.run_dir import HISTORY_FILE, RunData
+from prehension_rs.run_dir import RunData
 
 __all__ = [
     "GOOD_F",
@@ -123,15 +123,8 @@ def _budget(run: RunData) -> int:
 def _histories(run: RunData) -> tuple[list[int], list[dict[str, Any]]]:
     """The replications of ``run`` with at least one generation in their history, and
     those histories."""
-    reps, histories = [], []
-    for rep in run.replications:
-        if not (run.rep_dir(rep) / HISTORY_FILE).is_file():
-            continue
-        history = run.history(rep)
-        if history["best"].size:
-            reps.append(rep)
-            histories.append(history)
-    return reps, histories
+    found = run.histories()
+    return list(found), list(found.values())
 
 
 def _strategy_counts(rows: list[dict[str, Any]]) -> str:

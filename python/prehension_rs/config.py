@@ -125,10 +125,36 @@ def _looks_like_a_file_name(text: str) -> bool:
     return "\n" not in text.strip() and (text.endswith(".toml") or os.path.exists(text))
 
 
+def _override_list(overrides: Iterable[str] | None) -> list[str]:
+    """``overrides`` as a list of ``section.key=value`` strings (None: none); ConfigError
+    for a single string (it would be taken a character at a time) or an item not a str."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, (str, bytes)):
+        raise ConfigError(
+            f"overrides must be a list of 'section.key=value' strings, got the string "
+            f"{overrides!r}; wrap it in a list"
+        )
+    try:
+        items = list(overrides)
+    except TypeError:
+        kind = type(overrides).__name__
+        raise ConfigError(
+            f"overrides must be a list of 'section.key=value' strings, got {kind}"
+        ) from None
+    for item in items:
+        if not isinstance(item, str):
+            raise ConfigError(
+                f"overrides must be 'section.key=value' strings, got {item!r} "
+                f"({type(item).__name__})"
+            )
+    return items
+
+
 def load_config(
     preset: Optional[str] = "paper",
     config: ConfigSource | None = None,
-    overrides: Iterable[str] = (),
+    overrides: Iterable[str] | None = (),
 ) -> Config:
     """The :class:`Config` of a preset (none: ``None``), then a user config, then
     ``section.key=value`` strings, merged, validated and completed by Rust.
@@ -137,7 +163,7 @@ def load_config(
     ``pathlib.Path`` (``load_config("paper", "my.toml")`` is a ConfigError that says so).
     """
     try:
-        return Config.from_layers(_layers(preset, config), list(overrides))
+        return Config.from_layers(_layers(preset, config), _override_list(overrides))
     except ConfigError as exc:
         if (
             isinstance(config, str)
@@ -163,12 +189,12 @@ def as_config(source: ConfigSource | None) -> Config:
 def merge_layers(
     preset: Optional[str] = "paper",
     config: ConfigSource | None = None,
-    overrides: Iterable[str] = (),
+    overrides: Iterable[str] | None = (),
 ) -> dict[str, Any]:
     """The partial config of a preset (none: ``None``), then a user config, then
     ``section.key=value`` strings, merged by Rust but not resolved: only what they say (what
     a resume applies over a run's saved config)."""
-    doc: dict[str, Any] = _merge_layers(_layers(preset, config), list(overrides))
+    doc: dict[str, Any] = _merge_layers(_layers(preset, config), _override_list(overrides))
     return doc
 
 

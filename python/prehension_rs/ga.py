@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 import numpy.typing as npt
 
+from prehension_rs._native import max_genomes
 from prehension_rs.errors import GAError
 
 __all__ = ["BITS_PER_GENE", "GAState", "TruncationGA", "make_rng", "mutate", "rank"]
@@ -60,6 +61,14 @@ def mutate(
     fresh = rng.integers(0, 1 << BITS_PER_GENE, size=genes.shape, dtype=np.uint16)
     out: npt.NDArray[np.uint16] = (genes & ~mask) | (fresh & mask)
     return out
+
+
+def _numbers(values: npt.ArrayLike, name: str) -> npt.NDArray[np.float64]:
+    """``values`` as float64; GAError if they are not numbers."""
+    try:
+        return np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise GAError(f"{name} must be numbers, got {values!r:.60}") from None
 
 
 @dataclass
@@ -108,6 +117,16 @@ class TruncationGA:
             raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
         if n_params <= 0:
             raise GAError(f"n_params must be >= 1, got {n_params}")
+        try:
+            most = max_genomes(int(n_params))
+        except OverflowError:
+            most = 0
+        if population > most:
+            raise GAError(
+                f"population ({population}) x n_params ({n_params}) is too large: the decoded "
+                "parameters of a population may take at most 2 GiB (the core's bound), which "
+                f"holds {most} genomes of {n_params} genes"
+            )
         if parents <= 0 or copies_per_parent <= 0 or parents * copies_per_parent != population:
             raise GAError(
                 f"population ({population}) must equal parents ({parents}) "
@@ -168,14 +187,14 @@ class TruncationGA:
         """Fitness of the genomes returned by the last ``ask()``, in the same order; with
         ``trial_fitness`` ((k, n_trials), NaN rows for genomes whose evaluation stopped
         early) also their per-trial fitness, kept in :attr:`trial_fitness`."""
-        values = np.asarray(fitness, dtype=np.float64)
+        values = _numbers(fitness, "fitness")
         pending = self.pending
         if values.shape != pending.shape:
             raise GAError(f"expected {pending.size} fitness values, got shape {values.shape}")
         if not np.isfinite(values).all():
             raise GAError("fitness values must be finite")
         if trial_fitness is not None:
-            rows = np.asarray(trial_fitness, dtype=np.float64)
+            rows = _numbers(trial_fitness, "trial_fitness")
             if rows.ndim != 2 or rows.shape[0] != pending.size:
                 raise GAError(
                     f"expected trial fitness of shape ({pending.size}, n_trials), got {rows.shape}"
@@ -253,7 +272,10 @@ class TruncationGA:
         )
 
     def set_state(self, state: GAState) -> None:
-        """Restore a state from :meth:`get_state`; ValueError if it does not fit this GA."""
+        """Restore a state from :meth:`get_state`; GAError (a ValueError) if it does not fit
+        this GA."""
+        if not isinstance(state, GAState):
+            raise GAError(f"state must be a GAState (from get_state), got a {type(state).__name__}")
         population = np.asarray(state.population)
         fitness = np.asarray(state.fitness)
         if population.dtype != np.uint16 or population.shape != (
@@ -278,11 +300,19 @@ class TruncationGA:
                 raise GAError(
                     f"trial_fitness must be float64 of shape ({self.population_size}, n_trials)"
                 )
-        rng_state: dict[str, Any] = json.loads(state.rng_state_json)
+        try:
+            rng_state = json.loads(state.rng_state_json)
+        except (TypeError, ValueError):
+            raise GAError("rng_state_json is not the JSON of a generator state") from None
         bit_generator = self.rng.bit_generator
+        if not isinstance(rng_state, dict):
+            raise GAError("rng_state_json is not the JSON of a generator state")
         if rng_state.get("bit_generator") != type(bit_generator).__name__:
             raise GAError(f"RNG state is for {rng_state.get('bit_generator')!r}")
-        bit_generator.state = rng_state
+        try:
+            bit_generator.state = rng_state
+        except (TypeError, ValueError, KeyError):
+            raise GAError("rng_state_json is not a valid generator state") from None
         self.population = population.copy()
         self.fitness = fitness.copy()
         self.trial_fitness = None if trial_fitness is None else trial_fitness.copy()

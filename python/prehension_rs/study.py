@@ -48,6 +48,9 @@ __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 _STUDY_KEYS = ("preset", "replications", "base", "measure")
+#: The study's own files in OUT (``study.csv``, ``study.md``, ``study.png``): no condition's
+#: directory may take their names (compared in lower case, for case-blind file systems).
+_OWN_FILES = "study."
 
 #: Columns of ``study.csv``, one row per condition and replication.
 COLUMNS: tuple[str, ...] = (
@@ -133,6 +136,7 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
         raise ConfigError(
             f"study file {shown!r}: conditions must hold at least one [conditions.NAME] table"
         )
+    _refuse_keys(shown, "study.base", tables["base"], ("replications",))
     base = merge_layers(preset, tables["base"])
     base = merge(base, {"evolution": {"replications": reps}})
     out = []
@@ -142,8 +146,15 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
                 f"study file {shown!r}: condition name {name!r} must be 1-64 letters, digits, "
                 "'_', '.' or '-' (it names a directory)"
             )
+        if name.lower().startswith(_OWN_FILES):
+            raise ConfigError(
+                f"study file {shown!r}: condition name {name!r} would be a file of the study's "
+                "own (study.csv, study.md, study.png); choose a name that does not start with "
+                "'study.'"
+            )
         if not isinstance(overlay, Mapping):
             raise ConfigError(f"study file {shown!r}: conditions.{name} must be a table")
+        _refuse_keys(shown, f"conditions.{name}", overlay, ("replications", "seed"))
         config = merge(base, overlay)
         resolved = []
         for what, doc_ in (("", config), (" with study.measure", merge(config, tables["measure"]))):
@@ -161,6 +172,22 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
             )
         out.append(Condition(name=name, config=config))
     return Study(replications=reps, conditions=tuple(out), measure=tables["measure"])
+
+
+def _refuse_keys(shown: str, where: str, overlay: Mapping[str, Any], keys: Sequence[str]) -> None:
+    """ConfigError if ``overlay`` sets one of the ``[evolution]`` ``keys``: every condition
+    runs study.replications replications from the same seeds, which a condition (or the
+    base, whose replications study.replications overrides) must not change."""
+    evolution = overlay.get("evolution")
+    if not isinstance(evolution, Mapping):
+        return  # not a table: the config's own validation names it
+    for key in keys:
+        if key in evolution:
+            raise ConfigError(
+                f"study file {shown!r}: {where} sets evolution.{key}; every condition runs "
+                "study.replications replications from the same seeds (set study.replications, "
+                "or the seed in study.base)"
+            )
 
 
 def _resolve(doc: Mapping[str, Any]) -> Config:

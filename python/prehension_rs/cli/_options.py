@@ -140,7 +140,8 @@ def config_file(value: Optional[str]) -> Optional[Path]:
 
 def resolved_config(args: argparse.Namespace) -> Config:
     """The resolved config of the config group (the paper's preset if none is given)."""
-    return load_config(args.preset or "paper", config_file(args.config), args.overrides)
+    preset = "paper" if args.preset is None else args.preset  # "" is refused, not the paper's
+    return load_config(preset, config_file(args.config), args.overrides)
 
 
 def add_set_option(parser: argparse.ArgumentParser, text: str) -> None:

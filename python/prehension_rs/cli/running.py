@@ -141,13 +141,43 @@ def _backend_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
+    """A ``--preset`` given on ``--resume`` names the whole run: ConfigError unless the
+    preset, with ``--config``, ``--set`` and the budget options over it, is the run's saved
+    config in every key but the budget (which may grow) and the schedule, as a resume
+    checks them (a preset's file states only what differs from the defaults, so laid over
+    the saved config alone, ``--preset paper`` would say nothing)."""
+    from prehension_rs.evolve import resolve_run_config
+    from prehension_rs.run_dir import CONFIG_FILE
+    from prehension_rs.run_dir.checkpoint import resume_identity
+
+    saved = Path(args.out) / CONFIG_FILE
+    if not saved.is_file():
+        return  # evolve says what is missing
+    full = resolve_run_config(
+        merge_layers(preset, config_file(args.config), args.overrides),
+        replications=args.replications,
+        generations=args.generations,
+        seed=args.seed,
+    )
+    try:
+        resume_identity(saved, full)
+    except ConfigError as exc:
+        raise ConfigError(
+            f"--preset {preset} does not describe the run being resumed: {exc} (or without "
+            "--preset)"
+        ) from None
+
+
 def _run_evolve(args: argparse.Namespace) -> int:
     from prehension_rs.evolve import describe_result, evolve
 
     if args.from_replication is not None and args.from_run is None:
         raise ConfigError("--from-replication is only used with --from RUN_DIR")
     # A resume applies only what is given over the run's saved config.
-    preset = args.preset if args.resume else (args.preset or "paper")
+    preset = args.preset if args.resume or args.preset is not None else "paper"
+    if args.resume and preset is not None:
+        _check_resumed_preset(args, preset)
     doc = merge_layers(preset, config_file(args.config), args.overrides)
     summary = evolve(
         doc,

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from prehension_rs._files import atomic_write_text, make_dir
+from prehension_rs._files import atomic_write_text, check_out_file, make_dir
 from prehension_rs._native import (
     Config,
     ConfigError,
@@ -114,6 +114,7 @@ def _run_muscle(args: argparse.Namespace) -> int:
         )
     if not out.suffix:  # what matplotlib would write, said rather than done silently
         out = out.with_name(out.name + ".png")
+    check_out_file(out, "--out")
     formats = image_formats()
     if out.suffix[1:].lower() not in formats:
         return fail(
@@ -193,6 +194,8 @@ def _run_script(args: argparse.Namespace) -> int:
 
     if args.csv is not None and Path(args.csv).suffix.lower() != ".csv":
         return fail(f"--csv {args.csv!r}: the file name must end in .csv")
+    if args.csv is not None:
+        check_out_file(args.csv, "--csv")
     from prehension_rs.ceiling import ceiling_csv, ceiling_rows, format_ceiling
 
     resolved = resolved_config(args)

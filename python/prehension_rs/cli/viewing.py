@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from prehension_rs._files import check_out_file
 from prehension_rs.cli._command import Command
 from prehension_rs.cli._options import (
     add_animation_options,
@@ -37,17 +38,8 @@ def _run_plot(args: argparse.Namespace) -> int:
     from prehension_rs.analysis import open_run
 
     run = open_run(args.run_dir, args.overrides)
-    histories, missing = {}, []
-    for rep in run.replications:
-        # A live run writes a replication's history.csv after its first generation.
-        if not (run.rep_dir(rep) / "history.csv").is_file():
-            missing.append(rep)
-            continue
-        history = run.history(rep)
-        if len(history["best"]):
-            histories[rep] = history
-        else:
-            missing.append(rep)
+    histories = run.histories()
+    missing = [rep for rep in run.replications if rep not in histories]
     if not histories:
         return fail(f"{args.run_dir!r} has no generation in any rep_XX/history.csv")
     written = plots.plot_fitness(
@@ -211,6 +203,8 @@ def _report_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_report(args: argparse.Namespace) -> int:
     from prehension_rs.report import run_report, write_report
 
+    if args.out:
+        check_out_file(args.out, "--out")
     text = run_report(
         args.run_dir,
         replication=args.replication,

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any, Union
@@ -92,17 +93,30 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
     """Rows of a ``history.csv`` as dicts of numbers (count columns as ints, a count not
     measured as NaN). A file of an older layout, without the newer best-genome columns
     (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
-    ``best_min_distance_m``), reads with those columns NaN."""
+    ``best_min_distance_m``), reads with those columns NaN. Only those columns may be NaN
+    (not measured; ``best_min_distance_m`` may be ``inf``): RunDirError for a row whose
+    generation, fitness, grasp fraction, evaluations or wall time is not a finite number
+    (a damaged file, not one ``evolve`` wrote)."""
     text = read_text(path, what="history", error=RunDirError)
     with io.StringIO(text, newline="") as handle:
         reader = csv.DictReader(handle)
         missing = [name for name in ADDED_COLUMNS if name not in (reader.fieldnames or ())]
         rows = []
-        for row in reader:
+        for line, row in enumerate(reader, start=2):
             parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
+            for name in _FINITE_COLUMNS:
+                if name in parsed and not math.isfinite(parsed[name]):
+                    raise RunDirError(
+                        f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, not a "
+                        "finite number: not a history.csv as evolve writes it"
+                    )
             parsed.update((name, float("nan")) for name in missing)
             rows.append(parsed)
         return rows
+
+
+#: The columns every row of a history.csv has as finite numbers.
+_FINITE_COLUMNS = tuple(name for name in HISTORY_COLUMNS if name not in ADDED_COLUMNS)
 
 
 def _number(name: str, text: str) -> float:

@@ -63,7 +63,13 @@ class RunData:
         """The replication's ``history.csv`` as columns (empty arrays if it has no rows)."""
         path = self.rep_dir(replication) / HISTORY_FILE
         if not path.is_file():
-            raise RunDirError(f"{os.fspath(path)!r} does not exist: no history to plot")
+            if path.exists() or path.is_symlink():
+                raise RunDirError(
+                    f"{os.fspath(path)!r} is not a file: not a history.csv written by evolve"
+                )
+            raise RunDirError(
+                f"{os.fspath(path)!r} does not exist: replication {replication} has no history yet"
+            )
         try:
             text = read_text(path, what="history", error=RunDirError)
             header = next(csv.reader(io.StringIO(text, newline="")), [])
@@ -80,6 +86,28 @@ class RunData:
             )
         names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
+
+    def histories(self) -> dict[int, dict[str, npt.NDArray[np.float64]]]:
+        """The history of every replication with at least one generation in it, by index.
+        One whose ``history.csv`` is not there yet (it is written after the first
+        generation's checkpoint) is left out; one whose ``best_genomes.npy`` (written after
+        it) is there without it lost its history, a RunDirError: a damaged run is never
+        shown as a smaller one."""
+        out = {}
+        for rep in self.replications:
+            path = self.rep_dir(rep) / HISTORY_FILE
+            if not (path.exists() or path.is_symlink()):
+                if (self.rep_dir(rep) / BEST_GENOMES_FILE).exists():
+                    raise RunDirError(
+                        f"{os.fspath(path)!r} is missing beside {BEST_GENOMES_FILE}: "
+                        f"replication {rep}'s history was removed or lost; restore it, or open "
+                        "another run"
+                    )
+                continue
+            history = self.history(rep)
+            if history["best"].size:
+                out[rep] = history
+        return out
 
     def trial_order(self, replication: int) -> str:
         """The ``evolution.trial_order`` replication ``replication`` ran under: the one its
@@ -132,7 +160,10 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
     """
     path = Path(run_dir)
     if not path.is_dir():
-        raise RunDirError(f"run directory {os.fspath(path)!r} does not exist")
+        shown = os.fspath(path)
+        if path.exists():
+            raise RunDirError(f"run directory {shown!r} is not a directory")
+        raise RunDirError(f"run directory {shown!r} does not exist")
     saved = path / CONFIG_FILE
     if not saved.is_file():
         raise RunDirError(f"{os.fspath(path)!r} is not a run directory: it has no config.toml")
@@ -149,6 +180,12 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
     _check_against_checkpoints(path, text)
     config = Config.from_layers([(os.fspath(saved), text)], list(overrides))
     replications = replication_indices(path)
+    stray = sorted(e.name for e in path.iterdir() if REP_DIR.match(e.name) and not e.is_dir())
+    if stray:
+        raise RunDirError(
+            f"{os.fspath(path / stray[0])!r} is not a directory: not a replication written by "
+            "evolve; move it away, or open another run"
+        )
     evaluator = Evaluator(config, 1)
     return RunData(
         path=path,
@@ -213,11 +250,11 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
         raise RunDirError(f"genome file {shown!r} cannot be read: {reason}") from None
     if array.ndim == 2 and array.shape[0] == 0:
         raise RunDirError(f"genome file {shown!r} holds no genome (shape {array.shape})")
-    if array.ndim == 2:
-        array = array[-1]
-    if array.ndim != 1 or array.dtype != np.uint16:
+    if array.ndim not in (1, 2) or array.dtype != np.uint16:
         raise RunDirError(
             f"genome file {shown!r} holds a {array.dtype} array of shape {array.shape}; "
             "expected uint16 genes of shape (n_params,) or (generations, n_params)"
         )
+    if array.ndim == 2:
+        array = array[-1]
     return np.ascontiguousarray(array)
