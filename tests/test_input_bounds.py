@@ -356,6 +356,25 @@ def test_hill_muscle_force_refuses_a_t_max_that_is_not_a_finite_positive_number(
     assert hill_muscle_force(1.0, 2.5, 0.0, 300.0) > 0.0
 
 
+@pytest.mark.parametrize("at", [0, 1, 2])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_hill_muscle_force_refuses_an_input_that_is_not_finite(at: int, bad: float) -> None:
+    from prehension_rs import hill_muscle_force
+
+    inputs = [np.array([1.0, 1.0]), np.array([2.5, 2.5]), np.array([0.0, 0.0])]
+    inputs[at][1] = bad
+    name = ["activation", "length", "velocity"][at]
+    with pytest.raises(ConfigError, match=rf"^{name} = -?(NaN|inf): must be a finite number$"):
+        hill_muscle_force(*inputs, 300.0)
+
+
+def test_hill_muscle_force_refuses_a_force_that_overflows() -> None:
+    from prehension_rs import hill_muscle_force
+
+    with pytest.raises(ConfigError, match="the force overflows a 64-bit float"):
+        hill_muscle_force(1.0, 1e200, 1e200, 1e300)
+
+
 # --- a run's config.toml against its checkpoints (U2) ----------------------------------
 
 

@@ -122,7 +122,14 @@ impl PyConfig {
 
     /// One section (`"trials"`) or one key (`"trials.steps"`) as Python data; a
     /// `ConfigError` naming the sections or keys there are, for an unknown name.
-    fn get<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    fn get<'py>(&self, py: Python<'py>, key: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let Ok(key) = key.extract::<String>() else {
+            let kind = key.get_type().name()?;
+            return Err(ConfigError::new_err(format!(
+                "a config key is a str ('trials' or 'trials.steps'), not {kind}"
+            )));
+        };
+        let key = key.as_str();
         let mut value = self.value()?;
         let mut path = String::new();
         for part in key.split('.') {

@@ -202,6 +202,12 @@ fn hill_muscle_force<'py>(
     let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
     let what = format!("the broadcast result of shape {}", arrays::shape_str(&shape));
     args::check_size(count, 8, &what).map_err(GenomeError::new_err)?;
+    // A NaN or infinite input would give a NaN or infinite force, not an error.
+    for (name, a) in ["activation", "length", "velocity"].iter().zip(&views) {
+        if let Some(bad) = a.iter().find(|v| !v.is_finite()) {
+            return Err(ConfigError::new_err(format!("{name} = {bad}: must be a finite number")));
+        }
+    }
     // Eq. 1 is defined for a strength T_max > 0: NaN, infinite, zero or negative values
     // would give NaN or negative forces.
     if let Some(bad) = views[3].iter().find(|t| !(t.is_finite() && **t > 0.0)) {
@@ -218,6 +224,12 @@ fn hill_muscle_force<'py>(
         let force = |&a: &f64, &x: &f64, &v: &f64, &t: &f64| muscle.force(a, t, x, v);
         Zip::from(&a).and(&x).and(&v).and(&t).map_collect(force)
     });
+    if force.iter().any(|f| !f.is_finite()) {
+        return Err(ConfigError::new_err(
+            "the force overflows a 64-bit float: activation, length or velocity too large \
+             for eq. 1",
+        ));
+    }
     Ok(force.into_pyarray(py))
 }
 

@@ -160,8 +160,7 @@ impl Config {
             .map_err(|e| CoreError::Config(format!("invalid TOML: {}", one_line(e.message()))))?;
         let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
-            let msg = one_line(e.inner().message());
-            CoreError::Config(format!("{path}: {msg}"))
+            CoreError::Config(type_error(&path, &one_line(e.inner().message())))
         })?;
         cfg.validate()?;
         // Serde fills a fixed-size array from the first elements of a longer one and
@@ -225,6 +224,52 @@ fn check_array_lengths(path: &str, given: &toml::Value, held: &toml::Value) -> R
         }
         _ => Ok(()),
     }
+}
+
+/// A value of the wrong type at `path`, in the schema's words: serde's Rust type names
+/// (`expected f64`, `expected struct EvolutionConfig`) as kinds of value, then the key's
+/// allowed values where the schema has them.
+fn type_error(path: &str, msg: &str) -> String {
+    // `[[evolution]]` makes the section an array, which serde reads as a tuple of the
+    // struct's fields and so reports against `evolution[0]` and its first field's type.
+    if let Some((section, _)) = path.split_once('[') {
+        if SCHEMA.iter().any(|s| s.name == section) {
+            return format!("{section}: invalid type: array, expected a table ([{section}])");
+        }
+    }
+    let plain = match msg.rfind("expected ") {
+        Some(at) => {
+            let (head, wanted) = msg.split_at(at + "expected ".len());
+            let kind = match wanted {
+                "f64" | "f32" => "a number",
+                "usize" | "u64" | "u32" | "u16" | "u8" => "an integer >= 0",
+                "i64" | "i32" => "an integer",
+                w if w.starts_with("struct ") => "a table",
+                w => w,
+            };
+            format!("{head}{kind}")
+        }
+        None => msg.to_owned(),
+    };
+    match allowed_at(path) {
+        Some(allowed) => format!("{path}: {plain}; allowed: {allowed}"),
+        None => format!("{path}: {plain}"),
+    }
+}
+
+/// The allowed values of the key at `path` (`section.key`, or an element of its array:
+/// `section.key[i]`), as `config --doc` shows them; None for a section, a deeper path or a
+/// name the schema does not hold.
+fn allowed_at(path: &str) -> Option<String> {
+    let (section, key) = path.split_once('.')?;
+    let key = key.split('[').next()?;
+    if key.contains('.') {
+        return None;
+    }
+    let spec = SCHEMA.iter().find(|s| s.name == section)?;
+    let field = spec.fields.iter().find(|f| f.name == key)?;
+    let allowed = field.allowed.describe();
+    Some(if field.also.is_empty() { allowed } else { format!("{allowed}; {}", field.also) })
 }
 
 fn one_line(s: &str) -> String {

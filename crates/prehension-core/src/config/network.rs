@@ -26,6 +26,19 @@ pub enum Group {
 }
 
 impl Group {
+    /// The group's name as a config writes it (`arm_motors`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Group::Vision => "vision",
+            Group::ArmProprio => "arm_proprio",
+            Group::HandProprio => "hand_proprio",
+            Group::Touch => "touch",
+            Group::Internal => "internal",
+            Group::ArmMotors => "arm_motors",
+            Group::HandMotors => "hand_motors",
+        }
+    }
+
     /// The number of neurons in the group, with `n_internal` internal neurons.
     pub const fn size(self, n_internal: usize) -> usize {
         match self {
@@ -154,14 +167,14 @@ impl NetworkConfig {
             if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
                     &format!("network.blocks[{i}].to"),
-                    format!("{:?}", blk.to),
+                    blk.to.name(),
                     "must be one of internal, arm_motors, hand_motors",
                 ));
             }
             if self.blocks[..i].contains(blk) {
                 return Err(config_err(
                     &format!("network.blocks[{i}]"),
-                    format!("{:?} -> {:?}", blk.from, blk.to),
+                    format!("{} -> {}", blk.from.name(), blk.to.name()),
                     "each block may appear only once",
                 ));
             }

@@ -33,6 +33,33 @@ fn unknown_key_is_named() {
 }
 
 #[test]
+fn a_value_of_the_wrong_type_is_named_in_the_schemas_words_with_its_allowed_values() {
+    let m = Config::from_toml("[evolution]\nmutation_rate = \"1e400\"\n").unwrap_err().to_string();
+    assert_eq!(
+        m,
+        "evolution.mutation_rate: invalid type: string \"1e400\", expected a number; \
+         allowed: [0, 1]"
+    );
+    let m = Config::from_toml("[trials]\ncount = -1\n").unwrap_err().to_string();
+    assert_eq!(
+        m,
+        "trials.count: invalid value: integer `-1`, expected an integer >= 0; \
+         allowed: integer >= 1; <= the number of postures"
+    );
+    let m = Config::from_toml("evolution = 1\n").unwrap_err().to_string();
+    assert_eq!(m, "evolution: invalid type: integer `1`, expected a table");
+    let m = Config::from_toml("[[evolution]]\n").unwrap_err().to_string();
+    assert_eq!(m, "evolution: invalid type: array, expected a table ([evolution])");
+}
+
+#[test]
+fn a_block_into_a_sensor_group_names_the_group_as_a_config_writes_it() {
+    let text = "[network]\nblocks = [{ from = \"vision\", to = \"vision\" }]\n";
+    let m = Config::from_toml(text).unwrap_err().to_string();
+    assert!(m.starts_with("network.blocks[0].to = vision: must be one of"), "{m}");
+}
+
+#[test]
 fn issue_13_parents_times_copies_does_not_wrap_around() {
     let text = "[evolution]\nparents = 4611686018427387905\ncopies_per_parent = 4\n\
                 population = 4";

@@ -69,18 +69,6 @@ const _: () = {
     assert!(TOUCH_AT + N_TOUCH == N_SENSORS);
 };
 
-pub(super) fn group_name(g: Group) -> &'static str {
-    match g {
-        Group::Vision => "vision",
-        Group::ArmProprio => "arm_proprio",
-        Group::HandProprio => "hand_proprio",
-        Group::Touch => "touch",
-        Group::Internal => "internal",
-        Group::ArmMotors => "arm_motors",
-        Group::HandMotors => "hand_motors",
-    }
-}
-
 pub(super) fn group_size(g: Group, n_internal: usize) -> usize {
     match g {
         Group::Vision => N_VISION,

@@ -77,7 +77,7 @@ mod layout;
 
 use genes::encode_gene;
 pub use genes::{decode_gene, ParamKind, GENE_MAX};
-use layout::{group_name, group_size, net_span, out_span, N_ARM, N_HAND};
+use layout::{group_size, net_span, out_span, N_ARM, N_HAND};
 pub use layout::{
     SensorGroup, ARM_PROPRIO_AT, HAND_PROPRIO_AT, N_MOTORS, N_SENSORS, N_TOUCH, SENSOR_GROUPS,
     TOUCH_AT,
@@ -167,18 +167,18 @@ impl Network {
                 // The recurrence ablation: the block is not built (see NetworkConfig).
                 continue;
             }
-            let shown = format!("{} -> {}", group_name(blk.from), group_name(blk.to));
+            let shown = format!("{} -> {}", blk.from.name(), blk.to.name());
             if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
                     &format!("network.blocks[{i}].to"),
-                    group_name(blk.to),
+                    blk.to.name(),
                     "must be one of internal, arm_motors, hand_motors",
                 ));
             }
             if matches!(blk.from, Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
                     &format!("network.blocks[{i}].from"),
-                    group_name(blk.from),
+                    blk.from.name(),
                     "must be a sensor group or internal (motor neurons feed no block)",
                 ));
             }
@@ -275,7 +275,7 @@ impl Network {
             let p = self.plans.iter().rev().find(|p| p.w_off <= index)?;
             let k = index - p.w_off;
             let (j, i) = (k / p.n_from, k % p.n_from);
-            return Some(format!("w:{}[{i}]->{}[{j}]", group_name(p.from), group_name(p.to)));
+            return Some(format!("w:{}[{i}]->{}[{j}]", p.from.name(), p.to.name()));
         }
         let k = index - self.n_weights;
         if k < self.n_internal {
