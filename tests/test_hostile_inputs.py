@@ -60,17 +60,29 @@ def test_an_output_file_in_a_missing_directory_is_refused_by_its_option(
     import prehension_rs._native as native
 
     def no_run(*args: Any, **kwargs: Any) -> Any:
-        raise AssertionError("the scripted trials ran before the output was checked")
+        raise AssertionError("the work ran before the output was checked")
+
+    import prehension_rs.viz.muscle as muscle
 
     monkeypatch.setattr(native, "run_ceiling", no_run)
+    monkeypatch.setattr(muscle, "plot_muscle", no_run)
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     one_error_line(capsys, needle, "its directory 'nodir' does not exist")
 
 
 def test_report_checks_its_out_before_it_evaluates(
-    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    reference: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
+    import prehension_rs.report as report
+
+    def no_report(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the report was made before its --out was checked")
+
+    monkeypatch.setattr(report, "run_report", no_report)
     (tmp_path / "afile").write_text("")
     assert main(["report", str(reference), "--out", str(tmp_path / "afile" / "r.html")]) == 2
     one_error_line(capsys, "--out", "is not a directory")
@@ -105,6 +117,28 @@ def test_a_preset_given_on_resume_must_describe_the_run(
     again = [*start, "--set", "evolution.mutation_rate=0.02", "--preset", "paper"]
     assert main([*again, "--resume", "--generations", "2"]) == 0
     assert len(open_run(out).history(0)["best"]) == 2
+
+
+def test_a_preset_on_resume_takes_the_runs_own_budget_and_seed_where_none_is_given(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The file states neither the replications nor the seed: --preset paper alone asks for
+    # the paper's 10 and seed 1, which the run, started with 11 and seed 5, is not.
+    doc = tiny_config(generations=1)
+    for key in ("replications", "seed"):
+        del doc["evolution"][key]
+    config = tmp_path / "tiny.toml"
+    config.write_text(dumps(doc))
+    out = str(tmp_path / "run")
+    start = ["evolve", "--preset", "paper", "--config", str(config), "--out", out]
+    assert main([*start, "--no-progress", "--replications", "11", "--seed", "5"]) == 0
+    capsys.readouterr()
+    # Not refused for the budget or seed it was started with, which are not given again.
+    assert main([*start, "--no-progress", "--resume"]) == 0
+    assert open_run(out).replications == tuple(range(11))
+    capsys.readouterr()
+    assert main([*start, "--no-progress", "--resume", "--seed", "6"]) == 2
+    one_error_line(capsys, "--preset paper does not describe the run", "seed")
 
 
 # --- study files --------------------------------------------------------------------------
@@ -180,6 +214,11 @@ def test_a_replication_whose_history_was_removed_is_an_error_not_left_out(
     (run / "rep_00" / "history.csv").unlink()
     with pytest.raises(RunDirError, match=r"is missing beside best_genomes\.npy"):
         open_run(run).histories()
+    from prehension_rs.run_dir import best_replication
+
+    # Also where a command picks the best replication itself (not "no history yet").
+    with pytest.raises(RunDirError, match=r"is missing beside best_genomes\.npy"):
+        best_replication(open_run(run))
     for argv in (["table", str(run), "--threads", "1"], ["plot", str(run)]):
         assert main(argv) == 2
         one_error_line(capsys, "replication 0's history was removed or lost")
@@ -256,3 +295,11 @@ def test_load_config_overrides_must_be_a_list_of_strings() -> None:
     with pytest.raises(ConfigError, match="got int"):
         load_config("quick", None, 5)  # type: ignore[arg-type]
     assert load_config("quick", None, None).digest() == load_config("quick").digest()
+
+
+def test_open_run_overrides_must_be_a_list_of_strings(reference: Path) -> None:
+    with pytest.raises(ConfigError, match=r"got the string 'evolution\.seed=3'; wrap it"):
+        open_run(reference, "evolution.seed=3")
+    with pytest.raises(ConfigError, match=r"got 3 \(int\)"):
+        open_run(reference, [3])  # type: ignore[list-item]
+    assert open_run(reference, None).config == open_run(reference).config

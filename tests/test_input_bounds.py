@@ -368,6 +368,18 @@ def test_hill_muscle_force_refuses_an_input_that_is_not_finite(at: int, bad: flo
         hill_muscle_force(*inputs, 300.0)
 
 
+@pytest.mark.parametrize("at", [0, 1, 2, 3])
+@pytest.mark.parametrize("bad", ["a", [1.0, "x"], object()])
+def test_hill_muscle_force_names_an_input_that_is_not_numbers(at: int, bad: object) -> None:
+    from prehension_rs import hill_muscle_force
+
+    inputs: list[object] = [1.0, 2.5, 0.0, 300.0]
+    inputs[at] = bad
+    name = ["activation", "length", "velocity", "t_max"][at]
+    with pytest.raises(ConfigError, match=rf"^{name}: must be a number or an array of numbers \("):
+        hill_muscle_force(*inputs)  # type: ignore[arg-type]
+
+
 def test_hill_muscle_force_refuses_a_force_that_overflows() -> None:
     from prehension_rs import hill_muscle_force
 

@@ -237,9 +237,9 @@ def hill_muscle_force(
 
     The constants come from the config's ``[muscle]`` section (``None``: the paper's).
     Shapes that do not broadcast raise ValueError; an input or a broadcast result of more
-    than 2 GiB raises GenomeError before anything is allocated; a NaN or infinite
-    ``activation``, ``length`` or ``velocity``, a ``t_max`` that is not a finite number
-    > 0, or a force that overflows, raises ConfigError.
+    than 2 GiB raises GenomeError before anything is allocated; an input that is not
+    numbers, a NaN or infinite ``activation``, ``length`` or ``velocity``, a ``t_max``
+    that is not a finite number > 0, or a force that overflows, raises ConfigError.
     """
 
 @final

@@ -125,7 +125,7 @@ def _looks_like_a_file_name(text: str) -> bool:
     return "\n" not in text.strip() and (text.endswith(".toml") or os.path.exists(text))
 
 
-def _override_list(overrides: Iterable[str] | None) -> list[str]:
+def override_list(overrides: Iterable[str] | None) -> list[str]:
     """``overrides`` as a list of ``section.key=value`` strings (None: none); ConfigError
     for a single string (it would be taken a character at a time) or an item not a str."""
     if overrides is None:
@@ -163,7 +163,7 @@ def load_config(
     ``pathlib.Path`` (``load_config("paper", "my.toml")`` is a ConfigError that says so).
     """
     try:
-        return Config.from_layers(_layers(preset, config), _override_list(overrides))
+        return Config.from_layers(_layers(preset, config), override_list(overrides))
     except ConfigError as exc:
         if (
             isinstance(config, str)
@@ -194,7 +194,7 @@ def merge_layers(
     """The partial config of a preset (none: ``None``), then a user config, then
     ``section.key=value`` strings, merged by Rust but not resolved: only what they say (what
     a resume applies over a run's saved config)."""
-    doc: dict[str, Any] = _merge_layers(_layers(preset, config), _override_list(overrides))
+    doc: dict[str, Any] = _merge_layers(_layers(preset, config), override_list(overrides))
     return doc
 
 

@@ -21,6 +21,7 @@ use prehension_core::network::{Network, N_MOTORS, N_SENSORS, SENSOR_GROUPS};
 use prehension_core::trial::{trial_kind, trial_setup};
 use prehension_core::world::TABLE_HALF_THICKNESS_M;
 use prehension_core::Config;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -175,17 +176,39 @@ fn model_info<'py>(py: Python<'py>, toml_text: &Bound<'py, PyAny>) -> PyResult<B
     Ok(info)
 }
 
+/// Eq. 1's input `name` as a float64 array: ConfigError naming it, with numpy's reason,
+/// for a value that is not numbers (numpy's ValueError or TypeError would name neither).
+fn numbers<'py>(
+    name: &str,
+    value: &Bound<'py, PyAny>,
+) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    let py = value.py();
+    value.extract().map_err(|e: PyErr| {
+        if e.is_instance_of::<PyValueError>(py) || e.is_instance_of::<PyTypeError>(py) {
+            let why = e.value(py).to_string();
+            let why = why.split_whitespace().collect::<Vec<_>>().join(" ");
+            ConfigError::new_err(format!("{name}: must be a number or an array of numbers ({why})"))
+        } else {
+            e
+        }
+    })
+}
+
 /// Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays.
 #[pyfunction]
 #[pyo3(signature = (activation, length, velocity, t_max, config_toml=None))]
 fn hill_muscle_force<'py>(
     py: Python<'py>,
-    activation: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    length: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    velocity: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    t_max: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    activation: &Bound<'py, PyAny>,
+    length: &Bound<'py, PyAny>,
+    velocity: &Bound<'py, PyAny>,
+    t_max: &Bound<'py, PyAny>,
     config_toml: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let activation = numbers("activation", activation)?;
+    let length = numbers("length", length)?;
+    let velocity = numbers("velocity", velocity)?;
+    let t_max = numbers("t_max", t_max)?;
     let cfg = match config_toml {
         Some(source) => config::config_arg(source)?,
         None => std::sync::Arc::new(Config::default()),
@@ -226,8 +249,8 @@ fn hill_muscle_force<'py>(
     });
     if force.iter().any(|f| !f.is_finite()) {
         return Err(ConfigError::new_err(
-            "the force overflows a 64-bit float: activation, length or velocity too large \
-             for eq. 1",
+            "the force overflows a 64-bit float: activation, length, velocity or t_max too \
+             large for eq. 1",
         ));
     }
     Ok(force.into_pyarray(py))

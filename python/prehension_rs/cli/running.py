@@ -10,7 +10,7 @@ from typing import Optional
 import numpy as np
 
 from prehension_rs._files import default_dir, make_dir
-from prehension_rs._native import Config, ConfigError, Evaluator, __version__
+from prehension_rs._native import Config, ConfigError, Evaluator, PrehensionError, __version__
 from prehension_rs.cli._command import Command
 from prehension_rs.cli._options import (
     add_animation_options,
@@ -147,6 +147,7 @@ def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
     config in every key but the budget (which may grow) and the schedule, as a resume
     checks them (a preset's file states only what differs from the defaults, so laid over
     the saved config alone, ``--preset paper`` would say nothing)."""
+    from prehension_rs._inputs import read_text
     from prehension_rs.evolve import resolve_run_config
     from prehension_rs.run_dir import CONFIG_FILE
     from prehension_rs.run_dir.checkpoint import resume_identity
@@ -154,11 +155,16 @@ def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
     saved = Path(args.out) / CONFIG_FILE
     if not saved.is_file():
         return  # evolve says what is missing
+    # The budget and seed options not given again are the run's own (a run started with
+    # `--generations 500` is not refused for the preset's 400); the resume checks the rest.
+    try:
+        evolution = Config(read_text(saved, what="config", error=ConfigError)).get("evolution")
+    except (OSError, UnicodeDecodeError, PrehensionError):
+        return  # evolve says what is wrong with the saved config
+    given = {"replications": args.replications, "generations": args.generations, "seed": args.seed}
     full = resolve_run_config(
         merge_layers(preset, config_file(args.config), args.overrides),
-        replications=args.replications,
-        generations=args.generations,
-        seed=args.seed,
+        **{key: evolution[key] if value is None else value for key, value in given.items()},
     )
     try:
         resume_identity(saved, full)

@@ -70,6 +70,7 @@ COLUMN = {name: i for i, name in enumerate(HISTORY_COLUMNS)}
 #: Columns added after the first layout: an older ``history.csv`` or checkpoint lacks them
 #: (they read as NaN, and a resumed run measures them again from its next generation on).
 ADDED_COLUMNS = BEST_TRIAL_COLUMNS[1:]
+#: The first layout's columns: every row of a history.csv has them, as finite numbers.
 FIRST_LAYOUT = tuple(name for name in HISTORY_COLUMNS if name not in ADDED_COLUMNS)
 
 
@@ -104,7 +105,7 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
         rows = []
         for line, row in enumerate(reader, start=2):
             parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
-            for name in _FINITE_COLUMNS:
+            for name in FIRST_LAYOUT:
                 if name in parsed and not math.isfinite(parsed[name]):
                     raise RunDirError(
                         f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, not a "
@@ -113,10 +114,6 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
             parsed.update((name, float("nan")) for name in missing)
             rows.append(parsed)
         return rows
-
-
-#: The columns every row of a history.csv has as finite numbers.
-_FINITE_COLUMNS = tuple(name for name in HISTORY_COLUMNS if name not in ADDED_COLUMNS)
 
 
 def _number(name: str, text: str) -> float:

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from prehension_rs import _toml
 from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
-from prehension_rs.config import TRIAL_ORDERS
+from prehension_rs.config import TRIAL_ORDERS, override_list
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir.history import read_history
 from prehension_rs.run_dir.layout import (
@@ -60,12 +60,20 @@ class RunData:
         return self.path / rep_dir_name(replication)
 
     def history(self, replication: int) -> dict[str, npt.NDArray[np.float64]]:
-        """The replication's ``history.csv`` as columns (empty arrays if it has no rows)."""
+        """The replication's ``history.csv`` as columns (empty arrays if it has no rows).
+        RunDirError if it is not there: not yet (it is written after the first generation's
+        checkpoint), or lost, when the ``best_genomes.npy`` written after it is there."""
         path = self.rep_dir(replication) / HISTORY_FILE
         if not path.is_file():
             if path.exists() or path.is_symlink():
                 raise RunDirError(
                     f"{os.fspath(path)!r} is not a file: not a history.csv written by evolve"
+                )
+            if (self.rep_dir(replication) / BEST_GENOMES_FILE).exists():
+                raise RunDirError(
+                    f"{os.fspath(path)!r} is missing beside {BEST_GENOMES_FILE}: replication "
+                    f"{replication}'s history was removed or lost; restore it, or open another "
+                    "run"
                 )
             raise RunDirError(
                 f"{os.fspath(path)!r} does not exist: replication {replication} has no history yet"
@@ -96,14 +104,11 @@ class RunData:
         out = {}
         for rep in self.replications:
             path = self.rep_dir(rep) / HISTORY_FILE
-            if not (path.exists() or path.is_symlink()):
-                if (self.rep_dir(rep) / BEST_GENOMES_FILE).exists():
-                    raise RunDirError(
-                        f"{os.fspath(path)!r} is missing beside {BEST_GENOMES_FILE}: "
-                        f"replication {rep}'s history was removed or lost; restore it, or open "
-                        "another run"
-                    )
-                continue
+            if (
+                not (path.exists() or path.is_symlink())
+                and not (self.rep_dir(rep) / BEST_GENOMES_FILE).exists()
+            ):
+                continue  # not yet; a lost history is history's error
             history = self.history(rep)
             if history["best"].size:
                 out[rep] = history
@@ -152,7 +157,9 @@ class RunData:
         return genome
 
 
-def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = ()) -> RunData:
+def open_run(
+    run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] | None = ()
+) -> RunData:
     """Open a run directory; ``overrides`` (``section.key=value``) apply over its config.
 
     RunDirError if the directory or its ``config.toml`` is missing; ConfigError for a bad
@@ -178,7 +185,7 @@ def open_run(run_dir: Union[str, os.PathLike[str]], overrides: Iterable[str] = (
     except _toml.TOMLDecodeError as exc:
         raise RunDirError(f"{os.fspath(saved)!r} is not valid TOML: {exc}") from None
     _check_against_checkpoints(path, text)
-    config = Config.from_layers([(os.fspath(saved), text)], list(overrides))
+    config = Config.from_layers([(os.fspath(saved), text)], override_list(overrides))
     replications = replication_indices(path)
     stray = sorted(e.name for e in path.iterdir() if REP_DIR.match(e.name) and not e.is_dir())
     if stray:

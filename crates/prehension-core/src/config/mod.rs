@@ -262,10 +262,10 @@ fn type_error(path: &str, msg: &str) -> String {
 /// name the schema does not hold.
 fn allowed_at(path: &str) -> Option<String> {
     let (section, key) = path.split_once('.')?;
-    let key = key.split('[').next()?;
     if key.contains('.') {
-        return None;
+        return None; // inside a table of the key (`analysis.test_objects[0].size`)
     }
+    let key = key.split('[').next()?;
     let spec = SCHEMA.iter().find(|s| s.name == section)?;
     let field = spec.fields.iter().find(|f| f.name == key)?;
     let allowed = field.allowed.describe();

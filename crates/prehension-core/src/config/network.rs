@@ -163,12 +163,26 @@ impl NetworkConfig {
         s.f64("internal_slope", self.internal_slope)?;
         s.f64("motor_slope", self.motor_slope)?;
         s.f64("weight_range", self.weight_range)?;
+        self.check_blocks()
+    }
+
+    /// The rules of `blocks`, the one home of them (`validate` and `Network::new` check
+    /// them): a block's target is internal or a motor group, its source a sensor group or
+    /// internal, and each block appears once.
+    pub(crate) fn check_blocks(&self) -> Result<()> {
         for (i, blk) in self.blocks.iter().enumerate() {
             if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
                 return Err(config_err(
                     &format!("network.blocks[{i}].to"),
                     blk.to.name(),
                     "must be one of internal, arm_motors, hand_motors",
+                ));
+            }
+            if matches!(blk.from, Group::ArmMotors | Group::HandMotors) {
+                return Err(config_err(
+                    &format!("network.blocks[{i}].from"),
+                    blk.from.name(),
+                    "must be a sensor group or internal (motor neurons feed no block)",
                 ));
             }
             if self.blocks[..i].contains(blk) {

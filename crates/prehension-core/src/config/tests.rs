@@ -57,6 +57,25 @@ fn a_block_into_a_sensor_group_names_the_group_as_a_config_writes_it() {
     let text = "[network]\nblocks = [{ from = \"vision\", to = \"vision\" }]\n";
     let m = Config::from_toml(text).unwrap_err().to_string();
     assert!(m.starts_with("network.blocks[0].to = vision: must be one of"), "{m}");
+    // A config is refused for a block out of a motor group as the network is: one rule.
+    let text = "[network]\nblocks = [{ from = \"arm_motors\", to = \"internal\" }]\n";
+    let m = Config::from_toml(text).unwrap_err().to_string();
+    assert!(m.starts_with("network.blocks[0].from = arm_motors: must be a sensor group"), "{m}");
+}
+
+#[test]
+fn allowed_values_are_given_for_a_key_not_for_a_field_inside_its_tables() {
+    let text = "[[analysis.test_objects]]\nsize = 1\n";
+    let m = Config::from_toml(text).unwrap_err().to_string();
+    assert!(m.starts_with("analysis.test_objects[0].size: unknown field `size`"), "{m}");
+    assert!(!m.contains("allowed:"), "{m}");
+    let m = Config::from_toml("[scene]\nobject_xy_m = [0.0, \"a\"]\n").unwrap_err().to_string();
+    assert!(
+        m.starts_with(
+            "scene.object_xy_m[1]: invalid type: string \"a\", expected a number; allowed:"
+        ),
+        "{m}"
+    );
 }
 
 #[test]

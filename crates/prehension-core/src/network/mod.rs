@@ -160,6 +160,7 @@ impl Network {
         if n > MAX_PARAMS {
             return Err(config_err("network.internal", n, &format!("must be <= {MAX_PARAMS}")));
         }
+        cfg.check_blocks()?;
         let mut plans: Vec<Plan> = Vec::with_capacity(cfg.blocks.len());
         let mut n_weights = 0usize;
         for (i, blk) in cfg.blocks.iter().enumerate() {
@@ -168,27 +169,6 @@ impl Network {
                 continue;
             }
             let shown = format!("{} -> {}", blk.from.name(), blk.to.name());
-            if !matches!(blk.to, Group::Internal | Group::ArmMotors | Group::HandMotors) {
-                return Err(config_err(
-                    &format!("network.blocks[{i}].to"),
-                    blk.to.name(),
-                    "must be one of internal, arm_motors, hand_motors",
-                ));
-            }
-            if matches!(blk.from, Group::ArmMotors | Group::HandMotors) {
-                return Err(config_err(
-                    &format!("network.blocks[{i}].from"),
-                    blk.from.name(),
-                    "must be a sensor group or internal (motor neurons feed no block)",
-                ));
-            }
-            if plans.iter().any(|p| p.from == blk.from && p.to == blk.to) {
-                return Err(config_err(
-                    &format!("network.blocks[{i}]"),
-                    shown,
-                    "each block may appear only once",
-                ));
-            }
             let n_from = group_size(blk.from, n);
             let n_to = group_size(blk.to, n);
             let size = n_from
