@@ -303,3 +303,147 @@ def test_open_run_overrides_must_be_a_list_of_strings(reference: Path) -> None:
     with pytest.raises(ConfigError, match=r"got 3 \(int\)"):
         open_run(reference, [3])  # type: ignore[list-item]
     assert open_run(reference, None).config == open_run(reference).config
+
+
+# --- the fourth probe ---------------------------------------------------------------------
+
+
+def test_a_genome_too_long_for_8_bytes_a_gene_is_a_ga_error_not_a_panic() -> None:
+    from prehension_rs._native import max_genomes
+
+    for n_params in (2**61, 2**61 + 1, 2**63):
+        assert max_genomes(n_params) == 0
+        with pytest.raises(GAError, match="too large"):
+            TruncationGA(
+                n_params,
+                population=4,
+                parents=2,
+                copies_per_parent=2,
+                mutation_rate=0.1,
+                rng=np.random.default_rng(0),
+            )
+
+
+def test_ga_sizes_given_as_small_numpy_integers_do_not_wrap() -> None:
+    with pytest.raises(GAError, match=r"population \(16\) must equal parents \(16\) x"):
+        TruncationGA(
+            381,
+            population=np.int8(16),
+            parents=np.int8(16),
+            copies_per_parent=np.int8(17),
+            mutation_rate=0.1,
+            rng=np.random.default_rng(0),
+        )
+    ga = TruncationGA(
+        381,
+        population=np.uint8(16),
+        parents=np.uint8(4),
+        copies_per_parent=np.uint8(4),
+        mutation_rate=0.1,
+        rng=np.random.default_rng(0),
+    )
+    assert ga.ask().shape == (16, 381) and type(ga.population_size) is int
+
+
+def test_hill_muscle_force_refuses_more_dimensions_than_it_can_view() -> None:
+    from prehension_rs import hill_muscle_force
+
+    with pytest.raises(ConfigError, match=r"^activation: an array of 33 dimensions; at most 32"):
+        hill_muscle_force(np.zeros((1,) * 33), 2.5, 0.0, 300.0)
+    with pytest.raises(ConfigError, match=r"^t_max: an array of 40 dimensions"):
+        hill_muscle_force(1.0, 2.5, 0.0, np.full((1,) * 40, 300.0))
+    assert hill_muscle_force(np.zeros((1,) * 32), 2.5, 0.0, 300.0).ndim == 32
+
+
+def test_the_reports_saved_command_never_blocks_on_or_breaks_at_a_damaged_summary(
+    reference: Path, tmp_path: Path
+) -> None:
+    import os
+
+    from prehension_rs.report import _saved_command
+
+    run = _copy(reference, tmp_path)
+    summary = run / "summary.json"
+    summary.write_text('{"command": ["prehension-rs", "evolve", "--out", "run"]}')
+    assert _saved_command(run) == "prehension-rs evolve --out run"
+    summary.write_text("[" * 100_000)
+    assert _saved_command(run) is None
+    summary.unlink()
+    os.mkfifo(summary)  # a read would block forever
+    assert _saved_command(run) is None
+
+
+def test_a_study_refuses_a_symlink_planted_at_a_conditions_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import prehension_rs.study as study
+
+    def no_run(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("a condition ran before its directory was checked")
+
+    monkeypatch.setattr(study, "evolve", no_run)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "keep.txt").write_text("not the study's")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "b").symlink_to(elsewhere)
+    path = _study(tmp_path, "[conditions.a]\n[conditions.b]\n")
+    assert main(["study", str(path), "--out", str(out)]) == 2
+    one_error_line(capsys, f"{str(out / 'b')!r} is a symlink", "remove it")
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["keep.txt"]
+    assert not (out / "a").exists()
+
+
+def test_a_condition_name_with_a_trailing_newline_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="condition"):
+        load_study(_study(tmp_path, '[conditions."a\\n"]\n'))
+
+
+def test_figure_muscle_offers_pgf_only_where_its_tex_program_is_installed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import shutil as shell
+
+    from prehension_rs.viz.muscle import image_formats
+
+    monkeypatch.setattr(shell, "which", lambda name: None)
+    assert "pgf" not in image_formats() and "png" in image_formats()
+    out = tmp_path / "m.pgf"
+    assert main(["figure", "muscle", "--out", str(out)]) == 2
+    line = one_error_line(capsys, "--out", "cannot write '.pgf' images")
+    assert ".png" in line and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["behaviour"],
+        ["test", "positions"],
+        ["test", "objects"],
+    ],
+)
+def test_an_out_that_is_a_file_is_refused_by_name_before_the_trials_run(
+    argv: list[str],
+    reference: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import prehension_rs.analysis as analysis
+    import prehension_rs.behaviour as behaviour
+
+    def no_run(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the trials ran before --out was checked")
+
+    for module, name in (
+        (behaviour, "record_behaviour"),
+        (analysis, "position_test"),
+        (analysis, "object_test"),
+    ):
+        monkeypatch.setattr(module, name, no_run)
+    afile = tmp_path / "afile"
+    afile.write_text("mine")
+    assert main([*argv, str(reference), "--out", str(afile)]) == 2
+    one_error_line(capsys, f"--out {str(afile)!r}")
+    assert afile.read_text() == "mine"

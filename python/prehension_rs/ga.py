@@ -109,6 +109,10 @@ class TruncationGA:
         ):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise GAError(f"{name} must be an integer, got {value!r}")
+        # Python ints from here on: numpy's small integers would wrap in the products below.
+        n_params, population, parents, copies_per_parent = (
+            int(v) for v in (n_params, population, parents, copies_per_parent)
+        )
         if isinstance(mutation_rate, bool) or not isinstance(
             mutation_rate, (int, float, np.integer, np.floating)
         ):

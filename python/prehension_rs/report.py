@@ -27,8 +27,10 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs._files import atomic_write_text
+from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, Evaluator, __version__, model_info
 from prehension_rs.config import PRESETS, ConfigSource, preset_text
+from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir import SUMMARY_FILE
 
 __all__ = [
@@ -192,10 +194,13 @@ def _git_commit() -> str:
 
 
 def _saved_command(run_dir: Path) -> Optional[str]:
-    """The command line saved in the run's files, if any (``summary.json``'s ``command``)."""
+    """The command line saved in the run's files, if any (``summary.json``'s ``command``);
+    None if it is not there or not a summary ``evolve`` wrote (a FIFO, a huge or deeply
+    nested file: it is read as every input is, bounded and never blocking)."""
     try:
-        summary = json.loads((run_dir / SUMMARY_FILE).read_text("utf-8"))
-    except (OSError, ValueError):
+        text = read_text(run_dir / SUMMARY_FILE, what="summary", error=RunDirError)
+        summary = json.loads(text)
+    except (OSError, ValueError, RecursionError, RunDirError):
         return None
     command = summary.get("command") if isinstance(summary, dict) else None
     if isinstance(command, list):

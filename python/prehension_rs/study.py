@@ -36,7 +36,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from prehension_rs._files import atomic_write_text, make_dir
+from prehension_rs._files import atomic_write_text, default_dir, make_dir
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._native import merge_layers as _merge_layers
@@ -46,7 +46,7 @@ from prehension_rs.run_dir import CONFIG_FILE, open_run
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
 
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 _STUDY_KEYS = ("preset", "replications", "base", "measure")
 #: The study's own files in OUT (``study.csv``, ``study.md``, ``study.png``): no condition's
 #: directory may take their names (compared in lower case, for case-blind file systems).
@@ -141,7 +141,7 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
     base = merge(base, {"evolution": {"replications": reps}})
     out = []
     for name, overlay in conditions.items():
-        if not _NAME.match(name):
+        if not _NAME.fullmatch(name):
             raise ConfigError(
                 f"study file {shown!r}: condition name {name!r} must be 1-64 letters, digits, "
                 "'_', '.' or '-' (it names a directory)"
@@ -205,6 +205,10 @@ def run_study(
     genomes; returns the rows of the table, or None if a run was interrupted (Ctrl-C: run
     the study again to continue)."""
     out = Path(out_dir)
+    # The conditions' directories are named by the study, not the user: a symlink planted
+    # at one would send a whole run into the directory it points to.
+    for cond in study.conditions:
+        default_dir(out / cond.name, f"remove it, or give another --out than {os.fspath(out)!r}")
     for cond in study.conditions:
         run_dir = out / cond.name
         summary = evolve(

@@ -13,7 +13,7 @@ mod schema;
 mod script;
 
 use numpy::ndarray::{ArrayD, Zip};
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn};
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
 use prehension_core::body::{ArmHand, DofRole, Shape, TouchPart};
 use prehension_core::config::ObjectKind;
 use prehension_core::muscle::HillMuscle;
@@ -183,16 +183,30 @@ fn numbers<'py>(
     value: &Bound<'py, PyAny>,
 ) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
     let py = value.py();
-    value.extract().map_err(|e: PyErr| {
-        if e.is_instance_of::<PyValueError>(py) || e.is_instance_of::<PyTypeError>(py) {
-            let why = e.value(py).to_string();
-            let why = why.split_whitespace().collect::<Vec<_>>().join(" ");
-            ConfigError::new_err(format!("{name}: must be a number or an array of numbers ({why})"))
-        } else {
-            e
-        }
-    })
+    let array: PyArrayLikeDyn<'py, f64, AllowTypeChange> =
+        value.extract().map_err(|e: PyErr| {
+            if e.is_instance_of::<PyValueError>(py) || e.is_instance_of::<PyTypeError>(py) {
+                let why = e.value(py).to_string();
+                let why = why.split_whitespace().collect::<Vec<_>>().join(" ");
+                ConfigError::new_err(format!(
+                    "{name}: must be a number or an array of numbers ({why})"
+                ))
+            } else {
+                e
+            }
+        })?;
+    // numpy allows 64 dimensions, the ndarray view at most 32 (it would panic).
+    if array.ndim() > MAX_VIEW_DIMS {
+        return Err(ConfigError::new_err(format!(
+            "{name}: an array of {} dimensions; at most {MAX_VIEW_DIMS} are allowed",
+            array.ndim()
+        )));
+    }
+    Ok(array)
 }
+
+/// The most dimensions the numpy crate views as an ndarray.
+const MAX_VIEW_DIMS: usize = 32;
 
 /// Eq. 1 of the paper, T_A + T_P + T_V, broadcast over numpy arrays.
 #[pyfunction]

@@ -15,14 +15,19 @@ __all__ = ["image_formats", "plot_muscle"]
 
 
 def image_formats() -> list[str]:
-    """The image suffixes (without the dot) matplotlib can write, sorted."""
+    """The image suffixes (without the dot) matplotlib can write here, sorted: ``pgf`` only
+    where its TeX program (``pgf.texsystem``, xelatex by default) is installed."""
+    import shutil
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    formats = plt.figure().canvas.get_supported_filetypes()
+    formats = dict(plt.figure().canvas.get_supported_filetypes())
     plt.close("all")
+    if shutil.which(str(plt.rcParams["pgf.texsystem"])) is None:
+        formats.pop("pgf", None)
     return sorted(formats)
 
 

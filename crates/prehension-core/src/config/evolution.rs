@@ -63,7 +63,8 @@ pub const MAX_BATCH_BYTES: usize = 1 << 31;
 /// The most genomes of `n_params` genes a population or a batch may hold
 /// ([`MAX_BATCH_BYTES`] of 8-byte parameters).
 pub fn max_genomes(n_params: usize) -> usize {
-    MAX_BATCH_BYTES / (8 * n_params.max(1))
+    // Divided in turn, the same floor as by 8 x n_params, which could overflow.
+    MAX_BATCH_BYTES / 8 / n_params.max(1)
 }
 
 /// The keys of `[evolution]`.

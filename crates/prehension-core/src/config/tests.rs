@@ -291,6 +291,17 @@ fn a_population_whose_genomes_exceed_2_gib_is_refused_naming_both_keys() {
 }
 
 #[test]
+fn the_genomes_that_fit_are_none_for_a_genome_too_long_for_8_bytes_a_gene() {
+    // 8 x n_params overflows from 2^61 genes on: no genome fits, never a wrapped product.
+    for n in [1usize << 61, (1 << 61) + 1, 1 << 62, usize::MAX] {
+        assert_eq!(max_genomes(n), 0, "{n}");
+    }
+    for n in [0usize, 1, 381, 1 << 20] {
+        assert_eq!(max_genomes(n), MAX_BATCH_BYTES / (8 * n.max(1)), "{n}");
+    }
+}
+
+#[test]
 fn the_genome_length_of_a_topology_is_the_networks() {
     for text in ["", "[network]\ninternal = 1000", "[network]\nrecurrent = false\ninternal = 7"] {
         let cfg = Config::from_toml(text).unwrap();
