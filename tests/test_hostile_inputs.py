@@ -141,6 +141,24 @@ def test_a_preset_on_resume_takes_the_runs_own_budget_and_seed_where_none_is_giv
     one_error_line(capsys, "--preset paper does not describe the run", "seed")
 
 
+def test_a_budget_the_preset_states_on_resume_is_held_to_the_resumes_rules(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The quick preset states 15 generations: a run started with 16 is not described by it.
+    doc = tiny_config()
+    for key in ("generations", "replications"):
+        del doc["evolution"][key]
+    config = tmp_path / "tiny.toml"
+    config.write_text(dumps(doc))
+    out = str(tmp_path / "run")
+    start = ["evolve", "--preset", "quick", "--config", str(config), "--out", out]
+    assert main([*start, "--no-progress", "--generations", "16"]) == 0
+    capsys.readouterr()
+    assert main([*start, "--no-progress", "--resume"]) == 2
+    one_error_line(capsys, "--preset quick does not describe the run", "generations")
+    assert main([*start, "--no-progress", "--resume", "--generations", "16"]) == 0
+
+
 # --- study files --------------------------------------------------------------------------
 
 
@@ -396,7 +414,7 @@ def test_a_study_refuses_a_symlink_planted_at_a_conditions_directory(
 
 
 def test_a_condition_name_with_a_trailing_newline_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="condition"):
+    with pytest.raises(ConfigError, match=r"condition name 'a\\n' must be"):
         load_study(_study(tmp_path, '[conditions."a\\n"]\n'))
 
 
@@ -447,3 +465,8 @@ def test_an_out_that_is_a_file_is_refused_by_name_before_the_trials_run(
     assert main([*argv, str(reference), "--out", str(afile)]) == 2
     one_error_line(capsys, f"--out {str(afile)!r}")
     assert afile.read_text() == "mine"
+    # A command refused before its work leaves no --out behind.
+    deep = tmp_path / "x" / "deep"
+    assert main([*argv, str(tmp_path / "norun"), "--out", str(deep)]) == 2
+    one_error_line(capsys, "does not exist")
+    assert not (tmp_path / "x").exists()

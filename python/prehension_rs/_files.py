@@ -23,6 +23,7 @@ __all__ = [
     "atomic_write_figure",
     "atomic_write_staged",
     "atomic_write_text",
+    "check_out_dir",
     "check_out_file",
     "check_out_path",
     "default_dir",
@@ -195,11 +196,19 @@ def check_out_file(value: object, option: str) -> Path:
     return path
 
 
-def make_dir(path: Path, option: str = "--out") -> Path:
-    """``mkdir -p path`` after :func:`check_out_path`; RunDirError if ``path`` (or a parent)
-    is a file."""
-    path = check_out_path(path, option)
+def check_out_dir(value: object, option: str = "--out") -> Path:
+    """``value``, a directory a command is about to write into, as a Path, checked (not
+    made) before the work that fills it: :func:`check_out_path`, then RunDirError if it
+    exists as anything but a directory."""
+    path = check_out_path(value, option)
     _dir_or_absent(path, f"{option} {os.fspath(path)!r}")
+    return path
+
+
+def make_dir(path: Path, option: str = "--out") -> Path:
+    """``mkdir -p path`` after :func:`check_out_dir`; RunDirError if ``path`` (or a parent)
+    is a file."""
+    path = check_out_dir(path, option)
     path.mkdir(parents=True, exist_ok=True)
     return path
 

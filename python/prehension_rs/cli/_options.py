@@ -285,14 +285,14 @@ def add_run_options(
 
 
 def figs_dir(args: argparse.Namespace) -> Path:
-    """Where a run command writes its files: ``--out``, made here, before the work (a file
-    there is a RunDirError naming ``--out``: :func:`~prehension_rs._files.make_dir`), else
-    ``RUN_DIR/figs``, which must not be a symlink (a planted one would send the files
-    anywhere) nor exist as anything but a directory (RunDirError:
+    """Where a run command writes its files, checked before the work and made by it:
+    ``--out``, which must not exist as anything but a directory (RunDirError naming
+    ``--out``: :func:`~prehension_rs._files.check_out_dir`), else ``RUN_DIR/figs``, which
+    also must not be a symlink (a planted one would send the files anywhere; RunDirError:
     :func:`~prehension_rs._files.default_dir`)."""
-    from prehension_rs._files import default_dir, make_dir
+    from prehension_rs._files import check_out_dir, default_dir
     from prehension_rs.run_dir import FIGS_DIR
 
     if args.out:
-        return make_dir(Path(args.out), "--out")
+        return check_out_dir(args.out, "--out")
     return default_dir(Path(args.run_dir) / FIGS_DIR, "remove it, or pass --out DIR")

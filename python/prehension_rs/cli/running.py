@@ -155,16 +155,22 @@ def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
     saved = Path(args.out) / CONFIG_FILE
     if not saved.is_file():
         return  # evolve says what is missing
-    # The budget and seed options not given again are the run's own (a run started with
-    # `--generations 500` is not refused for the preset's 400); the resume checks the rest.
+    # The budget and seed that neither an option nor a layer states again are the run's own
+    # (a run started with `--generations 500` is not refused for the paper's default 400);
+    # one a layer states (quick's 15 generations) is held to the resume's rules.
     try:
         evolution = Config(read_text(saved, what="config", error=ConfigError)).get("evolution")
     except (OSError, UnicodeDecodeError, PrehensionError):
         return  # evolve says what is wrong with the saved config
+    doc = merge_layers(preset, config_file(args.config), args.overrides)
+    stated = doc.get("evolution", {})  # what the preset, --config and --set say
     given = {"replications": args.replications, "generations": args.generations, "seed": args.seed}
     full = resolve_run_config(
-        merge_layers(preset, config_file(args.config), args.overrides),
-        **{key: evolution[key] if value is None else value for key, value in given.items()},
+        doc,
+        **{
+            key: evolution[key] if value is None and key not in stated else value
+            for key, value in given.items()
+        },
     )
     try:
         resume_identity(saved, full)
