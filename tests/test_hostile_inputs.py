@@ -21,6 +21,17 @@ from prehension_rs.run_dir import open_run
 from prehension_rs.study import load_study
 
 
+def _tripwire(monkeypatch: pytest.MonkeyPatch, *targets: tuple[Any, str]) -> None:
+    """Replaces each ``(module, name)`` with a function that fails the test if called: the
+    proof that a command refused its input before the work."""
+
+    def tripped(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the work ran before the input was checked")
+
+    for module, name in targets:
+        monkeypatch.setattr(module, name, tripped)
+
+
 def _copy(reference: Path, tmp_path: Path) -> Path:
     run = tmp_path / "run"
     shutil.copytree(reference, run)
@@ -58,14 +69,9 @@ def test_an_output_file_in_a_missing_directory_is_refused_by_its_option(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     import prehension_rs._native as native
-
-    def no_run(*args: Any, **kwargs: Any) -> Any:
-        raise AssertionError("the work ran before the output was checked")
-
     import prehension_rs.viz.muscle as muscle
 
-    monkeypatch.setattr(native, "run_ceiling", no_run)
-    monkeypatch.setattr(muscle, "plot_muscle", no_run)
+    _tripwire(monkeypatch, (native, "run_ceiling"), (muscle, "plot_muscle"))
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     one_error_line(capsys, needle, "its directory 'nodir' does not exist")
@@ -79,10 +85,7 @@ def test_report_checks_its_out_before_it_evaluates(
 ) -> None:
     import prehension_rs.report as report
 
-    def no_report(*args: Any, **kwargs: Any) -> Any:
-        raise AssertionError("the report was made before its --out was checked")
-
-    monkeypatch.setattr(report, "run_report", no_report)
+    _tripwire(monkeypatch, (report, "run_report"))
     (tmp_path / "afile").write_text("")
     assert main(["report", str(reference), "--out", str(tmp_path / "afile" / "r.html")]) == 2
     one_error_line(capsys, "--out", "is not a directory")
@@ -119,18 +122,26 @@ def test_a_preset_given_on_resume_must_describe_the_run(
     assert len(open_run(out).history(0)["best"]) == 2
 
 
+def _evolve_without(
+    tmp_path: Path, preset: str, keys: tuple[str, ...], **evolution: int
+) -> list[str]:
+    """``evolve --preset PRESET`` of a tiny config file that states none of the
+    ``[evolution]`` ``keys``, into ``tmp_path/run``."""
+    doc = tiny_config(**evolution)
+    for key in keys:
+        del doc["evolution"][key]
+    config = tmp_path / "tiny.toml"
+    config.write_text(dumps(doc))
+    return ["evolve", "--preset", preset, "--config", str(config), "--out", str(tmp_path / "run")]
+
+
 def test_a_preset_on_resume_takes_the_runs_own_budget_and_seed_where_none_is_given(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # The file states neither the replications nor the seed: --preset paper alone asks for
     # the paper's 10 and seed 1, which the run, started with 11 and seed 5, is not.
-    doc = tiny_config(generations=1)
-    for key in ("replications", "seed"):
-        del doc["evolution"][key]
-    config = tmp_path / "tiny.toml"
-    config.write_text(dumps(doc))
     out = str(tmp_path / "run")
-    start = ["evolve", "--preset", "paper", "--config", str(config), "--out", out]
+    start = _evolve_without(tmp_path, "paper", ("replications", "seed"), generations=1)
     assert main([*start, "--no-progress", "--replications", "11", "--seed", "5"]) == 0
     capsys.readouterr()
     # Not refused for the budget or seed it was started with, which are not given again.
@@ -145,13 +156,7 @@ def test_a_budget_the_preset_states_on_resume_is_held_to_the_resumes_rules(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # The quick preset states 15 generations: a run started with 16 is not described by it.
-    doc = tiny_config()
-    for key in ("generations", "replications"):
-        del doc["evolution"][key]
-    config = tmp_path / "tiny.toml"
-    config.write_text(dumps(doc))
-    out = str(tmp_path / "run")
-    start = ["evolve", "--preset", "quick", "--config", str(config), "--out", out]
+    start = _evolve_without(tmp_path, "quick", ("generations", "replications"))
     assert main([*start, "--no-progress", "--generations", "16"]) == 0
     capsys.readouterr()
     assert main([*start, "--no-progress", "--resume"]) == 2
@@ -332,14 +337,7 @@ def test_a_genome_too_long_for_8_bytes_a_gene_is_a_ga_error_not_a_panic() -> Non
     for n_params in (2**61, 2**61 + 1, 2**63):
         assert max_genomes(n_params) == 0
         with pytest.raises(GAError, match="too large"):
-            TruncationGA(
-                n_params,
-                population=4,
-                parents=2,
-                copies_per_parent=2,
-                mutation_rate=0.1,
-                rng=np.random.default_rng(0),
-            )
+            _ga(n_params)
 
 
 def test_ga_sizes_given_as_small_numpy_integers_do_not_wrap() -> None:
@@ -396,10 +394,7 @@ def test_a_study_refuses_a_symlink_planted_at_a_conditions_directory(
 ) -> None:
     import prehension_rs.study as study
 
-    def no_run(*args: Any, **kwargs: Any) -> Any:
-        raise AssertionError("a condition ran before its directory was checked")
-
-    monkeypatch.setattr(study, "evolve", no_run)
+    _tripwire(monkeypatch, (study, "evolve"))
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     (elsewhere / "keep.txt").write_text("not the study's")
@@ -451,15 +446,12 @@ def test_an_out_that_is_a_file_is_refused_by_name_before_the_trials_run(
     import prehension_rs.analysis as analysis
     import prehension_rs.behaviour as behaviour
 
-    def no_run(*args: Any, **kwargs: Any) -> Any:
-        raise AssertionError("the trials ran before --out was checked")
-
-    for module, name in (
+    _tripwire(
+        monkeypatch,
         (behaviour, "record_behaviour"),
         (analysis, "position_test"),
         (analysis, "object_test"),
-    ):
-        monkeypatch.setattr(module, name, no_run)
+    )
     afile = tmp_path / "afile"
     afile.write_text("mine")
     assert main([*argv, str(reference), "--out", str(afile)]) == 2
