@@ -280,12 +280,14 @@ def test_a_float_genome_file_is_refused_with_its_own_shape(reference: Path, tmp_
 # --- the Python API: the package's own exceptions -------------------------------------------
 
 
-def _ga(n_params: int = 381) -> TruncationGA:
+def _ga(
+    n_params: int = 381, population: Any = 4, parents: Any = 2, copies: Any = 2
+) -> TruncationGA:
     return TruncationGA(
         n_params,
-        population=4,
-        parents=2,
-        copies_per_parent=2,
+        population=population,
+        parents=parents,
+        copies_per_parent=copies,
         mutation_rate=0.1,
         rng=np.random.default_rng(0),
     )
@@ -342,22 +344,8 @@ def test_a_genome_too_long_for_8_bytes_a_gene_is_a_ga_error_not_a_panic() -> Non
 
 def test_ga_sizes_given_as_small_numpy_integers_do_not_wrap() -> None:
     with pytest.raises(GAError, match=r"population \(16\) must equal parents \(16\) x"):
-        TruncationGA(
-            381,
-            population=np.int8(16),
-            parents=np.int8(16),
-            copies_per_parent=np.int8(17),
-            mutation_rate=0.1,
-            rng=np.random.default_rng(0),
-        )
-    ga = TruncationGA(
-        381,
-        population=np.uint8(16),
-        parents=np.uint8(4),
-        copies_per_parent=np.uint8(4),
-        mutation_rate=0.1,
-        rng=np.random.default_rng(0),
-    )
+        _ga(381, np.int8(16), np.int8(16), np.int8(17))
+    ga = _ga(381, np.uint8(16), np.uint8(4), np.uint8(4))
     assert ga.ask().shape == (16, 381) and type(ga.population_size) is int
 
 

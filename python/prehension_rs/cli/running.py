@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -141,11 +141,11 @@ def _backend_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
+def _check_resumed_preset(args: argparse.Namespace, preset: str, doc: dict[str, Any]) -> None:
     """A ``--preset`` given on ``--resume`` names the whole run: ConfigError unless the
-    preset, with ``--config``, ``--set`` and the budget options over it, is the run's saved
-    config in every key but the budget (which may grow) and the schedule, as a resume
-    checks them (a preset's file states only what differs from the defaults, so laid over
+    preset, with ``--config``, ``--set`` (``doc``, the layers merged) and the budget options
+    over it, is the run's saved config in every key but the budget (which may grow) and the
+    schedule, as a resume checks them (a preset's file states only what differs from the defaults, so laid over
     the saved config alone, ``--preset paper`` would say nothing)."""
     from prehension_rs._inputs import read_text
     from prehension_rs.evolve import resolve_run_config
@@ -162,7 +162,6 @@ def _check_resumed_preset(args: argparse.Namespace, preset: str) -> None:
         evolution = Config(read_text(saved, what="config", error=ConfigError)).get("evolution")
     except (OSError, UnicodeDecodeError, PrehensionError):
         return  # evolve says what is wrong with the saved config
-    doc = merge_layers(preset, config_file(args.config), args.overrides)
     stated = doc.get("evolution", {})  # what the preset, --config and --set say
     given = {"replications": args.replications, "generations": args.generations, "seed": args.seed}
     full = resolve_run_config(
@@ -188,9 +187,9 @@ def _run_evolve(args: argparse.Namespace) -> int:
         raise ConfigError("--from-replication is only used with --from RUN_DIR")
     # A resume applies only what is given over the run's saved config.
     preset = args.preset if args.resume or args.preset is not None else "paper"
-    if args.resume and preset is not None:
-        _check_resumed_preset(args, preset)
     doc = merge_layers(preset, config_file(args.config), args.overrides)
+    if args.resume and preset is not None:
+        _check_resumed_preset(args, preset, doc)
     summary = evolve(
         doc,
         args.out,
