@@ -145,8 +145,8 @@ def _check_resumed_preset(args: argparse.Namespace, preset: str, doc: dict[str, 
     """A ``--preset`` given on ``--resume`` names the whole run: ConfigError unless the
     preset, with ``--config``, ``--set`` (``doc``, the layers merged) and the budget options
     over it, is the run's saved config in every key but the budget (which may grow) and the
-    schedule, as a resume checks them (a preset's file states only what differs from the defaults, so laid over
-    the saved config alone, ``--preset paper`` would say nothing)."""
+    schedule, as a resume checks them (a preset's file states only what differs from the
+    defaults, so laid over the saved config alone, ``--preset paper`` would say nothing)."""
     from prehension_rs._inputs import read_text
     from prehension_rs.evolve import resolve_run_config
     from prehension_rs.run_dir import CONFIG_FILE
