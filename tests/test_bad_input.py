@@ -12,7 +12,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -163,10 +162,9 @@ def test_threads_are_bounded_by_4_per_cpu_and_1024(capsys: pytest.CaptureFixture
     with pytest.raises(ConfigError, match=refused):
         Evaluator(TINY, threads=most + 1)
     for threads in ("100000000000", "10000"):
-        started = time.monotonic()
+        # Refused by the option as it is parsed: no pool of that many threads is started.
         assert main(["bench", "--threads", threads, "--genomes", "1"]) == 2
-        one_error_line(capsys, f"threads = {threads}", "at most 4 per CPU")
-        assert time.monotonic() - started < 10
+        one_error_line(capsys, "--threads: must be", f"got {threads}", "at most 4 per CPU")
 
 
 @pytest.mark.parametrize(

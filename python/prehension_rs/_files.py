@@ -26,6 +26,7 @@ __all__ = [
     "check_out_dir",
     "check_out_file",
     "check_out_path",
+    "check_path",
     "default_dir",
     "make_dir",
     "naming",
@@ -158,21 +159,27 @@ def remove_stale_temporaries(directories: Iterable[Path]) -> list[Path]:
     return removed
 
 
-def check_out_path(value: object, option: str) -> Path:
-    """``value`` as a Path; RunDirError if it is empty (``Path("")`` would be the current
-    directory) or a symlink whose target does not exist (``mkdir`` would say only "File
-    exists")."""
+def check_path(value: object, what: str, error: type[Exception] = RunDirError) -> Path:
+    """``value``, a path argument named ``what`` in errors, as a Path; ``error`` if it is
+    not a str or os.PathLike of text, or is empty (``Path("")`` would be the current
+    directory)."""
     if not isinstance(value, (str, os.PathLike)):
         kind = type(value).__name__
-        raise RunDirError(f"{option} must be a path (a str or os.PathLike), got a {kind}")
+        raise error(f"{what} must be a path (a str or os.PathLike), got a {kind}")
     # An os.PathLike may still give bytes at run time, whatever its annotation says.
     raw: object = os.fspath(value)
     if not isinstance(raw, str):
-        raise RunDirError(f"{option} must be a path as text, got {type(raw).__name__}")
-    text = raw
-    if not text.strip():
-        raise RunDirError(f"{option} must name a file or directory, got an empty string")
-    path = Path(text)
+        raise error(f"{what} must be a path as text, got {type(raw).__name__}")
+    if not raw.strip():
+        raise error(f"{what} must name a file or directory, got an empty string")
+    return Path(raw)
+
+
+def check_out_path(value: object, option: str) -> Path:
+    """``value`` as a Path (:func:`check_path`); RunDirError also if it is a symlink whose
+    target does not exist (``mkdir`` would say only "File exists")."""
+    path = check_path(value, option)
+    text = os.fspath(path)
     if path.is_symlink() and not path.exists():
         raise RunDirError(
             f"{option} {text!r} is a symlink to {os.readlink(path)!r}, which does not exist; "

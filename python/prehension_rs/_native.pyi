@@ -32,6 +32,7 @@ __all__ = [
     "model_info",
     "record_ceiling",
     "run_ceiling",
+    "thread_limit",
 ]
 
 __version__: str
@@ -170,12 +171,13 @@ class Config:
     @staticmethod
     def from_layers(
         layers: Sequence[tuple[str, Union[str, Mapping[str, Any]]]],
-        overrides: Sequence[str] = ...,
+        overrides: Optional[Sequence[str]] = None,
     ) -> Config:
         """Layers merged in order (tables key by key), then ``section.key=value`` overrides
         (the value a TOML literal, or else a string). Each layer is ``(origin, data)``:
         TOML text or nested dicts and lists of str, int, float and bool; ``origin`` names
-        it in errors."""
+        it in errors. ConfigError for a ``layers`` that is not such a list, or
+        ``overrides`` that are not strings."""
     def to_toml(self) -> str:
         """The complete config as TOML text, every key written: what a run saves."""
     def to_dict(self) -> dict[str, Any]:
@@ -191,7 +193,7 @@ class Config:
 
 def merge_layers(
     layers: Sequence[tuple[str, Union[str, Mapping[str, Any]]]],
-    overrides: Sequence[str] = ...,
+    overrides: Optional[Sequence[str]] = None,
 ) -> dict[str, Any]:
     """:meth:`Config.from_layers`'s merge, not resolved: the partial config the layers and
     overrides say, as nested dicts (no default filled). Raises ConfigError for text that is
@@ -207,7 +209,13 @@ def config_schema() -> list[dict[str, str]]:
 
 def max_genomes(n_params: int) -> int:
     """The most genomes of ``n_params`` genes one population or batch may hold: their
-    decoded parameters (8-byte floats) take at most 2 GiB."""
+    decoded parameters (8-byte floats) take at most 2 GiB. ConfigError for an
+    ``n_params`` that is not an integer >= 0."""
+
+def thread_limit() -> tuple[int, str]:
+    """The largest thread count an ``Evaluator`` takes here (4 per CPU, at most 1024) and
+    that rule as errors say it: ``an integer in [1, 8] (at most 4 per CPU, 2 here, and
+    1024)``."""
 
 def model_info(toml_text: _ConfigArg) -> _ModelInfo:
     """The model as data: ``dofs`` (list of dicts name/lo_deg/hi_deg/kind, kind one of

@@ -10,6 +10,7 @@ from collections import Counter
 from typing import Any, Optional
 
 import numpy as np
+import numpy.typing as npt
 
 from prehension_rs._native import Config, Evaluator
 from prehension_rs.behaviour import (
@@ -52,11 +53,11 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
     ``success`` (F >= GOOD_F and held >= GOOD_HELD, re-evaluated). The best genomes are
     evaluated in one call."""
     budget = _budget(run)
-    reps, histories = _histories(run)
+    reps, histories, genomes = _champions(run)
     if not reps:
         return []
     ordered = bool(Config(run.config).get("evolution.early_stop"))
-    genes = np.stack([run.best_genome(rep) for rep in reps])
+    genes = np.stack(genomes)
     out = Evaluator(run.config, threads).evaluate_trials(genes)
     behaviours = [record_behaviour(run.config, genome, threads=threads) for genome in genes]
     rows = []
@@ -95,22 +96,22 @@ def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[d
     if n < 1:
         raise ValueError(f"best_finished needs n >= 1, got {n}")
     budget = _budget(run)
-    reps, histories = _histories(run)
-    done = [rep for rep, h in zip(reps, histories) if h["best"].size >= budget]
+    reps, histories, genomes = _champions(run)
+    done = [i for i, h in enumerate(histories) if h["best"].size >= budget]
     if not done:
         raise RunDirError(
             f"{os.fspath(run.path)!r} has no finished replication (all {budget} generations "
             "done) yet: name replications with --replication K"
         )
-    genes = np.stack([run.best_genome(rep) for rep in done])
+    genes = np.stack([genomes[i] for i in done])
     out = Evaluator(run.config, threads).evaluate_trials(genes)
     ranked = [
         {
-            "replication": rep,
+            "replication": reps[j],
             "f_again": float(out["total"][i]),
             "held": int(np.sum(out["held"][i])),
         }
-        for i, rep in enumerate(done)
+        for i, j in enumerate(done)
     ]
     ranked.sort(key=lambda r: (-r["f_again"], -r["held"], r["replication"]))
     return ranked[:n]
@@ -120,11 +121,15 @@ def _budget(run: RunData) -> int:
     return int(Config(run.config).get("evolution.generations"))
 
 
-def _histories(run: RunData) -> tuple[list[int], list[dict[str, Any]]]:
-    """The replications of ``run`` with at least one generation in their history, and
-    those histories."""
-    found = run.histories()
-    return list(found), list(found.values())
+def _champions(
+    run: RunData,
+) -> tuple[list[int], list[dict[str, Any]], list[npt.NDArray[np.uint16]]]:
+    """The replications of ``run`` with at least one generation in their history, their
+    histories and the best genomes of their last generations, each history cut to the
+    generations its best genomes were saved for (:meth:`RunData.champion`)."""
+    reps = list(run.histories())
+    pairs = [run.champion(rep) for rep in reps]
+    return reps, [h for h, _ in pairs], [g for _, g in pairs]
 
 
 def _strategy_counts(rows: list[dict[str, Any]]) -> str:

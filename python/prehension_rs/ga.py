@@ -121,10 +121,7 @@ class TruncationGA:
             raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
         if n_params <= 0:
             raise GAError(f"n_params must be >= 1, got {n_params}")
-        try:
-            most = max_genomes(int(n_params))
-        except OverflowError:
-            most = 0
+        most = max_genomes(int(n_params))
         if population > most:
             raise GAError(
                 f"population ({population}) x n_params ({n_params}) is too large: the decoded "
@@ -304,9 +301,16 @@ class TruncationGA:
                 raise GAError(
                     f"trial_fitness must be float64 of shape ({self.population_size}, n_trials)"
                 )
+        generation = state.generation
+        if (
+            isinstance(generation, bool)
+            or not isinstance(generation, (int, np.integer))
+            or generation < 0
+        ):
+            raise GAError(f"generation must be an integer >= 0, got {generation!r}")
         try:
             rng_state = json.loads(state.rng_state_json)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, RecursionError):
             raise GAError("rng_state_json is not the JSON of a generator state") from None
         bit_generator = self.rng.bit_generator
         if not isinstance(rng_state, dict):
@@ -320,4 +324,4 @@ class TruncationGA:
         self.population = population.copy()
         self.fitness = fitness.copy()
         self.trial_fitness = None if trial_fitness is None else trial_fitness.copy()
-        self.generation = int(state.generation)
+        self.generation = int(generation)

@@ -36,7 +36,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from prehension_rs._files import atomic_write_text, default_dir, make_dir
+from prehension_rs._files import atomic_write_text, check_path, default_dir, make_dir
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._native import merge_layers as _merge_layers
@@ -91,6 +91,7 @@ def load_study(path: Union[str, os.PathLike[str]]) -> Study:
     Every condition's config (and with ``measure`` over it) is resolved, so validated, by
     Rust here, so that a bad key stops the study before anything runs.
     """
+    check_path(path, "study file", ConfigError)
     shown = os.fspath(path)
     try:
         text = read_text(path, what="study file", error=ConfigError)
@@ -234,8 +235,7 @@ def measure_study(
         config = _resolve(merge(run.config.to_dict(), study.measure))
         evaluator = Evaluator(config, threads)
         for rep in run.replications:
-            history = run.history(rep)
-            genome = run.best_genome(rep)
+            history, genome = run.champion(rep)
             d = evaluator.evaluate_trials(genome[None, :])
             rows.append(
                 {

@@ -27,6 +27,19 @@ pub fn cpus() -> usize {
     std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
 }
 
+/// The thread counts an evaluator takes, as errors say them: `an integer in [1, 8] (at most 4
+/// per CPU, 2 here, and 1024)`.
+pub fn threads_rule() -> String {
+    format!("an integer in [1, {}] (at most 4 per CPU, {} here, and 1024)", max_threads(), cpus())
+}
+
+/// The largest thread count of an evaluator here and the rule as errors say it: what a
+/// command line checks `--threads` against before any work.
+#[pyfunction]
+pub fn thread_limit() -> (usize, String) {
+    (max_threads(), threads_rule())
+}
+
 /// `obj` as an integer in `[lo, hi]`; otherwise `make_err` of a one-line message naming
 /// `name`, the value and `allowed`. Accepts Python ints of any size and numpy integers;
 /// refuses bools, floats and other types (by name).

@@ -98,13 +98,13 @@ impl PyConfig {
     /// bool); `origin` names it in errors (a file name, `preset 'paper'`). Each override is
     /// `section.key=value`, the value read as a TOML literal or else kept as a string.
     #[staticmethod]
-    #[pyo3(signature = (layers, overrides=Vec::new()))]
+    #[pyo3(signature = (layers, overrides=None))]
     fn from_layers(
         py: Python<'_>,
-        layers: Vec<(String, Bound<'_, PyAny>)>,
-        overrides: Vec<String>,
+        layers: &Bound<'_, PyAny>,
+        overrides: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let doc = merged(py, &layers, &overrides)?;
+        let doc = merged(py, &layer_list(layers)?, &override_strings(py, overrides)?)?;
         py.detach(move || Self::resolve(&doc))
     }
 
@@ -187,13 +187,56 @@ impl PyConfig {
 /// Layers merged in order, then overrides, not resolved: the partial config they say, as
 /// nested dicts (what a resume applies over a run's saved config).
 #[pyfunction]
-#[pyo3(signature = (layers, overrides=Vec::new()))]
+#[pyo3(signature = (layers, overrides=None))]
 pub fn merge_layers<'py>(
     py: Python<'py>,
-    layers: Vec<(String, Bound<'py, PyAny>)>,
-    overrides: Vec<String>,
+    layers: &Bound<'py, PyAny>,
+    overrides: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    to_python(py, &toml::Value::Table(merged(py, &layers, &overrides)?))
+    let doc = merged(py, &layer_list(layers)?, &override_strings(py, overrides)?)?;
+    to_python(py, &toml::Value::Table(doc))
+}
+
+/// What the layers argument must be, as errors say it.
+const LAYERS: &str = "layers must be a list of (origin, data) pairs: origin a str, data TOML \
+                      text or a table";
+
+/// The layers argument as `(origin, data)` pairs; a `ConfigError` saying what it must be
+/// for anything else (a single string is refused, not read a character at a time).
+fn layer_list<'py>(layers: &Bound<'py, PyAny>) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    let kind =
+        |obj: &Bound<'py, PyAny>| -> PyResult<String> { Ok(obj.get_type().name()?.to_string()) };
+    if layers.is_instance_of::<PyString>() || layers.is_none() {
+        return Err(ConfigError::new_err(format!("{LAYERS}, got a {}", kind(layers)?)));
+    }
+    let Ok(items) = layers.try_iter() else {
+        return Err(ConfigError::new_err(format!("{LAYERS}, got a {}", kind(layers)?)));
+    };
+    let mut out = Vec::new();
+    for (i, item) in items.enumerate() {
+        let item = item?;
+        match item.extract::<(String, Bound<'py, PyAny>)>() {
+            Ok(pair) => out.push(pair),
+            Err(_) => {
+                return Err(ConfigError::new_err(format!(
+                    "{LAYERS}; layer {i} is a {}",
+                    kind(&item)?
+                )))
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The overrides argument as strings, checked by `prehension_rs.config.override_list` (the
+/// one home of that rule): `None` is none.
+fn override_strings(py: Python<'_>, overrides: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<String>> {
+    match overrides {
+        None => Ok(Vec::new()),
+        Some(obj) => {
+            py.import("prehension_rs.config")?.getattr("override_list")?.call1((obj,))?.extract()
+        }
+    }
 }
 
 /// [`merge_layers`] as a table.

@@ -156,11 +156,8 @@ impl PyEvaluator {
         let threads = match threads {
             None => None,
             Some(t) => {
-                let (most, cpus) = (max_threads(), args::cpus());
-                let allowed = format!(
-                    "must be an integer in [1, {most}] (at most 4 per CPU, {cpus} here, and \
-                     1024), or None for every core"
-                );
+                let most = max_threads();
+                let allowed = format!("must be {}, or None for every core", args::threads_rule());
                 let most = i64::try_from(most).unwrap_or(i64::MAX);
                 let t = int_in(t, "threads", (1, most), &allowed, ConfigError::new_err)?;
                 Some(usize::try_from(t).map_err(|_| ConfigError::new_err(allowed))?)

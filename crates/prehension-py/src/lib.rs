@@ -296,6 +296,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(script::run_ceiling, m)?)?;
     m.add_function(wrap_pyfunction!(schema::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(schema::max_genomes, m)?)?;
+    m.add_function(wrap_pyfunction!(args::thread_limit, m)?)?;
     m.add_function(wrap_pyfunction!(script::record_ceiling, m)?)?;
     m.add_class::<config::PyConfig>()?;
     m.add_function(wrap_pyfunction!(config::merge_layers, m)?)?;

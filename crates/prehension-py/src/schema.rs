@@ -26,8 +26,27 @@ pub fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
 }
 
 /// The most genomes of `n_params` genes one population or batch may hold: their decoded
-/// parameters (8-byte floats) take at most 2 GiB.
+/// parameters (8-byte floats) take at most 2 GiB; 0 for genomes too long to count (beyond
+/// `usize`). A `ConfigError` for an `n_params` that is not an integer >= 0 (a Python int or
+/// anything with `__index__`, not a bool).
 #[pyfunction]
-pub fn max_genomes(n_params: usize) -> usize {
-    config::max_genomes(n_params)
+pub fn max_genomes(n_params: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let refused = || -> PyResult<PyErr> {
+        Ok(crate::errors::ConfigError::new_err(format!(
+            "n_params must be an integer >= 0, got {} (a {})",
+            n_params.repr()?,
+            n_params.get_type().name()?
+        )))
+    };
+    if n_params.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(refused()?);
+    }
+    let Ok(index) = n_params.py().import("operator")?.call_method1("index", (n_params,)) else {
+        return Err(refused()?);
+    };
+    match index.extract::<usize>() {
+        Ok(n) => Ok(config::max_genomes(n)),
+        Err(_) if index.ge(0)? => Ok(0),
+        Err(_) => Err(refused()?),
+    }
 }

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Optional
 
-from prehension_rs._native import Config
+from prehension_rs._native import Config, thread_limit
 from prehension_rs.config import PRESETS, load_config
 
 if TYPE_CHECKING:
@@ -176,9 +176,23 @@ def replay_options(args: argparse.Namespace) -> dict[str, Any]:
     return {"gif": not args.no_gif, "every": args.every, "progress": not args.no_progress}
 
 
+def _thread_count(text: str) -> int:
+    """A ``--threads`` value: what an evaluator here takes (the core's rule)."""
+    most, rule = thread_limit()
+    value: int = int_at_least(1)(text)
+    if value > most:
+        raise argparse.ArgumentTypeError(
+            f"must be {rule}, got {value}; leave --threads out for every core"
+        )
+    return value
+
+
+_thread_count.__name__ = "integer"
+
+
 def add_threads_option(parser: argparse.ArgumentParser, extra: str = "") -> None:
     """``--threads N``, the same on every command (``extra`` adds to its help)."""
-    parser.add_argument("--threads", type=int_at_least(1), metavar="N", help=THREADS_HELP + extra)
+    parser.add_argument("--threads", type=_thread_count, metavar="N", help=THREADS_HELP + extra)
 
 
 def add_progress_option(parser: argparse.ArgumentParser) -> None:

@@ -185,6 +185,10 @@ def _run_evolve(args: argparse.Namespace) -> int:
 
     if args.from_replication is not None and args.from_run is None:
         raise ConfigError("--from-replication is only used with --from RUN_DIR")
+    if args.backend == "local":
+        for option, value in (("--address", args.address), ("--actors", args.actors)):
+            if value is not None:
+                raise ConfigError(f"{option} is only used with --backend ray")
     # A resume applies only what is given over the run's saved config.
     preset = args.preset if args.resume or args.preset is not None else "paper"
     doc = merge_layers(preset, config_file(args.config), args.overrides)

@@ -24,6 +24,7 @@ __all__ = [
     "FIRST_LAYOUT",
     "HISTORY_COLUMNS",
     "INT_COLUMNS",
+    "check_ranges",
     "current_layout",
     "history_text",
     "read_history",
@@ -96,13 +97,14 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
     (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
     ``best_min_distance_m``), reads with those columns NaN. Only those columns may be NaN
     (not measured; ``best_min_distance_m`` may be ``inf``): RunDirError for a row whose
-    generation, fitness, grasp fraction, evaluations or wall time is not a finite number
-    (a damaged file, not one ``evolve`` wrote)."""
+    generation, fitness, grasp fraction, evaluations or wall time is not a finite number,
+    or whose generation is not its row's number (0, 1, 2, ...): a damaged file, not one
+    ``evolve`` wrote."""
     text = read_text(path, what="history", error=RunDirError)
     with io.StringIO(text, newline="") as handle:
         reader = csv.DictReader(handle)
         missing = [name for name in ADDED_COLUMNS if name not in (reader.fieldnames or ())]
-        rows = []
+        rows: list[dict[str, float]] = []
         for line, row in enumerate(reader, start=2):
             parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
             for name in FIRST_LAYOUT:
@@ -111,9 +113,59 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
                         f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, not a "
                         "finite number: not a history.csv as evolve writes it"
                     )
+            if "generation" in parsed and parsed["generation"] != len(rows):
+                raise RunDirError(
+                    f"{os.fspath(path)!r} line {line}: generation {row['generation']}, where "
+                    f"evolve writes {len(rows)}: generations duplicated, missing or out of "
+                    "order, not a history.csv as evolve writes it"
+                )
             parsed.update((name, float("nan")) for name in missing)
             rows.append(parsed)
         return rows
+
+
+#: Columns that are fractions of the most a genome can score: F (eq. 3) and the share of
+#: scored steps grasped. A little over 1 is the rounding of a sum.
+_FRACTIONS = ("best", "mean", "worst", "best_grasp_fraction")
+_ROUNDING = 1e-9
+
+
+def check_ranges(
+    rows: Sequence[Mapping[str, float]],
+    path: Union[str, os.PathLike[str]],
+    *,
+    trials: int,
+    scored_steps: int,
+) -> None:
+    """RunDirError for a row of :func:`read_history` with a value no evaluation of
+    ``trials`` trials of ``scored_steps`` scored steps gives: a fitness or grasp fraction
+    outside [0, 1], a count of trials outside [0, trials] (held more than grasped), a grasp
+    run outside [0, scored_steps]. A count not measured (NaN) passes."""
+    most = {
+        "best_grasped_trials": trials,
+        "best_held_trials": trials,
+        "best_longest_grasp_run": scored_steps,
+    }
+    for line, row in enumerate(rows, start=2):
+        bad = [
+            (name, 0.0, 1.0)
+            for name in _FRACTIONS
+            if name in row and not -_ROUNDING <= row[name] <= 1.0 + _ROUNDING
+        ]
+        bad += [
+            (name, 0, top)
+            for name, top in most.items()
+            if name in row and not math.isnan(row[name]) and not 0 <= row[name] <= top
+        ]
+        if not bad and row.get("best_held_trials", 0) > row.get("best_grasped_trials", trials):
+            bad = [("best_held_trials", 0, row["best_grasped_trials"])]
+        if bad:
+            name, low, high = bad[0]
+            raise RunDirError(
+                f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, outside "
+                f"[{low}, {high}]: not a history.csv of a run of {trials} trials of "
+                f"{scored_steps} scored steps"
+            )
 
 
 def _number(name: str, text: str) -> float:

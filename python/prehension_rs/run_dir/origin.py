@@ -125,17 +125,10 @@ def names_the_run(stamp: str, digests: tuple[str, ...], *, records_order: bool) 
 
 
 def recorded_population_sha256(out: Path) -> Optional[str]:
-    """The population SHA-256 that ``out/origin.json`` records (None: no origin, or one
-    this program cannot read; :func:`read_origin` says why)."""
-    try:
-        with open_regular(
-            out / ORIGIN_FILE, what="origin record", error=RunDirError, limit=_MAX_ORIGIN_BYTES
-        ) as handle:
-            record = json.loads(handle.read(_MAX_ORIGIN_BYTES + 1).decode("utf-8"))
-    except (OSError, RunDirError, UnicodeDecodeError, ValueError, RecursionError):
-        return None
-    value = record.get("population_sha256") if isinstance(record, dict) else None
-    return value if isinstance(value, str) else None
+    """The population SHA-256 that ``out/origin.json`` records; None for a run that started
+    from a random population. RunDirError, naming the file, if the record is damaged."""
+    record = _origin_record(out)
+    return None if record is None else str(record["population_sha256"])
 
 
 def read_source(
@@ -243,6 +236,32 @@ def remove_origin(out: Path) -> None:
 def read_origin(out: Path, *, population: int, n_params: int) -> Optional[Origin]:
     """The origin saved in the run directory ``out``, or None for a run that started from
     a random population. RunDirError if its files are unreadable or disagree."""
+    record = _origin_record(out)
+    if record is None:
+        return None
+    where = os.fspath(out / ORIGIN_FILE)
+    population_path = out / POPULATION_FILE
+    if not _regular_file(population_path):
+        raise RunDirError(f"{os.fspath(population_path)!r} is missing or not a regular file")
+    genes = _read_npy_file(population_path, (population, n_params))
+    origin = Origin(
+        genes,
+        record["from"],
+        record["replication"],
+        record["source_generation"],
+        record["source_config_sha256"],
+    )
+    if origin.population_sha256 != record["population_sha256"]:
+        raise RunDirError(
+            f"{os.fspath(population_path)!r} is not the population {where!r} records "
+            "(its SHA-256 differs)"
+        )
+    return origin
+
+
+def _origin_record(out: Path) -> Optional[dict[str, Any]]:
+    """What ``out/origin.json`` holds, its fields checked; None if there is no origin.
+    RunDirError if it is unreadable or not a record of this program."""
     record_path = out / ORIGIN_FILE
     if not record_path.exists() and not record_path.is_symlink():
         if (out / POPULATION_FILE).exists():
@@ -278,20 +297,4 @@ def read_origin(out: Path, *, population: int, n_params: int) -> Optional[Origin
         raise RunDirError(f"{where!r} is not an origin record of this program")
     if record["format"] != _FORMAT:
         raise RunDirError(f"{where!r} has format {record['format']}, not {_FORMAT}")
-    population_path = out / POPULATION_FILE
-    if not _regular_file(population_path):
-        raise RunDirError(f"{os.fspath(population_path)!r} is missing or not a regular file")
-    genes = _read_npy_file(population_path, (population, n_params))
-    origin = Origin(
-        genes,
-        record["from"],
-        record["replication"],
-        record["source_generation"],
-        record["source_config_sha256"],
-    )
-    if origin.population_sha256 != record["population_sha256"]:
-        raise RunDirError(
-            f"{os.fspath(population_path)!r} is not the population {where!r} records "
-            "(its SHA-256 differs)"
-        )
-    return origin
+    return record

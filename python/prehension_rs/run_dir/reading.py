@@ -15,16 +15,18 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs import _toml
+from prehension_rs._files import check_path
 from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
 from prehension_rs.config import TRIAL_ORDERS, override_list
 from prehension_rs.errors import RunDirError
-from prehension_rs.run_dir.history import read_history
+from prehension_rs.run_dir.history import check_ranges, read_history
 from prehension_rs.run_dir.layout import (
     BEST_GENOMES_FILE,
     CHECKPOINT_FILE,
     CONFIG_FILE,
     HISTORY_FILE,
+    ORIGIN_FILE,
     REP_DIR,
     rep_dir_name,
     replication_indices,
@@ -59,10 +61,26 @@ class RunData:
         """The directory of one replication."""
         return self.path / rep_dir_name(replication)
 
+    def _known(self, replication: object) -> int:
+        """``replication`` if it is one of :attr:`replications`; RunDirError otherwise."""
+        if (
+            isinstance(replication, (int, np.integer))
+            and not isinstance(replication, bool)
+            and int(replication) in self.replications
+        ):
+            return int(replication)
+        have = ", ".join(str(r) for r in self.replications) or "none"
+        raise RunDirError(
+            f"{os.fspath(self.path)!r} has no replication {replication!r} (has: {have})"
+        )
+
     def history(self, replication: int) -> dict[str, npt.NDArray[np.float64]]:
         """The replication's ``history.csv`` as columns (empty arrays if it has no rows).
         RunDirError if it is not there: not yet (it is written after the first generation's
-        checkpoint), or lost, when the ``best_genomes.npy`` written after it is there."""
+        checkpoint), or lost, when the ``best_genomes.npy`` written after it is there; and
+        if a row holds what no evaluation under :attr:`config` gives
+        (:func:`~prehension_rs.run_dir.history.check_ranges`)."""
+        replication = self._known(replication)
         path = self.rep_dir(replication) / HISTORY_FILE
         if not path.is_file():
             if path.exists() or path.is_symlink():
@@ -92,8 +110,36 @@ class RunData:
                 f"{os.fspath(path)!r} is not a history.csv of evolve: it lacks the columns "
                 f"{', '.join(missing)} (has: {', '.join(header) or 'no header'})"
             )
+        trials = self.config.get("trials")
+        scored = int(trials["steps"]) - int(trials["score_from_step"])
+        check_ranges(rows, path, trials=self.n_trials, scored_steps=scored)
         names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
+
+    def champion(
+        self, replication: int
+    ) -> tuple[dict[str, npt.NDArray[np.float64]], npt.NDArray[np.uint16]]:
+        """The replication's history (:meth:`history`) and the best genome of its last
+        generation, of the same generation: ``best_genomes.npy`` holds one row per
+        generation, written after ``history.csv``, so a run being written (or killed between
+        the two) may hold one more row in either; both are cut to the generations they
+        share. RunDirError if they differ by more (not written together) or there is no
+        best genome yet."""
+        replication = self._known(replication)
+        history = self.history(replication)
+        path = self.rep_dir(replication) / BEST_GENOMES_FILE
+        genomes = self._genome_rows(path)
+        logged, saved = len(history["best"]), genomes.shape[0]
+        if abs(logged - saved) > 1 or min(logged, saved) == 0:
+            raise RunDirError(
+                f"{os.fspath(path)!r} holds {saved} generations' best genomes but "
+                f"{HISTORY_FILE} {logged}: not written together by evolve; resume the run "
+                "(it rewrites both from its checkpoint), or restore them"
+            )
+        shared = min(logged, saved)
+        return {k: v[:shared] for k, v in history.items()}, np.ascontiguousarray(
+            genomes[shared - 1]
+        )
 
     def histories(self) -> dict[int, dict[str, npt.NDArray[np.float64]]]:
         """The history of every replication with at least one generation in it, by index.
@@ -118,7 +164,7 @@ class RunData:
         """The ``evolution.trial_order`` replication ``replication`` ran under: the one its
         checkpoint records, else (a checkpoint of an older version, or none yet) the
         config's."""
-        checkpoint = self.rep_dir(replication) / CHECKPOINT_FILE
+        checkpoint = self.rep_dir(self._known(replication)) / CHECKPOINT_FILE
         if checkpoint.is_file():
             _, arrays = load_npz(checkpoint, ("trial_order",), what="checkpoint", error=RunDirError)
             value = arrays.get("trial_order")
@@ -134,16 +180,28 @@ class RunData:
         return str(self.config.get("evolution.trial_order"))
 
     def best_genome(self, replication: int) -> npt.NDArray[np.uint16]:
-        """The best genome of the last generation saved for ``replication``."""
-        if replication not in self.replications:
-            have = ", ".join(str(r) for r in self.replications) or "none"
-            raise RunDirError(
-                f"{os.fspath(self.path)!r} has no replication {replication} (has: {have})"
-            )
-        path = self.rep_dir(replication) / BEST_GENOMES_FILE
-        if not path.is_file():
+        """The best genome of the last generation saved for ``replication`` (to pair it
+        with that generation's history row, :meth:`champion`)."""
+        path = self.rep_dir(self._known(replication)) / BEST_GENOMES_FILE
+        genome: npt.NDArray[np.uint16] = self._genome_rows(path)[-1].copy()
+        return genome
+
+    def _genome_rows(self, path: Path) -> npt.NDArray[np.uint16]:
+        """A ``best_genomes.npy``: one row of :attr:`n_params` genes per generation."""
+        if not (path.exists() or path.is_symlink()):
             raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
-        return self.genome_file(path)
+        array = _genome_array(path)
+        if array.shape[-1] != self.n_params:
+            raise RunDirError(
+                f"{os.fspath(path)!r} holds genomes of {array.shape[-1]} genes but the config "
+                f"needs {self.n_params}: it was made by an incompatible config"
+            )
+        if array.ndim != 2:
+            raise RunDirError(
+                f"{os.fspath(path)!r} holds one genome, not a row per generation: not a "
+                f"{BEST_GENOMES_FILE} written by evolve"
+            )
+        return array
 
     def genome_file(self, path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
         """One genome from a ``.npy`` file (see :func:`load_genome`), checked against the
@@ -165,7 +223,7 @@ def open_run(
     RunDirError if the directory or its ``config.toml`` is missing; ConfigError for a bad
     override or a saved config that the current schema rejects.
     """
-    path = Path(run_dir)
+    path = check_path(run_dir, "run directory")
     if not path.is_dir():
         shown = os.fspath(path)
         if path.exists():
@@ -207,7 +265,9 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
     """RunDirError unless every replication's checkpoint was written with the config saved
     in ``path`` (the digest ``evolve`` stamps, as a resume checks it): an emptied, truncated
     or edited ``config.toml`` would otherwise be read with defaults filled in."""
-    digests = checkpoint_digests(saved, recorded_population_sha256(path))
+    population = recorded_population_sha256(path)
+    digests = checkpoint_digests(saved, population)
+    files = CONFIG_FILE if population is None else f"{CONFIG_FILE} and {ORIGIN_FILE}"
     for entry in sorted(path.iterdir(), key=lambda e: e.name):
         checkpoint = entry / CHECKPOINT_FILE
         if not (REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):
@@ -225,6 +285,10 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
                 f"{os.fspath(path / CONFIG_FILE)!r} is not the config "
                 f"{os.fspath(checkpoint)!r} was written with (edited, emptied or from another "
                 "run?): restore it, or open another run"
+                if population is None
+                else f"{files} of {os.fspath(path)!r} are not the config and origin "
+                f"{os.fspath(checkpoint)!r} was written with (edited, emptied or from another "
+                "run?): restore them, or open another run"
             )
 
 
@@ -246,6 +310,15 @@ def best_replication(run: RunData) -> int:
 def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
     """One genome from a ``.npy`` file: a (n_params,) array, or the last row of a 2-D one
     (as in ``best_genomes.npy``). uint16 genes; RunDirError if the file is unusable."""
+    array = _genome_array(path)
+    if array.ndim == 2:
+        array = array[-1]
+    return np.ascontiguousarray(array)
+
+
+def _genome_array(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
+    """The genes of a genome file, 1-D or 2-D, as :func:`load_genome` checks them."""
+    check_path(path, "genome file")
     shown = os.fspath(path)
     try:
         # The header is checked before any data is read; a FIFO is refused, not waited on.
@@ -262,6 +335,4 @@ def load_genome(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
             f"genome file {shown!r} holds a {array.dtype} array of shape {array.shape}; "
             "expected uint16 genes of shape (n_params,) or (generations, n_params)"
         )
-    if array.ndim == 2:
-        array = array[-1]
-    return np.ascontiguousarray(array)
+    return array
