@@ -49,13 +49,18 @@ def test_best_finished_ranks_the_finished_by_f_evaluated_again(run_dir: Path) ->
                 "replication": rep,
                 "f_again": float(again["total"][i]),
                 "held": int(again["held"][i].sum()),
+                "genome": genes[i].tolist(),
             }
             for i, rep in enumerate((0, 1))
         ),
         key=lambda r: (-r["f_again"], -r["held"], r["replication"]),
     )
-    assert best_finished(run, 3, threads=1) == expected
-    assert best_finished(run, 1, threads=2) == expected[:1]
+
+    def plain(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{**row, "genome": row["genome"].tolist()} for row in rows]
+
+    assert plain(best_finished(run, 3, threads=1)) == expected
+    assert plain(best_finished(run, 1, threads=2)) == expected[:1]
 
 
 def test_best_finished_needs_a_finished_replication(tmp_path: Path) -> None:

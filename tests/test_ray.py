@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import TESTS_DIR, tiny_config
-from prehension_rs import Evaluator, GenomeError
+from prehension_rs import ConfigError, Evaluator, GenomeError
 from prehension_rs._toml import dumps
 from prehension_rs.cli import main
 from prehension_rs.evolve import evolve, read_history, resolve_run_config
@@ -144,12 +144,13 @@ def test_without_ray_the_backend_says_how_to_install_it(
     assert not out.exists()
 
 
-def test_ray_options_are_refused_with_the_local_backend(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    args = ["evolve", "--preset", "quick", "--out", str(tmp_path / "run"), "--address", "auto"]
-    assert main(args) == 2
-    assert "only used with backend 'ray'" in capsys.readouterr().err
+def test_ray_options_are_refused_with_the_local_backend(tmp_path: Path) -> None:
+    # The command line names its options (tests/test_run_dir_integrity.py); the API its
+    # arguments.
+    for address, actors in (("auto", None), (None, 2)):
+        with pytest.raises(ConfigError, match=r"only used with backend 'ray', not 'local'"):
+            evolve(tiny_config(), tmp_path / "run", progress=False, address=address, actors=actors)
+        assert not (tmp_path / "run").exists()
 
 
 # --- with a local Ray instance ----------------------------------------------------------

@@ -93,6 +93,22 @@ def test_more_trials_held_than_grasped_is_refused(reference: Path, tmp_path: Pat
         open_run(run).history(0)
 
 
+def test_a_history_is_checked_against_the_run_s_own_trials_not_the_overrides(
+    reference: Path, tmp_path: Path
+) -> None:
+    """``--set trials.count=1`` changes what is evaluated now, not what a history of the
+    run's 2 trials of 20 scored steps may hold."""
+    run = _copy(reference, tmp_path)
+    _edit_history(run, 2, "best_grasped_trials", "2")
+    _edit_history(run, 2, "best_held_trials", "2")
+    _edit_history(run, 2, "best_longest_grasp_run", "20")
+    for overrides in (["trials.count=1"], ["trials.score_from_step=35"]):
+        opened = open_run(run, overrides)
+        assert opened.logged_trials == (2, 20)
+        assert opened.history(0)["best_held_trials"][0] == 2
+    assert open_run(run, ["trials.count=1"]).n_trials == 1
+
+
 def test_a_count_not_measured_still_reads(reference: Path, tmp_path: Path) -> None:
     """An older layout's counts read as NaN: not measured, not out of range."""
     run = _copy(reference, tmp_path)
@@ -135,6 +151,27 @@ def test_files_one_generation_apart_are_paired_on_the_generations_they_share(
     (row,) = replication_table(opened, threads=1)
     assert row["generations"] == 1
     assert row["best_f"] == row["f_again"]  # the same generation's genome and F
+
+
+def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
+    reference: Path, tmp_path: Path
+) -> None:
+    """A best genome saved ahead of its history row (a write under way) is not the one that
+    ``test --best``, ``report`` or ``best_replication`` take for the last row's."""
+    from prehension_rs.campaign import best_finished
+    from prehension_rs.run_dir import best_replication
+
+    run = _copy(reference, tmp_path)
+    path = run / "rep_00" / "best_genomes.npy"
+    rows = np.load(path)
+    ahead = np.zeros_like(rows[:1])
+    np.save(path, np.concatenate([rows, ahead]))
+    opened = open_run(run)
+    np.testing.assert_array_equal(opened.best_genome(0), ahead[0])  # the file's last row
+    (best,) = best_finished(opened, 1, threads=1)
+    np.testing.assert_array_equal(best["genome"], rows[-1])
+    assert best["f_again"] == opened.champion(0)[0]["best"][-1]
+    assert best_replication(opened) == 0
 
 
 def test_files_further_apart_are_refused(
@@ -304,6 +341,23 @@ def test_threads_beyond_the_limit_are_refused_by_the_option(
     assert "None" not in err and "Traceback" not in err
     with pytest.raises(ConfigError, match=rf"threads = {most + 1}: must be .* or None"):
         Evaluator(Config(), most + 1)  # the API names its own argument
+
+
+def test_evolve_checks_threads_against_this_machine_only_for_the_local_backend(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With ``--backend ray``, ``--threads`` is each actor's, on the cluster's nodes: the
+    option takes it; with the local backend it is refused before anything is written."""
+    from prehension_rs.cli._registry import build_parser
+
+    most, rule = thread_limit()
+    out = tmp_path / "run"
+    argv = ["evolve", "--out", str(out), "--threads", str(most + 1)]
+    args = build_parser().parse_args([*argv, "--backend", "ray"])
+    assert args.threads == most + 1
+    assert main(argv) == 2
+    one_error_line(capsys, f"--threads {most + 1}: must be {rule}")
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(("option", "value"), [("--actors", "2"), ("--address", "auto")])

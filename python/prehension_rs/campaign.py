@@ -90,13 +90,16 @@ def replication_table(run: RunData, threads: Optional[int] = None) -> list[dict[
 def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[dict[str, Any]]:
     """The ``n`` best finished replications of ``run`` (those with every generation of the
     budget done), best first: ``replication``, ``f_again`` (its best genome re-evaluated
-    from its genes under the run's config) and ``held`` (that genome's held trials). Ranked
+    from its genes under the run's config), ``held`` (that genome's held trials) and
+    ``genome`` (its genes, of its history's last generation: :meth:`RunData.champion`). Ranked
     by F, then by held trials, then by replication number; fewer than ``n`` if fewer have
     finished. RunDirError if none has."""
     if n < 1:
         raise ValueError(f"best_finished needs n >= 1, got {n}")
     budget = _budget(run)
-    reps, histories, genomes = _champions(run)
+    # Only the finished ones are read again: one still running is no candidate.
+    finished = [rep for rep, h in run.histories().items() if h["best"].size >= budget]
+    reps, histories, genomes = _champions(run, finished)
     done = [i for i, h in enumerate(histories) if h["best"].size >= budget]
     if not done:
         raise RunDirError(
@@ -110,6 +113,7 @@ def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[d
             "replication": reps[j],
             "f_again": float(out["total"][i]),
             "held": int(np.sum(out["held"][i])),
+            "genome": genes[i],
         }
         for i, j in enumerate(done)
     ]
@@ -122,12 +126,13 @@ def _budget(run: RunData) -> int:
 
 
 def _champions(
-    run: RunData,
+    run: RunData, reps: Optional[list[int]] = None
 ) -> tuple[list[int], list[dict[str, Any]], list[npt.NDArray[np.uint16]]]:
-    """The replications of ``run`` with at least one generation in their history, their
-    histories and the best genomes of their last generations, each history cut to the
-    generations its best genomes were saved for (:meth:`RunData.champion`)."""
-    reps = list(run.histories())
+    """The replications ``reps`` of ``run`` (default: those with at least one generation in
+    their history), their histories and the best genomes of their last generations, each
+    history cut to the generations its best genomes were saved for
+    (:meth:`RunData.champion`)."""
+    reps = list(run.histories()) if reps is None else reps
     pairs = [run.champion(rep) for rep in reps]
     return reps, [h for h, _ in pairs], [g for _, g in pairs]
 

@@ -412,7 +412,7 @@ def run_report(
         + _markdown_table(format_behaviour_markdown(rows), "behaviour"),
         f'<h2>Figure 5</h2><img alt="fitness per generation" src="{figure}">',
         *_champion_sections(
-            run.config, run.best_genome(rep), f"replication {rep}'s best genome", trial, threads
+            run.config, run.champion(rep)[1], f"replication {rep}'s best genome", trial, threads
         ),
         _config_section(run.config),
     ]

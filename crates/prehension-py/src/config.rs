@@ -215,15 +215,17 @@ fn layer_list<'py>(layers: &Bound<'py, PyAny>) -> PyResult<Vec<(String, Bound<'p
     let mut out = Vec::new();
     for (i, item) in items.enumerate() {
         let item = item?;
-        match item.extract::<(String, Bound<'py, PyAny>)>() {
-            Ok(pair) => out.push(pair),
-            Err(_) => {
-                return Err(ConfigError::new_err(format!(
-                    "{LAYERS}; layer {i} is a {}",
-                    kind(&item)?
-                )))
-            }
-        }
+        let refused = match item.extract::<(Bound<'py, PyAny>, Bound<'py, PyAny>)>() {
+            Ok((origin, data)) => match origin.extract::<String>() {
+                Ok(origin) => {
+                    out.push((origin, data));
+                    continue;
+                }
+                Err(_) => format!("layer {i}'s origin is a {}", kind(&origin)?),
+            },
+            Err(_) => format!("layer {i} is a {}", kind(&item)?),
+        };
+        return Err(ConfigError::new_err(format!("{LAYERS}; {refused}")));
     }
     Ok(out)
 }

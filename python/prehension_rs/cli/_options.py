@@ -176,23 +176,35 @@ def replay_options(args: argparse.Namespace) -> dict[str, Any]:
     return {"gif": not args.no_gif, "every": args.every, "progress": not args.no_progress}
 
 
-def _thread_count(text: str) -> int:
-    """A ``--threads`` value: what an evaluator here takes (the core's rule)."""
+def threads_here(value: Optional[int]) -> Optional[str]:
+    """Why ``--threads value`` is more than an evaluator on this machine takes (the core's
+    rule), or None if it is not."""
     most, rule = thread_limit()
+    if value is None or value <= most:
+        return None
+    return f"must be {rule}, got {value}; leave --threads out for every core"
+
+
+def _thread_count(text: str) -> int:
+    """A ``--threads`` value for this machine's evaluator."""
     value: int = int_at_least(1)(text)
-    if value > most:
-        raise argparse.ArgumentTypeError(
-            f"must be {rule}, got {value}; leave --threads out for every core"
-        )
+    refused = threads_here(value)
+    if refused:
+        raise argparse.ArgumentTypeError(refused)
     return value
 
 
 _thread_count.__name__ = "integer"
 
 
-def add_threads_option(parser: argparse.ArgumentParser, extra: str = "") -> None:
-    """``--threads N``, the same on every command (``extra`` adds to its help)."""
-    parser.add_argument("--threads", type=_thread_count, metavar="N", help=THREADS_HELP + extra)
+def add_threads_option(
+    parser: argparse.ArgumentParser, extra: str = "", *, here: bool = True
+) -> None:
+    """``--threads N``, the same on every command (``extra`` adds to its help); checked
+    against this machine's limit unless ``here`` is False (a command whose threads may run
+    elsewhere, which checks them with :func:`threads_here` where they do not)."""
+    kind = _thread_count if here else int_at_least(1)
+    parser.add_argument("--threads", type=kind, metavar="N", help=THREADS_HELP + extra)
 
 
 def add_progress_option(parser: argparse.ArgumentParser) -> None:

@@ -52,9 +52,11 @@ def _tested_genomes(args: argparse.Namespace) -> tuple[RunData, list[int], Any, 
 
     run = open_run(args.run_dir, args.overrides)
     names: list[str] = []
+    genomes: list[Any] = []
     if args.best:
         ranked = best_finished(run, args.best, threads=args.threads)
         reps = [r["replication"] for r in ranked]
+        genomes = [r["genome"] for r in ranked]  # the genes it was ranked by
         names = [
             f"replication {r['replication']}: F {r['f_again']:.3f}, held {r['held']}/{run.n_trials}"
             for r in ranked
@@ -67,7 +69,7 @@ def _tested_genomes(args: argparse.Namespace) -> tuple[RunData, list[int], Any, 
         reps = args.replications if args.replications else list(run.replications)
     if not reps:
         raise RunDirError(f"{args.run_dir!r} has no replication (no rep_XX directory)")
-    return run, reps, np.stack([run.best_genome(rep) for rep in reps]), names
+    return run, reps, np.stack(genomes or [run.best_genome(rep) for rep in reps]), names
 
 
 def _best_title(args: argparse.Namespace, names: list[str], what: str) -> str:

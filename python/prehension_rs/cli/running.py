@@ -23,6 +23,7 @@ from prehension_rs.cli._options import (
     nonempty,
     one_of,
     replay_options,
+    threads_here,
 )
 from prehension_rs.cli._output import PROG, fail
 from prehension_rs.config import merge_layers
@@ -85,7 +86,7 @@ def _evolve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--generations", type=int_at_least(1), metavar="N", help="evolution.generations"
     )
-    add_threads_option(parser, "; with --backend ray, the threads of each actor")
+    add_threads_option(parser, "; with --backend ray, the threads of each actor", here=False)
     parser.add_argument(
         "--resume", action="store_true", help="continue the run saved in --out from its checkpoints"
     )
@@ -189,6 +190,11 @@ def _run_evolve(args: argparse.Namespace) -> int:
         for option, value in (("--address", args.address), ("--actors", args.actors)):
             if value is not None:
                 raise ConfigError(f"{option} is only used with --backend ray")
+        refused = threads_here(args.threads)
+        if refused:
+            raise ConfigError(f"--threads {args.threads}: {refused}")
+    # The evaluations after the run are this machine's: a Ray actor's threads may be more.
+    local_threads = args.threads if threads_here(args.threads) is None else None
     # A resume applies only what is given over the run's saved config.
     preset = args.preset if args.resume or args.preset is not None else "paper"
     doc = merge_layers(preset, config_file(args.config), args.overrides)
@@ -226,13 +232,13 @@ def _run_evolve(args: argparse.Namespace) -> int:
             f"Continue with: {PROG} evolve --out {args.out} --resume"
         )
     if best.get("replication") is not None:
-        _print_next_commands(args.out, int(best["replication"]), args.threads)
+        _print_next_commands(args.out, int(best["replication"]), local_threads)
     if summary.get("complete"):
         from prehension_rs.report import run_report, write_report_quietly
 
         written = write_report_quietly(
             args.out,
-            lambda: run_report(args.out, threads=args.threads, command=args.command_line),
+            lambda: run_report(args.out, threads=local_threads, command=args.command_line),
         )
         if written is not None:
             print(f"wrote {written}")

@@ -56,6 +56,9 @@ class RunData:
     n_params: int
     #: Trials of an evaluation under :attr:`config`.
     n_trials: int
+    #: Trials and scored steps of the evaluations the histories logged: those of the saved
+    #: ``config.toml``, whatever overrides :attr:`config` has.
+    logged_trials: tuple[int, int]
 
     def rep_dir(self, replication: int) -> Path:
         """The directory of one replication."""
@@ -78,8 +81,9 @@ class RunData:
         """The replication's ``history.csv`` as columns (empty arrays if it has no rows).
         RunDirError if it is not there: not yet (it is written after the first generation's
         checkpoint), or lost, when the ``best_genomes.npy`` written after it is there; and
-        if a row holds what no evaluation under :attr:`config` gives
-        (:func:`~prehension_rs.run_dir.history.check_ranges`)."""
+        if a row holds what no evaluation of the run gives (its saved config's trials and
+        scored steps, :attr:`logged_trials`;
+        :func:`~prehension_rs.run_dir.history.check_ranges`)."""
         replication = self._known(replication)
         path = self.rep_dir(replication) / HISTORY_FILE
         if not path.is_file():
@@ -110,9 +114,8 @@ class RunData:
                 f"{os.fspath(path)!r} is not a history.csv of evolve: it lacks the columns "
                 f"{', '.join(missing)} (has: {', '.join(header) or 'no header'})"
             )
-        trials = self.config.get("trials")
-        scored = int(trials["steps"]) - int(trials["score_from_step"])
-        check_ranges(rows, path, trials=self.n_trials, scored_steps=scored)
+        trials, scored = self.logged_trials
+        check_ranges(rows, path, trials=trials, scored_steps=scored)
         names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
@@ -123,18 +126,23 @@ class RunData:
         generation, of the same generation: ``best_genomes.npy`` holds one row per
         generation, written after ``history.csv``, so a run being written (or killed between
         the two) may hold one more row in either; both are cut to the generations they
-        share. RunDirError if they differ by more (not written together) or there is no
-        best genome yet."""
+        share. RunDirError if they differ by more, read twice (not written together, or a
+        run of very short generations still being written), or there is no best genome
+        yet."""
         replication = self._known(replication)
-        history = self.history(replication)
         path = self.rep_dir(replication) / BEST_GENOMES_FILE
-        genomes = self._genome_rows(path)
-        logged, saved = len(history["best"]), genomes.shape[0]
-        if abs(logged - saved) > 1 or min(logged, saved) == 0:
+        for _ in range(2):  # a second read, if generations passed between the two files
+            history = self.history(replication)
+            genomes = self._genome_rows(path)
+            logged, saved = len(history["best"]), genomes.shape[0]
+            if abs(logged - saved) <= 1 and min(logged, saved) > 0:
+                break
+        else:
             raise RunDirError(
                 f"{os.fspath(path)!r} holds {saved} generations' best genomes but "
-                f"{HISTORY_FILE} {logged}: not written together by evolve; resume the run "
-                "(it rewrites both from its checkpoint), or restore them"
+                f"{HISTORY_FILE} {logged}: not written together by evolve (or still being "
+                "written: try again); resume the run (it rewrites both from its checkpoint), "
+                "or restore them"
             )
         shared = min(logged, saved)
         return {k: v[:shared] for k, v in history.items()}, np.ascontiguousarray(
@@ -252,12 +260,19 @@ def open_run(
             "evolve; move it away, or open another run"
         )
     evaluator = Evaluator(config, 1)
+    # The histories were measured under the saved config: --set trials.count=4 changes what
+    # is evaluated now, not what a history of 18 trials may hold.
+    trials = Config(text).get("trials") if overrides else config.get("trials")
     return RunData(
         path=path,
         config=config,
         replications=replications,
         n_params=evaluator.n_params,
         n_trials=evaluator.n_trials,
+        logged_trials=(
+            int(trials["count"]),
+            int(trials["steps"]) - int(trials["score_from_step"]),
+        ),
     )
 
 
@@ -294,12 +309,14 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
 
 def best_replication(run: RunData) -> int:
     """The replication whose last saved best genome has the highest fitness (the first of
-    equals); RunDirError if no replication has a best genome yet."""
+    equals; its F as logged in its own generation's row, :meth:`RunData.champion`);
+    RunDirError if no replication has a best genome yet."""
     best, which = -np.inf, None
     for rep in run.replications:
-        if (run.rep_dir(rep) / BEST_GENOMES_FILE).is_file():
-            h = run.history(rep)
-            score = float(h["best"][-1]) if len(h["best"]) else -np.inf
+        path = run.rep_dir(rep) / BEST_GENOMES_FILE
+        if path.exists() or path.is_symlink():
+            h, _ = run.champion(rep)
+            score = float(h["best"][-1])
             if which is None or score > best:
                 best, which = score, rep
     if which is None:
