@@ -62,9 +62,9 @@ def test_a_generation_duplicated_or_out_of_order_is_refused(
         ("best_held_trials", "3", "[0, 2]"),  # 2 trials
         ("best_grasped_trials", "-1", "[0, 2]"),
         ("best_longest_grasp_run", "21", "[0, 20]"),  # 40 steps, scored from step 20
-        ("best", "1.5", "[0.0, 1.0]"),
-        ("worst", "-0.25", "[0.0, 1.0]"),
-        ("best_grasp_fraction", "2.0", "[0.0, 1.0]"),
+        ("best", "1.5", "[0, 1]"),
+        ("worst", "-0.25", "[0, 1]"),
+        ("best_grasp_fraction", "2.0", "[0, 1]"),
     ],
 )
 def test_a_count_or_fraction_no_evaluation_gives_is_refused(
@@ -78,7 +78,7 @@ def test_a_count_or_fraction_no_evaluation_gives_is_refused(
     run = _copy(reference, tmp_path)
     _edit_history(run, 2, column, value)
     expected = f"line 2: {column} is {float(value)!r}" if "." in value else f"{column} is {value}"
-    with pytest.raises(RunDirError, match=rf"{expected}, outside \[") as caught:
+    with pytest.raises(RunDirError, match=rf"{expected}, where a run of ") as caught:
         open_run(run).history(0)
     assert allowed in str(caught.value) and "2 trials of 20 scored steps" in str(caught.value)
     assert main(["table", str(run), "--threads", "1"]) == 2
@@ -89,7 +89,9 @@ def test_more_trials_held_than_grasped_is_refused(reference: Path, tmp_path: Pat
     run = _copy(reference, tmp_path)
     _edit_history(run, 2, "best_grasped_trials", "0")
     _edit_history(run, 2, "best_held_trials", "1")
-    with pytest.raises(RunDirError, match=r"best_held_trials is 1, outside \[0, 0\]"):
+    with pytest.raises(
+        RunDirError, match=r"held_trials is 1, .* at most best_grasped_trials \(0\)"
+    ):
         open_run(run).history(0)
 
 
@@ -104,7 +106,7 @@ def test_a_history_is_checked_against_the_run_s_own_trials_not_the_overrides(
     _edit_history(run, 2, "best_longest_grasp_run", "20")
     for overrides in (["trials.count=1"], ["trials.score_from_step=35"]):
         opened = open_run(run, overrides)
-        assert opened.logged_trials == (2, 20)
+        assert opened.limits == (2, 20, 10)
         assert opened.history(0)["best_held_trials"][0] == 2
     assert open_run(run, ["trials.count=1"]).n_trials == 1
 

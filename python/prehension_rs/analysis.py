@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from prehension_rs._files import atomic_write_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
-from prehension_rs.config import ConfigSource, merge
+from prehension_rs.config import ConfigSource, merge, trial_scene_object
 from prehension_rs.run_dir import RunData, best_replication, load_genome, open_run
 
 __all__ = [
@@ -320,7 +320,7 @@ def trial_object(scene: Mapping[str, Any], kind: Optional[str]) -> dict[str, Any
 def trial_kind(doc: Mapping[str, Any], trial: int) -> str:
     """Trial ``trial``'s own training object (``"sphere"`` or ``"cylinder"``) under the config
     ``doc`` (a parsed TOML), as the core assigns it (``model_info``'s ``trial_objects``)."""
-    kind: str = model_info(doc)["scene"]["trial_objects"][trial]["kind"]
+    kind: str = trial_scene_object(model_info(doc)["scene"], trial)["kind"]
     return kind
 
 

@@ -12,7 +12,7 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 
-from prehension_rs._native import Config, Evaluator
+from prehension_rs._native import Config, ConfigError, Evaluator
 from prehension_rs.behaviour import (
     LIFT_LAG_S,
     LIFT_LEAD_S,
@@ -94,8 +94,8 @@ def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[d
     ``genome`` (its genes, of its history's last generation: :meth:`RunData.champion`). Ranked
     by F, then by held trials, then by replication number; fewer than ``n`` if fewer have
     finished. RunDirError if none has."""
-    if n < 1:
-        raise ValueError(f"best_finished needs n >= 1, got {n}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ConfigError(f"best_finished needs n, an integer >= 1, got {n!r}")
     budget = _budget(run)
     # Only the finished ones are read again: one still running is no candidate.
     finished = [rep for rep, h in run.histories().items() if h["best"].size >= budget]

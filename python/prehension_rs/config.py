@@ -41,6 +41,7 @@ __all__ = [
     "preset_text",
     "resolved_dict",
     "run_digest",
+    "trial_scene_object",
 ]
 
 #: Names accepted by ``--preset``; each is ``configs/<name>.toml`` in this package.
@@ -209,8 +210,19 @@ def config_digest(config_toml: str) -> str:
     """SHA-256 of a config's values (the digest ``evolve`` puts in checkpoints): of the
     values, not the text, so that a reformatted but equal config still resumes. Of the text
     as given (a saved config of an older version keeps its digest): not resolved here."""
-    canonical = json.dumps(_toml.loads(config_toml), sort_keys=True, separators=(",", ":"))
+    canonical = json.dumps(_parsed(config_toml), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
+
+
+def _parsed(config_toml: object) -> dict[str, Any]:
+    """Config text parsed for a digest; ConfigError if it is not TOML text."""
+    if not isinstance(config_toml, str):
+        kind = type(config_toml).__name__
+        raise ConfigError(f"config_toml must be TOML text (a str), got a {kind}")
+    try:
+        return _toml.loads(config_toml)
+    except _toml.TOMLDecodeError as exc:
+        raise ConfigError(f"config_toml is not valid TOML: {exc}") from None
 
 
 #: The ``[evolution]`` keys that set a run's budget, not what it computes: a resume may raise
@@ -237,7 +249,7 @@ def run_digest(config_toml: str, *, with_schedule: bool = False) -> str:
     run may change its schedule. ``with_schedule``: the digest of the versions before
     ``SCHEDULE_KEYS``, which kept them in it."""
     left_out = BUDGET_KEYS if with_schedule else (*BUDGET_KEYS, *SCHEDULE_KEYS)
-    doc = _toml.loads(config_toml)
+    doc = _parsed(config_toml)
     evolution = doc.get("evolution")
     if isinstance(evolution, dict):
         doc["evolution"] = {k: v for k, v in evolution.items() if k not in left_out}
@@ -246,7 +258,11 @@ def run_digest(config_toml: str, *, with_schedule: bool = False) -> str:
 
 
 def merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
-    """Deep merge: tables merge key by key, any other value in ``overlay`` replaces."""
+    """Deep merge: tables merge key by key, any other value in ``overlay`` replaces.
+    ConfigError unless both are mappings."""
+    for name, value in (("base", base), ("overlay", overlay)):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"merge: {name} must be a mapping, got a {type(value).__name__}")
     out: dict[str, Any] = {
         k: (merge({}, v) if isinstance(v, Mapping) else v) for k, v in base.items()
     }
@@ -282,3 +298,20 @@ class EvolutionSettings:
         population is parents x copies, every count >= 1)."""
         section = as_config(config).get("evolution")
         return cls(**{name: section[name] for name in cls.__dataclass_fields__})
+
+
+def trial_scene_object(scene: Mapping[str, Any], trial: object) -> dict[str, Any]:
+    """Trial ``trial``'s object in ``model_info``'s ``scene`` (its ``trial_objects``);
+    ConfigError unless ``trial`` is an integer index of those trials (a negative one is no
+    trial, not one counted from the end)."""
+    objects = scene["trial_objects"]
+    if (
+        isinstance(trial, bool)
+        or not isinstance(trial, (int, np.integer))
+        or not 0 <= int(trial) < len(objects)
+    ):
+        raise ConfigError(
+            f"trial must be an integer in [0, {len(objects) - 1}] (the config's "
+            f"{len(objects)} trials), got {trial!r}"
+        )
+    return dict(objects[int(trial)])

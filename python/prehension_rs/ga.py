@@ -35,10 +35,18 @@ _BIT_WEIGHTS = (np.uint16(1) << np.arange(BITS_PER_GENE, dtype=np.uint16)).astyp
 
 
 def make_rng(seed: int, replication: int) -> np.random.Generator:
-    """A PCG64 generator for one replication; distinct replications get independent streams."""
+    """A PCG64 generator for one replication; distinct replications get independent streams.
+    GAError unless both are integers >= 0."""
+    for name, value in (("seed", seed), ("replication", replication)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise GAError(f"{name} must be an integer >= 0, got {value!r}")
     return np.random.Generator(
         np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(replication,)))
     )
+
+
+#: The most trials an evaluation has (the config's bound on ``trials.count``).
+_MAX_TRIALS = 100_000
 
 
 def rank(fitness: npt.NDArray[np.float64]) -> npt.NDArray[np.intp]:
@@ -55,7 +63,20 @@ def mutate(
     One draw decides which bits are replaced; a second supplies the new bits, so a replaced
     bit keeps its value half the time.
     """
-    genes = np.asarray(genes, dtype=np.uint16)
+    given = np.asarray(genes)
+    if given.dtype.kind not in "iu" or (
+        given.size > 0 and not (given.min() >= 0 and given.max() < 1 << BITS_PER_GENE)
+    ):
+        raise GAError(f"genes must be integers in [0, 65535], got a {given.dtype} array")
+    if (
+        isinstance(rate, bool)
+        or not isinstance(rate, (int, float, np.integer, np.floating))
+        or not 0.0 <= rate <= 1.0
+    ):
+        raise GAError(f"rate must be a number in [0, 1], got {rate!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
+    genes = given.astype(np.uint16, copy=False)
     replace = rng.random((*genes.shape, BITS_PER_GENE)) < rate
     mask = (replace * _BIT_WEIGHTS).sum(axis=-1, dtype=np.uint16)
     fresh = rng.integers(0, 1 << BITS_PER_GENE, size=genes.shape, dtype=np.uint16)
@@ -128,7 +149,12 @@ class TruncationGA:
                 "parameters of a population may take at most 2 GiB (the core's bound), which "
                 f"holds {most} genomes of {n_params} genes"
             )
-        if parents <= 0 or copies_per_parent <= 0 or parents * copies_per_parent != population:
+        if copies_per_parent < 2:  # the config's rule: one intact copy, mutated others
+            raise GAError(
+                f"copies_per_parent must be >= 2 (an intact copy of each parent and at least "
+                f"one mutated), got {copies_per_parent}"
+            )
+        if parents <= 0 or parents * copies_per_parent != population:
             raise GAError(
                 f"population ({population}) must equal parents ({parents}) "
                 f"x copies_per_parent ({copies_per_parent})"
@@ -214,6 +240,10 @@ class TruncationGA:
         shape (k, n_trials): its parent's weakest trials first, ties by trial index (a stable
         argsort of the parent's per-trial fitness); trial order where that is not known (no
         :attr:`trial_fitness` yet, or a parent whose row is NaN)."""
+        if isinstance(n_trials, bool) or not isinstance(n_trials, (int, np.integer)):
+            raise GAError(f"n_trials must be an integer, got {n_trials!r}")
+        if not 1 <= n_trials <= _MAX_TRIALS:
+            raise GAError(f"n_trials must be in [1, {_MAX_TRIALS}], got {n_trials}")
         pending = self.pending
         orders: npt.NDArray[np.intp] = np.tile(
             np.arange(n_trials, dtype=np.intp), (pending.size, 1)

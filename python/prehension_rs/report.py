@@ -29,7 +29,7 @@ import numpy.typing as npt
 from prehension_rs._files import atomic_write_text
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, Evaluator, __version__, model_info
-from prehension_rs.config import PRESETS, ConfigSource, preset_text
+from prehension_rs.config import PRESETS, ConfigSource, preset_text, trial_scene_object
 from prehension_rs.errors import RunDirError
 from prehension_rs.run_dir import SUMMARY_FILE
 
@@ -261,7 +261,7 @@ def trace_json(config: ConfigSource, record: Mapping[str, Any], trial: int, titl
     table = {"kind": "cuboid", "centre_m": [cx, cy, top - half_z], "half_m": [hx, hy, half_z]}
     points = np.concatenate([poses[..., :3].reshape(-1, 3), objects[:, :3]])
     lo, hi = points.min(axis=0), points.max(axis=0)
-    obj = scene["trial_objects"][trial]
+    obj = trial_scene_object(scene, trial)
     data = {
         "title": title,
         "trial": trial,

@@ -413,6 +413,15 @@ fn apply_override(py: Python<'_>, doc: &mut toml::Table, item: &str) -> PyResult
         !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit() || c == '_')
     };
     let value = match format!("v = {raw}").parse::<toml::Table>() {
+        // `v = 3\n[evolution]\nseed = 7` parses too: a value is one literal, nothing after it.
+        Ok(t) if t.len() > 1 => {
+            return Err(ConfigError::new_err(format!(
+                "--set {}: the value must be one TOML value (a number, a string, an array or \
+                 an inline table), got {}",
+                key.trim(),
+                shown(&PyString::new(py, raw).into_any())
+            )))
+        }
         Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_owned())),
         Err(_) if is_integer => return Err(ConfigError::new_err(too_big(&dotted, raw))),
         Err(e) if e.message().contains("recursion") => {

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from prehension_rs._native import Config, model_info
 from prehension_rs.behaviour.definitions import ARM_STILL, LIFT_JOINTS
-from prehension_rs.config import ConfigSource
+from prehension_rs.config import ConfigSource, trial_scene_object
 from prehension_rs.trace import rotation_matrices
 
 __all__ = ["F64", "TrialGeometry", "link_shape_bottom", "object_bottom", "trial_geometry"]
@@ -50,6 +50,7 @@ def trial_geometry(config: ConfigSource, trial: int) -> TrialGeometry:
     links = info["links"]
     names = [str(link["name"]) for link in links]
     scene = info["scene"]
+    trial_object = trial_scene_object(scene, trial)  # before any work
     palm = scene["palm_link"]
     if palm is None:  # a model without a hand: nothing here can be measured
         raise ValueError("the model has no palm link")
@@ -73,7 +74,7 @@ def trial_geometry(config: ConfigSource, trial: int) -> TrialGeometry:
         joints={n: names.index(n) for n in (*ARM_STILL, *LIFT_JOINTS)},
         hand_shapes=tuple(hand_shapes),
         digit_tips=tuple(tips[k] for k in sorted(tips)),
-        object=dict(scene["trial_objects"][trial]),
+        object=trial_object,
         score_from_step=int(doc["trials"]["score_from_step"]),
     )
 

@@ -4,6 +4,7 @@ cause into one line and exit code 2."""
 from __future__ import annotations
 
 import logging
+import os
 import shlex
 import sys
 from collections.abc import Sequence
@@ -18,11 +19,15 @@ __all__ = ["main"]
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line; returns the exit code (0 ok, 2 bad input, 130 interrupted)."""
+    if sys.stderr is None:  # started with standard error closed (`2>&-`): its lines are lost
+        sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - for the rest of the process
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except UsageError as exc:
         return fail(str(exc))
+    except StdoutError as exc:  # a help text that cannot be written
+        return fail(f"cannot write to standard output: {exc.strerror or exc}")
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else 0
     args.command_line = shlex.join([PROG, *(sys.argv[1:] if argv is None else argv)])

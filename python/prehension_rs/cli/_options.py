@@ -156,12 +156,20 @@ def add_set_option(parser: argparse.ArgumentParser, text: str) -> None:
     )
 
 
-def add_animation_options(parser: argparse.ArgumentParser, *, every: int = 4) -> None:
-    """The GIF group: ``--every`` and ``--no-gif``."""
+#: ``--every``'s default: every 4th control step animated.
+ANIMATION_EVERY = 4
+
+
+def add_animation_options(
+    parser: argparse.ArgumentParser, *, every: int = ANIMATION_EVERY, given: bool = False
+) -> None:
+    """The GIF group: ``--every`` (default ``every``) and ``--no-gif``. With ``given``,
+    ``--every`` is None unless given (for a command that refuses it where it shapes
+    nothing), and the command puts ``every`` in its place."""
     parser.add_argument(
         "--every",
         type=int_at_least(1),
-        default=every,
+        default=None if given else every,
         metavar="N",
         help=f"animate every N-th control step (default {every})",
     )

@@ -4,6 +4,7 @@ files a command reads and writes."""
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import sys
@@ -34,12 +35,16 @@ class GuardedStdout:
         self.inner = inner
 
     def write(self, text: str) -> int:
+        if self.inner is None:  # started with standard output closed (`>&-`)
+            raise StdoutError(errno.EBADF, "it is closed")
         try:
             return int(self.inner.write(text))
         except OSError as exc:
             raise self._failed(exc) from None
 
     def flush(self) -> None:
+        if self.inner is None:
+            return  # nothing was written
         try:
             self.inner.flush()
         except OSError as exc:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any, NoReturn
 
 from prehension_rs._native import __version__
 from prehension_rs.cli import generalisation, running, tools, viewing
 from prehension_rs.cli._command import Command
-from prehension_rs.cli._output import PROG
+from prehension_rs.cli._output import PROG, StdoutError
 
 __all__ = ["COMMANDS", "UsageError", "build_parser"]
 
@@ -37,6 +38,18 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         raise UsageError(message)
+
+    def _print_message(self, message: str, file: Any = None) -> None:
+        """``--help`` and ``--version``: a text that cannot be written is a StdoutError
+        (argparse itself drops the error and exits 0)."""
+        out = file if file is not None else sys.stderr
+        if not message or out is None:
+            return
+        try:
+            out.write(message)
+            out.flush()
+        except OSError as exc:
+            raise StdoutError(exc.errno, exc.strerror) from None
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ from prehension_rs._native import (
 )
 from prehension_rs.cli._command import Command, Subcommands, no_arguments
 from prehension_rs.cli._options import (
+    ANIMATION_EVERY,
     add_animation_options,
     add_config_options,
     add_progress_option,
@@ -180,11 +181,10 @@ def _script_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--out",
         type=nonempty,
-        default=".",
         metavar="DIR",
-        help="directory of the replay files (default: .)",
+        help="with --trial: directory of the replay files (default: .)",
     )
-    add_animation_options(parser)
+    add_animation_options(parser, given=True)
     add_progress_option(parser)
     add_config_options(parser)
 
@@ -192,6 +192,16 @@ def _script_arguments(parser: argparse.ArgumentParser) -> None:
 def _run_script(args: argparse.Namespace) -> int:
     from prehension_rs._native import run_ceiling
 
+    if args.replay is None:  # the replay's options, given without a replay to shape
+        for option, given in (
+            ("--out", args.out is not None),
+            ("--every", args.every is not None),
+            ("--no-gif", args.no_gif),
+        ):
+            if given:
+                return fail(f"{option} is only used with --trial I (the replay it writes)")
+    args.out = "." if args.out is None else args.out
+    args.every = ANIMATION_EVERY if args.every is None else args.every
     if args.csv is not None and Path(args.csv).suffix.lower() != ".csv":
         return fail(f"--csv {args.csv!r}: the file name must end in .csv")
     if args.csv is not None:

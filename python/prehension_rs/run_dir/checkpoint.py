@@ -35,7 +35,14 @@ from prehension_rs._native import Config, ConfigError
 from prehension_rs.config import BUDGET_KEYS, SCHEDULE_KEYS, TRIAL_ORDERS, ConfigSource
 from prehension_rs.errors import CheckpointError
 from prehension_rs.ga import GAState, TruncationGA
-from prehension_rs.run_dir.history import COLUMN, HISTORY_COLUMNS, current_layout
+from prehension_rs.run_dir.history import (
+    COLUMN,
+    FIRST_LAYOUT,
+    HISTORY_COLUMNS,
+    HistoryLimits,
+    check_rows,
+    current_layout,
+)
 from prehension_rs.run_dir.origin import names_the_run
 
 __all__ = [
@@ -156,14 +163,17 @@ def load_checkpoint(
     *,
     digests: tuple[str, ...],
     replication: int,
+    limits: HistoryLimits,
 ) -> RepState:
     """Restore ``ga`` from the checkpoint at ``path`` and return the replication's state.
 
     CheckpointError (one line naming the file) if it is not a readable checkpoint of this
     layout, was written with another config (its stamp does not name the run of
     :func:`~prehension_rs.run_dir.origin.checkpoint_digests` ``digests``) or for another
-    replication, or is inconsistent; a history of an older layout is brought to the
-    current one.
+    replication, or is inconsistent, its history included: a history that a run of
+    ``limits`` does not write (:func:`~prehension_rs.run_dir.history.check_rows`) is
+    refused, not written out again.
+    A history of an older layout is brought to the current one.
     """
     where = os.fspath(path)
     files, loaded = _read_checkpoint(path)
@@ -203,6 +213,7 @@ def load_checkpoint(
             f"checkpoint {where!r} is inconsistent: its history's evaluations column holds "
             "a value that is not a finite count"
         )
+    _check_history(history, where, limits)
     rng_state = _checkpoint_rng_state(arrays, where)
     trial_order = None
     if "trial_order" in optional:
@@ -229,6 +240,31 @@ def load_checkpoint(
         best_genomes=[row.copy() for row in best_genomes],
         trial_order=trial_order,
     )
+
+
+def _check_history(history: npt.NDArray[np.float64], where: str, limits: HistoryLimits) -> None:
+    """CheckpointError unless the checkpoint's history is one ``evolve`` writes: generations
+    0, 1, 2, ..., the columns it always fills finite, and rows a run of ``limits`` writes
+    (:func:`~prehension_rs.run_dir.history.check_rows`)."""
+    generations = history[:, COLUMN["generation"]]
+    if not np.array_equal(generations, np.arange(history.shape[0])):
+        raise CheckpointError(
+            f"checkpoint {where!r} is inconsistent: its history's generations are not 0, 1, 2, ..."
+        )
+    for name in FIRST_LAYOUT:
+        column = history[:, COLUMN[name]]
+        if not np.isfinite(column).all():
+            row = int(np.flatnonzero(~np.isfinite(column))[0])
+            raise CheckpointError(
+                f"checkpoint {where!r} is inconsistent: its history's row {row} has "
+                f"{name} = {float(column[row])!r}, not a finite number"
+            )
+    rows = [dict(zip(HISTORY_COLUMNS, (float(x) for x in row))) for row in history]
+    refused = check_rows(
+        rows, lambda i: f"checkpoint {where!r} is inconsistent: its history's row {i}", limits
+    )
+    if refused:
+        raise CheckpointError(refused)
 
 
 def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str) -> int:

@@ -8,13 +8,15 @@ import csv
 import io
 import math
 import os
-from collections.abc import Mapping, Sequence
-from typing import Any, Union
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NamedTuple, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
+from prehension_rs._files import check_path
 from prehension_rs._inputs import read_text
+from prehension_rs._native import Config
 from prehension_rs.errors import RunDirError
 
 __all__ = [
@@ -24,7 +26,8 @@ __all__ = [
     "FIRST_LAYOUT",
     "HISTORY_COLUMNS",
     "INT_COLUMNS",
-    "check_ranges",
+    "HistoryLimits",
+    "check_rows",
     "current_layout",
     "history_text",
     "read_history",
@@ -96,33 +99,48 @@ def read_history(path: Union[str, os.PathLike[str]]) -> list[dict[str, float]]:
     measured as NaN). A file of an older layout, without the newer best-genome columns
     (``best_grasped_trials``, ``best_held_trials``, ``best_longest_grasp_run``,
     ``best_min_distance_m``), reads with those columns NaN. Only those columns may be NaN
-    (not measured; ``best_min_distance_m`` may be ``inf``): RunDirError for a row whose
+    (not measured; ``best_min_distance_m`` may be ``inf``): RunDirError, naming the line, for
+    a row with a field that is not a number or a field too many or too few, whose
     generation, fitness, grasp fraction, evaluations or wall time is not a finite number,
     or whose generation is not its row's number (0, 1, 2, ...): a damaged file, not one
     ``evolve`` wrote."""
+    check_path(path, "history", RunDirError)
+    shown = repr(os.fspath(path))
     text = read_text(path, what="history", error=RunDirError)
     with io.StringIO(text, newline="") as handle:
         reader = csv.DictReader(handle)
         missing = [name for name in ADDED_COLUMNS if name not in (reader.fieldnames or ())]
         rows: list[dict[str, float]] = []
-        for line, row in enumerate(reader, start=2):
-            parsed: dict[str, float] = {k: _number(k, v) for k, v in row.items()}
+        for row in reader:
+            where = f"{shown} line {reader.line_num}"
+            if None in row or None in row.values():
+                many = "more" if None in row else "fewer"
+                raise RunDirError(f"{where} has {many} fields than its header: {_NOT_OURS}")
+            parsed: dict[str, float] = {}
+            for name, field in row.items():
+                try:
+                    parsed[name] = _number(name, field)
+                except ValueError:
+                    raise RunDirError(
+                        f"{where}: {name} is {field[:40]!r}, not a number: {_NOT_OURS}"
+                    ) from None
             for name in FIRST_LAYOUT:
                 if name in parsed and not math.isfinite(parsed[name]):
                     raise RunDirError(
-                        f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, not a "
-                        "finite number: not a history.csv as evolve writes it"
+                        f"{where}: {name} is {row[name]!r}, not a finite number: {_NOT_OURS}"
                     )
             if "generation" in parsed and parsed["generation"] != len(rows):
                 raise RunDirError(
-                    f"{os.fspath(path)!r} line {line}: generation {row['generation']}, where "
-                    f"evolve writes {len(rows)}: generations duplicated, missing or out of "
-                    "order, not a history.csv as evolve writes it"
+                    f"{where}: generation {row['generation']}, where evolve writes "
+                    f"{len(rows)}: generations duplicated, missing or out of order, "
+                    f"{_NOT_OURS}"
                 )
             parsed.update((name, float("nan")) for name in missing)
             rows.append(parsed)
         return rows
 
+
+_NOT_OURS = "not a history.csv as evolve writes it"
 
 #: Columns that are fractions of the most a genome can score: F (eq. 3) and the share of
 #: scored steps grasped. A little over 1 is the rounding of a sum.
@@ -130,42 +148,79 @@ _FRACTIONS = ("best", "mean", "worst", "best_grasp_fraction")
 _ROUNDING = 1e-9
 
 
-def check_ranges(
-    rows: Sequence[Mapping[str, float]],
-    path: Union[str, os.PathLike[str]],
-    *,
-    trials: int,
-    scored_steps: int,
-) -> None:
-    """RunDirError for a row of :func:`read_history` with a value no evaluation of
-    ``trials`` trials of ``scored_steps`` scored steps gives: a fitness or grasp fraction
-    outside [0, 1], a count of trials outside [0, trials] (held more than grasped), a grasp
-    run outside [0, scored_steps]. A count not measured (NaN) passes."""
+class HistoryLimits(NamedTuple):
+    """What the evaluations of a run can log: its trials, the scored steps of each, and the
+    genomes of a generation."""
+
+    trials: int
+    scored_steps: int
+    population: int
+
+    @classmethod
+    def of(cls, config: Config) -> HistoryLimits:
+        """The limits of a run of ``config``."""
+        trials, evolution = config.get("trials"), config.get("evolution")
+        scored = int(trials["steps"]) - int(trials["score_from_step"])
+        return cls(int(trials["count"]), scored, int(evolution["population"]))
+
+
+def check_rows(
+    rows: Sequence[Mapping[str, float]], where: Callable[[int], str], limits: HistoryLimits
+) -> Optional[str]:
+    """Why rows of a history (of :func:`read_history`, or a checkpoint's) hold what no run
+    of ``limits`` writes, or None if they do not. ``where(i)`` names row ``i`` (a file's
+    line, a checkpoint's row).
+
+    Refused: a fitness or grasp fraction outside [0, 1]; a generation's worst above its
+    mean or its mean above its best; a count of trials outside [0, trials], or more held
+    than grasped; a grasp run outside [0, scored steps]; a negative closest approach; an
+    evaluation count that is not a whole number, falls, or exceeds a population per
+    generation done; a wall time that is negative or falls (both are cumulative). A count
+    not measured (NaN) passes."""
+    trials, scored_steps = limits.trials, limits.scored_steps
     most = {
         "best_grasped_trials": trials,
         "best_held_trials": trials,
         "best_longest_grasp_run": scored_steps,
     }
-    for line, row in enumerate(rows, start=2):
+    before: Mapping[str, float] = {}
+    for i, row in enumerate(rows):
         bad = [
-            (name, 0.0, 1.0)
+            (name, "[0, 1]")
             for name in _FRACTIONS
             if name in row and not -_ROUNDING <= row[name] <= 1.0 + _ROUNDING
         ]
         bad += [
-            (name, 0, top)
+            (name, f"[0, {top}]")
             for name, top in most.items()
             if name in row and not math.isnan(row[name]) and not 0 <= row[name] <= top
         ]
-        if not bad and row.get("best_held_trials", 0) > row.get("best_grasped_trials", trials):
-            bad = [("best_held_trials", 0, row["best_grasped_trials"])]
+        if row.get("best_held_trials", 0) > row.get("best_grasped_trials", trials):
+            grasped = row["best_grasped_trials"]
+            bad.append(("best_held_trials", f"at most best_grasped_trials ({grasped!r})"))
+        if row.get("best_min_distance_m", 0) < 0:
+            bad.append(("best_min_distance_m", ">= 0"))
+        for low, high in (("worst", "mean"), ("mean", "best")):
+            if low in row and high in row and row[low] > row[high] + _ROUNDING:
+                bad.append((low, f"at most {high} ({row[high]!r})"))
+        evaluations = row.get("evaluations")
+        if evaluations is not None and not float(evaluations).is_integer():
+            bad.append(("evaluations", "a whole number"))
+        elif evaluations is not None and evaluations > limits.population * (i + 1):
+            top = limits.population * (i + 1)
+            bad.append(("evaluations", f"at most {top} ({limits.population} a generation)"))
+        for name in ("evaluations", "wall_s"):
+            if name in row and row[name] < before.get(name, 0):
+                low = f"the row before's {before[name]!r}" if before else "0"
+                bad.append((name, f"at least {low} (it is cumulative)"))
         if bad:
-            name, low, high = bad[0]
-            raise RunDirError(
-                f"{os.fspath(path)!r} line {line}: {name} is {row[name]!r}, outside "
-                f"[{low}, {high}]: not a history.csv of a run of {trials} trials of "
-                f"{scored_steps} scored steps"
+            name, allowed = bad[0]
+            return (
+                f"{where(i)}: {name} is {row[name]!r}, where a run of {trials} trials of "
+                f"{scored_steps} scored steps writes {allowed}"
             )
+        before = row
+    return None
 
 
 def _number(name: str, text: str) -> float:

@@ -5,6 +5,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
+from prehension_rs.errors import RunDirError
+
 __all__ = [
     "BEST_GENOMES_FILE",
     "CHECKPOINT_FILE",
@@ -64,8 +68,13 @@ RESULT_FILES = (
 
 
 def rep_dir_name(replication: int) -> str:
-    """The directory name of replication ``replication``: ``rep_00``, ``rep_01``..."""
-    return f"rep_{replication:02d}"
+    """The directory name of replication ``replication``: ``rep_00``, ``rep_01``...;
+    RunDirError unless it is an integer >= 0."""
+    if isinstance(replication, bool) or not isinstance(replication, (int, np.integer)):
+        raise RunDirError(f"a replication is an integer >= 0, got {replication!r}")
+    if replication < 0:
+        raise RunDirError(f"a replication is an integer >= 0, got {replication}")
+    return f"rep_{int(replication):02d}"
 
 
 def rep_dirs(out: Path) -> list[Path]:

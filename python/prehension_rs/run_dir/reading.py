@@ -20,7 +20,7 @@ from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
 from prehension_rs.config import TRIAL_ORDERS, override_list
 from prehension_rs.errors import RunDirError
-from prehension_rs.run_dir.history import check_ranges, read_history
+from prehension_rs.run_dir.history import HistoryLimits, check_rows, read_history
 from prehension_rs.run_dir.layout import (
     BEST_GENOMES_FILE,
     CHECKPOINT_FILE,
@@ -56,9 +56,9 @@ class RunData:
     n_params: int
     #: Trials of an evaluation under :attr:`config`.
     n_trials: int
-    #: Trials and scored steps of the evaluations the histories logged: those of the saved
+    #: What the evaluations the histories logged could log: those of the saved
     #: ``config.toml``, whatever overrides :attr:`config` has.
-    logged_trials: tuple[int, int]
+    limits: HistoryLimits
 
     def rep_dir(self, replication: int) -> Path:
         """The directory of one replication."""
@@ -82,8 +82,8 @@ class RunData:
         RunDirError if it is not there: not yet (it is written after the first generation's
         checkpoint), or lost, when the ``best_genomes.npy`` written after it is there; and
         if a row holds what no evaluation of the run gives (its saved config's trials and
-        scored steps, :attr:`logged_trials`;
-        :func:`~prehension_rs.run_dir.history.check_ranges`)."""
+        scored steps, :attr:`limits`;
+        :func:`~prehension_rs.run_dir.history.check_rows`)."""
         replication = self._known(replication)
         path = self.rep_dir(replication) / HISTORY_FILE
         if not path.is_file():
@@ -114,8 +114,10 @@ class RunData:
                 f"{os.fspath(path)!r} is not a history.csv of evolve: it lacks the columns "
                 f"{', '.join(missing)} (has: {', '.join(header) or 'no header'})"
             )
-        trials, scored = self.logged_trials
-        check_ranges(rows, path, trials=trials, scored_steps=scored)
+        shown = repr(os.fspath(path))
+        refused = check_rows(rows, lambda i: f"{shown} line {i + 2}", self.limits)
+        if refused:
+            raise RunDirError(refused)
         names = rows[0].keys() if rows else _HISTORY_NEEDS
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
@@ -259,27 +261,34 @@ def open_run(
             f"{os.fspath(path / stray[0])!r} is not a directory: not a replication written by "
             "evolve; move it away, or open another run"
         )
+    # What the run wrote, under its saved config (--set evolution.replications=1 changes
+    # neither its replications nor what its histories may hold).
+    own = Config(text) if overrides else config
+    budget = int(own.get("evolution.replications"))
+    beyond = [rep for rep in replications if rep >= budget]
+    if beyond:
+        raise RunDirError(
+            f"{os.fspath(path / rep_dir_name(beyond[0]))!r} is beyond the run's "
+            f"{budget} replications (evolution.replications in its config.toml): not a "
+            "replication evolve wrote here; move it away, or open another run"
+        )
     evaluator = Evaluator(config, 1)
-    # The histories were measured under the saved config: --set trials.count=4 changes what
-    # is evaluated now, not what a history of 18 trials may hold.
-    trials = Config(text).get("trials") if overrides else config.get("trials")
     return RunData(
         path=path,
         config=config,
         replications=replications,
         n_params=evaluator.n_params,
         n_trials=evaluator.n_trials,
-        logged_trials=(
-            int(trials["count"]),
-            int(trials["steps"]) - int(trials["score_from_step"]),
-        ),
+        limits=HistoryLimits.of(own),
     )
 
 
 def _check_against_checkpoints(path: Path, saved: str) -> None:
     """RunDirError unless every replication's checkpoint was written with the config saved
     in ``path`` (the digest ``evolve`` stamps, as a resume checks it): an emptied, truncated
-    or edited ``config.toml`` would otherwise be read with defaults filled in."""
+    or edited ``config.toml`` would otherwise be read with defaults filled in; and for the
+    replication whose directory holds it (``rep_01`` moved to ``rep_00`` would show one
+    replication's results as another's)."""
     population = recorded_population_sha256(path)
     digests = checkpoint_digests(saved, population)
     files = CONFIG_FILE if population is None else f"{CONFIG_FILE} and {ORIGIN_FILE}"
@@ -288,8 +297,25 @@ def _check_against_checkpoints(path: Path, saved: str) -> None:
         if not (REP_DIR.match(entry.name) and entry.is_dir() and checkpoint.is_file()):
             continue
         _, arrays = load_npz(
-            checkpoint, ("config_sha256", "trial_order"), what="checkpoint", error=RunDirError
+            checkpoint,
+            ("config_sha256", "trial_order", "replication"),
+            what="checkpoint",
+            error=RunDirError,
         )
+        found = REP_DIR.match(entry.name)
+        stamped = arrays.get("replication")
+        if found and (
+            stamped is None
+            or stamped.shape != ()
+            or stamped.dtype.kind not in "iu"
+            or int(stamped) != int(found.group(1))
+        ):
+            shown = "none" if stamped is None or stamped.shape != () else str(stamped)[:20]
+            raise RunDirError(
+                f"{os.fspath(checkpoint)!r} belongs to replication {shown}, not "
+                f"{int(found.group(1))}: replication directories moved or copied between "
+                "runs; put them back, or open another run"
+            )
         stamp = arrays.get("config_sha256")
         if (
             stamp is None

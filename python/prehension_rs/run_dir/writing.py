@@ -33,7 +33,7 @@ from prehension_rs.run_dir.checkpoint import (
     save_checkpoint,
     with_resumed_keys,
 )
-from prehension_rs.run_dir.history import history_text
+from prehension_rs.run_dir.history import HistoryLimits, history_text
 from prehension_rs.run_dir.layout import (
     BEST_GENOMES_FILE,
     CHECKPOINT_FILE,
@@ -124,6 +124,8 @@ class RunWriter:
         #: The trial order of the replications that start now, and of those whose
         #: checkpoints record none (written by an older version under this config).
         self.trial_order = str(Config(identity).get("evolution")["trial_order"])
+        #: What the run's evaluations can log: what its checkpoints' histories may hold.
+        self.limits = HistoryLimits.of(Config(identity))
 
     @classmethod
     def open(
@@ -202,6 +204,7 @@ class RunWriter:
                 rep.ga,
                 digests=self._digests,
                 replication=index,
+                limits=self.limits,
             )
             if rep.state.trial_order is None:  # ran under the saved config, this one
                 rep.state.trial_order = self.trial_order
