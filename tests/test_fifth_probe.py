@@ -316,3 +316,33 @@ def test_script_refuses_the_replay_options_without_a_replay(
     monkeypatch.setattr(native, "run_ceiling", tripped)
     assert main(["script", "--preset", "quick", option, *value]) == 2
     one_error_line(capsys, f"{option} is only used with --trial I")
+
+
+# --- a resume checks every replication before any work ----------------------------------------
+
+
+def test_a_resume_checks_every_replication_before_the_first_generation(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    evolve(tiny_config(generations=2, replications=2), run, progress=False, threads=1)
+    path = run / "rep_01" / "checkpoint.npz"
+    with np.load(path) as loaded:
+        arrays = {key: loaded[key] for key in loaded.files}
+    arrays["history"][0, COLUMN["best"]] = np.nan
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+    before = {rep: (run / rep / "history.csv").read_text() for rep in ("rep_00", "rep_01")}
+    extended = tiny_config(generations=3, replications=2)
+    with pytest.raises(CheckpointError, match=r"rep_01/checkpoint\.npz' is inconsistent"):
+        evolve(extended, run, resume=True, progress=False, threads=1)
+    # rep_00 was not extended first: the run is as it was, and resumes once rep_01 is mended.
+    assert {rep: (run / rep / "history.csv").read_text() for rep in before} == before
+
+
+def test_a_config_toml_that_is_a_directory_is_named_on_resume(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = _copy(reference, tmp_path)
+    (run / "config.toml").unlink()
+    (run / "config.toml").mkdir()
+    argv = ["evolve", "--out", str(run), "--resume", "--no-progress"]
+    assert main(argv) == 2
+    one_error_line(capsys, "config.toml' is not a file")

@@ -323,6 +323,8 @@ class _Run:
         each one is (after a resume they may stand at different generations).
         """
         waiting = list(range(self.settings.replications))
+        for index in waiting:  # every checkpoint checked before the first generation's work
+            self.files.saved_state(index, self.new_ga(index))
         running: list[Replication] = []
         results: dict[int, dict[str, Any]] = {}
         announced = False  # the budget is logged once the first replications are open

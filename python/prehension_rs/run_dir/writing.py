@@ -65,9 +65,23 @@ def out_dir_path(out_dir: Union[str, os.PathLike[str]], *, resume: bool) -> Path
     """``out_dir`` as a Path (see :func:`~prehension_rs._files.check_out_path`); RunDirError
     on a resume if it holds no ``config.toml``."""
     out = check_out_path(out_dir, "--out")
-    if resume and not (out / CONFIG_FILE).is_file():
-        raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
+    if resume:
+        _check_saved_config(out)
     return out
+
+
+def _check_saved_config(out: Path) -> None:
+    """RunDirError unless ``out`` has a ``config.toml`` to resume, naming what is there
+    instead (a directory is not "no config.toml")."""
+    saved = out / CONFIG_FILE
+    if saved.is_file():
+        return
+    if saved.exists() or saved.is_symlink():
+        raise RunDirError(
+            f"cannot resume {os.fspath(out)!r}: {os.fspath(saved)!r} is not a file, not a "
+            "config.toml written by evolve"
+        )
+    raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
 
 
 def saved_config(out: Path) -> str:
@@ -162,8 +176,7 @@ class RunWriter:
         # The config before the evaluator: a run killed during a slow backend start-up (a
         # Ray cluster) resumes, and config.toml alone is no result (a fresh start reuses it).
         if resume:  # before anything is written
-            if not (out / CONFIG_FILE).is_file():
-                raise RunDirError(f"nothing to resume in {os.fspath(out)!r}: it has no config.toml")
+            _check_saved_config(out)
             origin = read_origin(out, **shape)
             _check_resumed_origin(out, origin, from_run, from_replication)
         identity = _prepare(out, resolved, resume=resume, origin=origin)
@@ -198,14 +211,9 @@ class RunWriter:
         generation 0 under the run's trial order."""
         rep_dir = own_subdir(self.path / rep_dir_name(index))
         rep = Replication(index, rep_dir, ga, RepState(trial_order=self.trial_order))
-        if self.resume and rep.checkpoint.exists():
-            rep.state = load_checkpoint(
-                rep.checkpoint,
-                rep.ga,
-                digests=self._digests,
-                replication=index,
-                limits=self.limits,
-            )
+        state = self.saved_state(index, ga)
+        if state is not None:
+            rep.state = state
             if rep.state.trial_order is None:  # ran under the saved config, this one
                 rep.state.trial_order = self.trial_order
             self._write_logs(rep)
@@ -213,14 +221,30 @@ class RunWriter:
                 for name in (FINAL_POPULATION_FILE, FINAL_FITNESS_FILE):
                     with contextlib.suppress(FileNotFoundError):
                         (rep_dir / name).unlink()
-        elif self.resume and (rep_dir / HISTORY_FILE).exists():
-            raise CheckpointError(
-                f"cannot resume: {os.fspath(rep.checkpoint)!r} is missing "
-                f"but {rep_dir.name} has a history"
-            )
         # No checkpoint and no history: the replication had not finished its first
         # generation (or had not started), so it starts from generation 0.
         return rep
+
+    def saved_state(self, index: int, ga: TruncationGA) -> Optional[RepState]:
+        """On a resume, replication ``index``'s state from its checkpoint, ``ga`` restored
+        from it (None: no checkpoint, and no history either, so it starts from generation
+        0). CheckpointError if the checkpoint cannot be resumed, or is missing beside a
+        history. Nothing is written: a resume checks every replication this way before its
+        first generation, so that a bad one stops it before any work."""
+        if not self.resume:
+            return None
+        rep_dir = self.path / rep_dir_name(index)
+        checkpoint = rep_dir / CHECKPOINT_FILE
+        if checkpoint.exists():
+            return load_checkpoint(
+                checkpoint, ga, digests=self._digests, replication=index, limits=self.limits
+            )
+        if (rep_dir / HISTORY_FILE).exists():
+            raise CheckpointError(
+                f"cannot resume: {os.fspath(checkpoint)!r} is missing "
+                f"but {rep_dir.name} has a history"
+            )
+        return None
 
     def save_generation(self, rep: Replication) -> None:
         """``rep``'s files after a generation: its checkpoint first, then its logs."""
