@@ -346,3 +346,16 @@ def test_a_config_toml_that_is_a_directory_is_named_on_resume(
     argv = ["evolve", "--out", str(run), "--resume", "--no-progress"]
     assert main(argv) == 2
     one_error_line(capsys, "config.toml' is not a file")
+
+
+def test_a_summary_that_is_a_directory_is_refused_before_the_work(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = _copy(reference, tmp_path)
+    (run / "summary.json").unlink()
+    (run / "summary.json").mkdir()
+    history = (run / "rep_00" / "history.csv").read_text()
+    argv = ["evolve", "--out", str(run), "--resume", "--generations", "3", "--no-progress"]
+    assert main([*argv, "--threads", "1"]) == 2
+    one_error_line(capsys, "summary.json' is not a file")
+    assert (run / "rep_00" / "history.csv").read_text() == history

@@ -179,6 +179,12 @@ class RunWriter:
             _check_saved_config(out)
             origin = read_origin(out, **shape)
             _check_resumed_origin(out, origin, from_run, from_replication)
+        summary = out / SUMMARY_FILE  # written last: checked before any work
+        if summary.exists() and not summary.is_file() and not summary.is_symlink():
+            raise RunDirError(
+                f"{os.fspath(summary)!r} is not a file: evolve writes the run's summary "
+                "there; remove it, or choose another directory"
+            )
         identity = _prepare(out, resolved, resume=resume, origin=origin)
         return cls(out, identity=identity, origin=origin, resume=resume, created=created)
 
