@@ -239,13 +239,16 @@ def test_a_dangling_symlink_out_names_its_missing_target(
 
 @pytest.fixture
 def run_copy(reference: Path, tmp_path: Path) -> Path:
-    """A copy of the reference run with a second replication that has no history yet."""
+    """A copy of the reference run extended to 2 replications, the second with no history
+    yet."""
     out = tmp_path / "run"
     for path in reference.rglob("*"):
         if path.is_file():
             target = out / path.relative_to(reference)
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(path.read_bytes())
+    config = out / "config.toml"  # as a resume with --replications 2 writes it
+    config.write_text(config.read_text().replace("replications = 1", "replications = 2"))
     (out / "rep_01").mkdir()
     return out
 
