@@ -359,3 +359,71 @@ def test_a_summary_that_is_a_directory_is_refused_before_the_work(
     assert main([*argv, "--threads", "1"]) == 2
     one_error_line(capsys, "summary.json' is not a file")
     assert (run / "rep_00" / "history.csv").read_text() == history
+
+
+# --- values without bounds ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "shown"), [("", '""'), ("\u0000", '"\\0"'), ("x" * 65, '"' + "x" * 40 + '"...')]
+)
+def test_a_test_objects_name_is_a_label(
+    name: str, shown: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    table = {"name": name, "shape": "sphere", "size_m": [0.02]}
+    with pytest.raises(ConfigError, match="must be 1 to 64 characters, no control") as caught:
+        Config({"analysis": {"test_objects": [table]}})
+    assert f"analysis.test_objects[0].name = {shown}:" in str(caught.value)
+    table["name"] = "x" * 64
+    assert Config({"analysis": {"test_objects": [table]}}).get("analysis.test_objects")[0]["name"]
+
+
+@pytest.mark.parametrize(
+    ("inputs", "said"),
+    [
+        ((1.5, 2.5, 0.0), "activation = 1.5: must be in [0, 1]"),
+        ((-0.1, 2.5, 0.0), "activation = -0.1: must be in [0, 1]"),
+        ((0.5, 0.0, 0.0), "length = 0: must be > 0"),
+        ((0.5, -1.0, 0.0), "length = -1: must be > 0"),
+    ],
+)
+def test_hill_muscle_force_takes_an_activation_and_a_length_eq_1_defines(
+    inputs: tuple[float, float, float], said: str
+) -> None:
+    from prehension_rs import hill_muscle_force
+
+    with pytest.raises(ConfigError) as caught:
+        hill_muscle_force(*inputs, 300.0)
+    assert said in str(caught.value)
+    assert np.isfinite(hill_muscle_force(np.array([0.0, 1.0]), 1.3, 0.0, 300.0)).all()
+
+
+# --- runs and studies in each other's directories --------------------------------------------
+
+
+def test_a_run_inside_another_run_is_refused(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = _copy(reference, tmp_path)
+    inner = run / "sub"
+    argv = ["evolve", "--preset", "quick", "--out", str(inner), "--no-progress"]
+    assert main(argv) == 2
+    one_error_line(capsys, f"is inside the run directory {str(run)!r}")
+    assert not inner.exists()
+
+
+def test_a_study_into_a_run_directory_is_refused(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from prehension_rs.study import load_study, run_study
+
+    run = _copy(reference, tmp_path)
+    path = tmp_path / "s.toml"
+    path.write_text('[study]\npreset = "quick"\nreplications = 1\n[conditions.a]\n')
+    before = sorted(p.name for p in run.iterdir())
+    for out in (run, run / "deeper"):
+        with pytest.raises(RunDirError, match="a run directory of evolve: a study writes"):
+            run_study(load_study(path), out, threads=1, progress=False)
+    assert sorted(p.name for p in run.iterdir()) == before
+    assert main(["study", str(path), "--out", str(run), "--no-progress"]) == 2
+    one_error_line(capsys, "is a run directory of evolve")

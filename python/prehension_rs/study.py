@@ -41,8 +41,10 @@ from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._native import merge_layers as _merge_layers
 from prehension_rs.config import PRESETS, merge, merge_layers
+from prehension_rs.errors import RunDirError
 from prehension_rs.evolve import evolve
 from prehension_rs.run_dir import CONFIG_FILE, open_run
+from prehension_rs.run_dir.layout import enclosing_run, is_run_dir
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
 
@@ -206,6 +208,13 @@ def run_study(
     genomes; returns the rows of the table, or None if a run was interrupted (Ctrl-C: run
     the study again to continue)."""
     out = Path(out_dir)
+    inside = out if out.is_dir() and is_run_dir(out) else enclosing_run(out)
+    if inside is not None:
+        where = "is" if inside == out else f"is inside {os.fspath(inside)!r},"
+        raise RunDirError(
+            f"--out {os.fspath(out)!r} {where} a run directory of evolve: a study writes its "
+            "conditions' runs in a directory of its own; choose another --out"
+        )
     # The conditions' directories are named by the study, not the user: a symlink planted
     # at one would send a whole run into the directory it points to.
     for cond in study.conditions:

@@ -245,6 +245,17 @@ fn hill_muscle_force<'py>(
             return Err(ConfigError::new_err(format!("{name} = {bad}: must be a finite number")));
         }
     }
+    // Eq. 1's activation is a motor neuron's output, in [0, 1]; a muscle's length is > 0.
+    if let Some(bad) = views[0].iter().find(|a| !(0.0..=1.0).contains(*a)) {
+        return Err(ConfigError::new_err(format!(
+            "activation = {bad}: must be in [0, 1] (a motor neuron's output)"
+        )));
+    }
+    if let Some(bad) = views[1].iter().find(|l| **l <= 0.0) {
+        return Err(ConfigError::new_err(format!(
+            "length = {bad}: must be > 0 (a muscle's length, in eq. 1's units)"
+        )));
+    }
     // Eq. 1 is defined for a strength T_max > 0: NaN, infinite, zero or negative values
     // would give NaN or negative forces.
     if let Some(bad) = views[3].iter().find(|t| !(t.is_finite() && **t > 0.0)) {

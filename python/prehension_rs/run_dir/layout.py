@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -23,7 +26,9 @@ __all__ = [
     "REP_DIR",
     "RESULT_FILES",
     "SUMMARY_FILE",
+    "enclosing_run",
     "holds_results",
+    "is_run_dir",
     "rep_dir_name",
     "rep_dirs",
     "replication_indices",
@@ -107,3 +112,21 @@ def holds_results(out: Path) -> list[str]:
         elif entry.name.startswith("rep_"):
             found.append(entry.name)
     return found
+
+
+def is_run_dir(path: Path) -> bool:
+    """Whether ``path`` is a run directory of ``evolve``: a ``config.toml`` beside the run's
+    lock or a replication directory."""
+    if not (path / CONFIG_FILE).is_file():
+        return False
+    return (path / LOCK_FILE).exists() or any(REP_DIR.match(entry.name) for entry in path.iterdir())
+
+
+def enclosing_run(path: Path) -> Optional[Path]:
+    """The run directory of ``evolve`` that ``path`` lies inside (one of its parents), or
+    None: a run or a study written there would mix its files with that run's."""
+    for parent in Path(os.path.abspath(path)).parents:
+        with contextlib.suppress(OSError):
+            if is_run_dir(parent):
+                return parent
+    return None

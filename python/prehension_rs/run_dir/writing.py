@@ -43,6 +43,7 @@ from prehension_rs.run_dir.layout import (
     HISTORY_FILE,
     LOCK_FILE,
     SUMMARY_FILE,
+    enclosing_run,
     holds_results,
     rep_dir_name,
     rep_dirs,
@@ -169,6 +170,12 @@ class RunWriter:
             origin = read_source(from_run, from_replication, **shape)
         if not resume and holds_results(out):  # before the lock: nothing is created
             _refuse_results(out)
+        inside = enclosing_run(out)
+        if inside is not None:
+            raise RunDirError(
+                f"--out {os.fspath(out)!r} is inside the run directory {os.fspath(inside)!r}: "
+                "its files would mix with that run's; choose a directory outside it"
+            )
         created = not out.exists()
         out.mkdir(parents=True, exist_ok=True)
         # Held until the run returns: what this process checks below stays true.

@@ -96,7 +96,12 @@ pub const OBJECT_SPEC: SectionSpec = SectionSpec {
     name: "object",
     meaning: "an object of scene.test_object or analysis.test_objects, of the scene's material",
     fields: &[
-        F::new("name", "", Rule("any text"), "label in tables and plots"),
+        F::new(
+            "name",
+            "",
+            Rule("1 to 64 characters, no control characters"),
+            "label in tables and plots",
+        ),
         F::new(
             "shape",
             "",
@@ -114,6 +119,9 @@ pub const OBJECT_SPEC: SectionSpec = SectionSpec {
         .also("as many sizes as the shape has; a capsule's length >= 2 x its radius"),
     ],
 };
+
+/// The longest object name: a label in tables, plots and file names.
+const MAX_NAME_CHARS: usize = 64;
 
 impl ObjectSpec {
     pub(crate) fn new(name: &str, shape: ShapeKind, size_m: &[f64]) -> Self {
@@ -148,6 +156,15 @@ impl ObjectSpec {
 
     /// Checks the object against [`OBJECT_SPEC`]; errors name `key` (its place in the config).
     pub(crate) fn validate(&self, key: &str) -> Result<()> {
+        let length = self.name.chars().count();
+        if !(1..=MAX_NAME_CHARS).contains(&length) || self.name.chars().any(char::is_control) {
+            let shown: String = self.name.chars().take(40).collect();
+            return Err(CoreError::Config(format!(
+                "{key}.name = {shown:?}{}: must be 1 to {MAX_NAME_CHARS} characters, no control \
+                 characters (a label in tables and plots)",
+                if length > 40 { "..." } else { "" }
+            )));
+        }
         let names = self.shape.size_names();
         if self.size_m.len() != names.len() {
             return Err(CoreError::Config(format!(
