@@ -169,7 +169,7 @@ def test_a_closed_standard_error_does_not_stop_the_command() -> None:
     done = _cli("info 2>&-")
     assert done.returncode == 0 and done.stdout.strip(), done
     done = _cli("table /no/such/run 2>&-")
-    assert done.returncode == 2 and "Traceback" not in done.stdout
+    assert (done.returncode, done.stdout) == (2, "")  # the error line is lost, not misplaced
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
@@ -325,16 +325,21 @@ def test_a_resume_checks_every_replication_before_the_first_generation(tmp_path:
     run = tmp_path / "run"
     evolve(tiny_config(generations=2, replications=2), run, progress=False, threads=1)
     path = run / "rep_01" / "checkpoint.npz"
+    good = path.read_bytes()
     with np.load(path) as loaded:
         arrays = {key: loaded[key] for key in loaded.files}
     arrays["history"][0, COLUMN["best"]] = np.nan
     np.savez(path, **arrays)  # type: ignore[arg-type]
-    before = {rep: (run / rep / "history.csv").read_text() for rep in ("rep_00", "rep_01")}
+    files = ("config.toml", "rep_00/history.csv", "rep_00/checkpoint.npz", "rep_01/history.csv")
+    before = {name: (run / name).read_bytes() for name in files}
     extended = tiny_config(generations=3, replications=2)
     with pytest.raises(CheckpointError, match=r"rep_01/checkpoint\.npz' is inconsistent"):
         evolve(extended, run, resume=True, progress=False, threads=1)
-    # rep_00 was not extended first: the run is as it was, and resumes once rep_01 is mended.
-    assert {rep: (run / rep / "history.csv").read_text() for rep in before} == before
+    # Nothing was extended, restamped or rewritten first: not rep_00, not the budget.
+    assert {name: (run / name).read_bytes() for name in files} == before
+    path.write_bytes(good)  # mended, the run resumes to the larger budget
+    assert evolve(extended, run, resume=True, progress=False, threads=1)["complete"]
+    assert len(read_history(run / "rep_01" / "history.csv")) == 3
 
 
 def test_a_config_toml_that_is_a_directory_is_named_on_resume(

@@ -168,6 +168,7 @@ def evolve(
     if from_run is None and from_replication != 0:
         raise ConfigError("from_replication is only used with from_run (--from RUN_DIR)")
     factory = _backend_factory(backend, address=address, actors=actors, threads=threads)
+    n_params = _n_params(resolved)
     with contextlib.ExitStack() as stack:
         files = RunWriter.open(
             stack,
@@ -177,12 +178,26 @@ def evolve(
             from_run=from_run,
             from_replication=from_replication,
             population=settings.population,
-            n_params=_n_params(resolved),
+            n_params=n_params,
+            new_ga=lambda replication: seeded_ga(settings, n_params, replication),
         )
         with files.undone_on_failure():
             evaluator = _start_backend(factory, resolved, threads, settings, stack)
         return _evolve(files, resolved, settings, evaluator, progress, concurrent)
     raise AssertionError("unreachable")  # pragma: no cover - for type checkers
+
+
+def seeded_ga(settings: EvolutionSettings, n_params: int, replication: int) -> TruncationGA:
+    """Replication ``replication``'s GA under ``settings``, its generator seeded, its
+    population the random one (a run from another's population starts it from that)."""
+    return TruncationGA(
+        n_params,
+        population=settings.population,
+        parents=settings.parents,
+        copies_per_parent=settings.copies_per_parent,
+        mutation_rate=settings.mutation_rate,
+        rng=make_rng(settings.seed, replication),
+    )
 
 
 def _n_params(resolved: Config) -> int:
@@ -301,15 +316,7 @@ class _Run:
     progress: bool
 
     def new_ga(self, replication: int) -> TruncationGA:
-        s = self.settings
-        ga = TruncationGA(
-            self.evaluator.n_params,
-            population=s.population,
-            parents=s.parents,
-            copies_per_parent=s.copies_per_parent,
-            mutation_rate=s.mutation_rate,
-            rng=make_rng(s.seed, replication),
-        )
+        ga = seeded_ga(self.settings, self.evaluator.n_params, replication)
         if self.files.origin is not None:
             ga.start_from(self.files.origin.population)
         return ga
@@ -323,8 +330,6 @@ class _Run:
         each one is (after a resume they may stand at different generations).
         """
         waiting = list(range(self.settings.replications))
-        for index in waiting:  # every checkpoint checked before the first generation's work
-            self.files.saved_state(index, self.new_ga(index))
         running: list[Replication] = []
         results: dict[int, dict[str, Any]] = {}
         announced = False  # the budget is logged once the first replications are open

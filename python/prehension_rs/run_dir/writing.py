@@ -6,7 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -47,6 +47,7 @@ from prehension_rs.run_dir.layout import (
     holds_results,
     rep_dir_name,
     rep_dirs,
+    replication_indices,
 )
 from prehension_rs.run_dir.lock import DirectoryLock, own_subdir
 from prehension_rs.run_dir.origin import (
@@ -154,6 +155,7 @@ class RunWriter:
         from_replication: int,
         population: int,
         n_params: int,
+        new_ga: Optional[Callable[[int], TruncationGA]] = None,
     ) -> RunWriter:
         """Open ``out`` for a fresh start or a resume of the run of config ``resolved``,
         under its lock (held until ``stack`` closes).
@@ -163,6 +165,9 @@ class RunWriter:
         config (``resume_identity``), and writes the larger budget of an extended run or
         the new trial order of a rescheduled one into its ``config.toml``, once every
         checkpoint is restamped for it. Both first remove the temporaries of killed writes.
+        With ``new_ga`` (replication index -> its GA, seeded), a resume first loads every
+        replication's checkpoint into one (:func:`_saved_state`): a checkpoint that cannot
+        be resumed stops it before anything is restamped or rewritten.
         """
         shape = {"population": population, "n_params": n_params}
         origin = None
@@ -192,7 +197,7 @@ class RunWriter:
                 f"{os.fspath(summary)!r} is not a file: evolve writes the run's summary "
                 "there; remove it, or choose another directory"
             )
-        identity = _prepare(out, resolved, resume=resume, origin=origin)
+        identity = _prepare(out, resolved, resume=resume, origin=origin, new_ga=new_ga)
         return cls(out, identity=identity, origin=origin, resume=resume, created=created)
 
     @contextlib.contextmanager
@@ -240,24 +245,10 @@ class RunWriter:
 
     def saved_state(self, index: int, ga: TruncationGA) -> Optional[RepState]:
         """On a resume, replication ``index``'s state from its checkpoint, ``ga`` restored
-        from it (None: no checkpoint, and no history either, so it starts from generation
-        0). CheckpointError if the checkpoint cannot be resumed, or is missing beside a
-        history. Nothing is written: a resume checks every replication this way before its
-        first generation, so that a bad one stops it before any work."""
+        from it (:func:`_saved_state`); None on a fresh start."""
         if not self.resume:
             return None
-        rep_dir = self.path / rep_dir_name(index)
-        checkpoint = rep_dir / CHECKPOINT_FILE
-        if checkpoint.exists():
-            return load_checkpoint(
-                checkpoint, ga, digests=self._digests, replication=index, limits=self.limits
-            )
-        if (rep_dir / HISTORY_FILE).exists():
-            raise CheckpointError(
-                f"cannot resume: {os.fspath(checkpoint)!r} is missing "
-                f"but {rep_dir.name} has a history"
-            )
-        return None
+        return _saved_state(self.path, index, ga, self._digests, self.limits)
 
     def save_generation(self, rep: Replication) -> None:
         """``rep``'s files after a generation: its checkpoint first, then its logs."""
@@ -309,7 +300,36 @@ def _refuse_results(out: Path) -> None:
     )
 
 
-def _prepare(out: Path, resolved: Config, *, resume: bool, origin: Optional[Origin]) -> str:
+def _saved_state(
+    out: Path,
+    index: int,
+    ga: TruncationGA,
+    digests: tuple[str, ...],
+    limits: HistoryLimits,
+) -> Optional[RepState]:
+    """Replication ``index``'s state from its checkpoint in ``out``, ``ga`` restored from
+    it; None if it has no checkpoint and no history either (it starts from generation 0).
+    CheckpointError if the checkpoint cannot be resumed, or is missing beside a history.
+    Nothing is written."""
+    rep_dir = out / rep_dir_name(index)
+    checkpoint = rep_dir / CHECKPOINT_FILE
+    if checkpoint.exists():
+        return load_checkpoint(checkpoint, ga, digests=digests, replication=index, limits=limits)
+    if (rep_dir / HISTORY_FILE).exists():
+        raise CheckpointError(
+            f"cannot resume: {os.fspath(checkpoint)!r} is missing but {rep_dir.name} has a history"
+        )
+    return None
+
+
+def _prepare(
+    out: Path,
+    resolved: Config,
+    *,
+    resume: bool,
+    origin: Optional[Origin],
+    new_ga: Optional[Callable[[int], TruncationGA]] = None,
+) -> str:
     """Check ``out`` (under its lock) for a fresh start or a resume; clean up after kills.
 
     Returns the config text that identifies the run in its checkpoints: on a resume the
@@ -326,6 +346,12 @@ def _prepare(out: Path, resolved: Config, *, resume: bool, origin: Optional[Orig
         for rep_dir in rep_dirs(out):  # before any replication resumes
             own_subdir(rep_dir)
         remove_stale_temporaries([out, *rep_dirs(out)])
+        if new_ga is not None:  # every checkpoint, before any is restamped or run
+            # The stamp restamping writes is the saved config's current one (its budget and
+            # schedule are not in it), so these digests name every checkpoint of the run.
+            digests, limits = checkpoint_digests(saved, origin), HistoryLimits.of(Config(saved))
+            for index in replication_indices(out):
+                _saved_state(out, index, new_ga(index), digests, limits)
         identity = with_resumed_keys(saved, resolved)
         if identity != saved:  # extended, or rescheduled for the replications to come
             # A kill in between leaves checkpoints that name the run under either config.
