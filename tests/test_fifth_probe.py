@@ -432,3 +432,23 @@ def test_a_study_into_a_run_directory_is_refused(
     assert sorted(p.name for p in run.iterdir()) == before
     assert main(["study", str(path), "--out", str(run), "--no-progress"]) == 2
     one_error_line(capsys, "is a run directory of evolve")
+
+
+def test_a_study_names_the_condition_whose_directory_it_cannot_use(
+    reference: Path, tmp_path: Path
+) -> None:
+    from prehension_rs.study import load_study, run_study
+
+    path = tmp_path / "s.toml"
+    path.write_text('[study]\npreset = "quick"\nreplications = 1\n[conditions.a]\n')
+    study, out = load_study(path), tmp_path / "out"
+    shutil.copytree(reference, out / "a")  # another run, of another config
+    with pytest.raises((ConfigError, RunDirError, CheckpointError)) as caught:
+        run_study(study, out, threads=1, progress=False)
+    assert str(caught.value).startswith(f"condition 'a' ({str(out / 'a')!r}): ")
+    (out / "a" / "config.toml").unlink()  # results, and no config: not a run of this study
+    with pytest.raises(
+        RunDirError, match=r"condition 'a': .* holds results .* no config\.toml"
+    ) as no_config:
+        run_study(study, out, threads=1, progress=False)
+    assert "pass --resume" not in str(no_config.value)

@@ -41,10 +41,10 @@ from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError, Evaluator, model_info
 from prehension_rs._native import merge_layers as _merge_layers
 from prehension_rs.config import PRESETS, merge, merge_layers
-from prehension_rs.errors import RunDirError
+from prehension_rs.errors import CheckpointError, RunDirError
 from prehension_rs.evolve import evolve
 from prehension_rs.run_dir import CONFIG_FILE, open_run
-from prehension_rs.run_dir.layout import enclosing_run, is_run_dir
+from prehension_rs.run_dir.layout import enclosing_run, holds_results, is_run_dir
 
 __all__ = ["Condition", "Study", "load_study", "run_study", "summarise", "write_study"]
 
@@ -221,13 +221,21 @@ def run_study(
         default_dir(out / cond.name, f"remove it, or give another --out than {os.fspath(out)!r}")
     for cond in study.conditions:
         run_dir = out / cond.name
-        summary = evolve(
-            cond.config,
-            run_dir,
-            threads=threads,
-            resume=(run_dir / CONFIG_FILE).is_file(),
-            progress=progress,
-        )
+        resume = (run_dir / CONFIG_FILE).is_file()
+        found = holds_results(run_dir)
+        if found and not resume:
+            raise RunDirError(
+                f"condition {cond.name!r}: {os.fspath(run_dir)!r} holds results "
+                f"({', '.join(found[:3])}) but no config.toml: not a run of this study; move "
+                f"it away, or give another --out than {os.fspath(out)!r}"
+            )
+        try:
+            summary = evolve(
+                cond.config, run_dir, threads=threads, resume=resume, progress=progress
+            )
+        except (ConfigError, RunDirError, CheckpointError) as exc:
+            # Which condition's run refused: a study runs several.
+            raise type(exc)(f"condition {cond.name!r} ({os.fspath(run_dir)!r}): {exc}") from None
         if not summary.get("complete"):
             return None
     return measure_study(study, out, threads=threads)
