@@ -87,7 +87,7 @@ def test_a_set_value_with_a_comment_or_an_inline_table_is_still_one_value() -> N
     ("column", "value", "said"),
     [
         ("best", np.nan, "best = nan, not a finite number"),
-        ("best", 7.0, "best is 7.0, where a run of 2 trials of 20 scored steps writes [0, 1]"),
+        ("best", 7.0, "best is 7.0, where evolve writes [0, 1]"),
         ("evaluations", 1e300, "evaluations is 1e+300"),
         ("generation", 5.0, "generations are not 0, 1, 2"),
     ],
@@ -191,11 +191,11 @@ def test_help_that_cannot_be_written_is_an_error(argv: str) -> None:
         (_set("best", "0x1"), "line 3: best is '0x1', not a number"),
         (lambda f: f.pop(), "line 3 has fewer fields than its header"),
         (lambda f: f.append("1"), "line 3 has more fields than its header"),
-        (_set("mean", "0.99"), "line 3: mean is 0.99, where a run of 2 trials"),
+        (_set("mean", "0.99"), "line 3: mean is 0.99, where evolve writes at most best"),
         (_set("worst", "0.99"), "line 3: worst is 0.99"),
         (_set("wall_s", "-5"), "line 3: wall_s is -5.0"),
         (_set("evaluations", "1"), "line 3: evaluations is 1, where"),
-        (_set("evaluations", "15.5"), "evaluations is 15.5, where a run of 2 trials of 20 "),
+        (_set("evaluations", "15.5"), "evaluations is 15.5, where a run of 10 genomes a "),
         (_set("best_min_distance_m", "-1"), "line 3: best_min_distance_m is -1.0"),
     ],
 )

@@ -78,9 +78,11 @@ def test_a_count_or_fraction_no_evaluation_gives_is_refused(
     run = _copy(reference, tmp_path)
     _edit_history(run, 2, column, value)
     expected = f"line 2: {column} is {float(value)!r}" if "." in value else f"{column} is {value}"
-    with pytest.raises(RunDirError, match=rf"{expected}, where a run of ") as caught:
+    with pytest.raises(RunDirError, match=rf"{expected}, where ") as caught:
         open_run(run).history(0)
-    assert allowed in str(caught.value) and "2 trials of 20 scored steps" in str(caught.value)
+    counted = "trials" in column or "run" in column  # bounded by the run's sizes
+    sizes = "a run of 2 trials of 20 scored steps" if counted else "where evolve writes"
+    assert allowed in str(caught.value) and sizes in str(caught.value)
     assert main(["table", str(run), "--threads", "1"]) == 2
     one_error_line(capsys, column, allowed)
 

@@ -215,10 +215,15 @@ def check_rows(
                 bad.append((name, f"at least {low} (it is cumulative)"))
         if bad:
             name, allowed = bad[0]
-            return (
-                f"{where(i)}: {name} is {row[name]!r}, where a run of {trials} trials of "
-                f"{scored_steps} scored steps writes {allowed}"
+            # The run's sizes bound its counts; the other columns' bounds are evolve's own.
+            run = (
+                f"a run of {trials} trials of {scored_steps} scored steps"
+                if name in most
+                else f"a run of {limits.population} genomes a generation"
+                if name == "evaluations"
+                else "evolve"
             )
+            return f"{where(i)}: {name} is {row[name]!r}, where {run} writes {allowed}"
         before = row
     return None
 
