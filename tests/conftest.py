@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -87,3 +89,31 @@ class StopAt:
         if self.calls == self._stop_at:
             raise KeyboardInterrupt
         return self._evaluator.evaluate_trials(genes, bounds=bounds, orders=orders)
+
+
+def copy_run(reference: Path, tmp_path: Path) -> Path:
+    """A copy of the run directory ``reference`` in ``tmp_path/run``, to damage."""
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    return run
+
+
+def set_field(column: str, value: str) -> Callable[[list[str]], None]:
+    """An edit for :func:`edit_history_line`: the field of ``column`` set to ``value``."""
+    from prehension_rs.run_dir.history import COLUMN
+
+    def edit(fields: list[str]) -> None:
+        fields[COLUMN[column]] = value
+
+    return edit
+
+
+def edit_history_line(run: Path, line: int, edit: Callable[[list[str]], None]) -> None:
+    """Apply ``edit`` to the fields of line ``line`` (1-based, the header is line 1) of
+    ``run/rep_00/history.csv``."""
+    path = run / "rep_00" / "history.csv"
+    lines = path.read_text().splitlines()
+    fields = lines[line - 1].split(",")
+    edit(fields)
+    lines[line - 1] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")

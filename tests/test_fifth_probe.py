@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import copy_run, edit_history_line, one_error_line, set_field, tiny_config
 from prehension_rs import CheckpointError, Config, ConfigError, GAError, RunDirError, evolve
 from prehension_rs.analysis import trial_kind
 from prehension_rs.behaviour.geometry import trial_geometry
@@ -27,30 +27,6 @@ from prehension_rs.ga import TruncationGA, make_rng, mutate
 from prehension_rs.run_dir import open_run, read_history
 from prehension_rs.run_dir.history import COLUMN
 from prehension_rs.run_dir.layout import rep_dir_name
-
-
-def _copy(reference: Path, tmp_path: Path) -> Path:
-    run = tmp_path / "run"
-    shutil.copytree(reference, run)
-    return run
-
-
-def _edit_line(run: Path, line: int, edit: Any) -> None:
-    """Apply ``edit`` to the fields of line ``line`` (1-based) of ``rep_00/history.csv``."""
-    path = run / "rep_00" / "history.csv"
-    lines = path.read_text().splitlines()
-    fields = lines[line - 1].split(",")
-    edit(fields)
-    lines[line - 1] = ",".join(fields)
-    path.write_text("\n".join(lines) + "\n")
-
-
-def _set(column: str, value: str) -> Any:
-    def edit(fields: list[str]) -> None:
-        fields[COLUMN[column]] = value
-
-    return edit
-
 
 # --- one --set, one value --------------------------------------------------------------------
 
@@ -100,7 +76,7 @@ def test_a_resume_refuses_a_checkpoint_whose_history_evolve_does_not_write(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "checkpoint.npz"
     with np.load(path) as loaded:
         arrays = {key: loaded[key] for key in loaded.files}
@@ -122,7 +98,7 @@ def test_a_resume_refuses_a_checkpoint_whose_history_evolve_does_not_write(
 def test_a_replication_directory_moved_to_another_index_is_refused(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "rep_00").rename(run / "rep_01")
     config = run / "config.toml"  # a run of 2 replications, so that rep_01 is within it
     config.write_text(config.read_text().replace("replications = 1", "replications = 2"))
@@ -135,7 +111,7 @@ def test_a_replication_directory_moved_to_another_index_is_refused(
 def test_a_replication_directory_beyond_the_runs_replications_is_refused(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     shutil.copytree(run / "rep_00", run / "rep_05")
     (run / "rep_05" / "checkpoint.npz").unlink()  # nothing to tell its replication by
     with pytest.raises(RunDirError, match=r"rep_05' is beyond the run's 1 replications"):
@@ -187,23 +163,23 @@ def test_help_that_cannot_be_written_is_an_error(argv: str) -> None:
 @pytest.mark.parametrize(
     ("edit", "said"),
     [
-        (_set("best", "abc"), "line 3: best is 'abc', not a number"),
-        (_set("best", "0x1"), "line 3: best is '0x1', not a number"),
+        (set_field("best", "abc"), "line 3: best is 'abc', not a number"),
+        (set_field("best", "0x1"), "line 3: best is '0x1', not a number"),
         (lambda f: f.pop(), "line 3 has fewer fields than its header"),
         (lambda f: f.append("1"), "line 3 has more fields than its header"),
-        (_set("mean", "0.99"), "line 3: mean is 0.99, where evolve writes at most best"),
-        (_set("worst", "0.99"), "line 3: worst is 0.99"),
-        (_set("wall_s", "-5"), "line 3: wall_s is -5.0"),
-        (_set("evaluations", "1"), "line 3: evaluations is 1, where"),
-        (_set("evaluations", "15.5"), "evaluations is 15.5, where a run of 10 genomes a "),
-        (_set("best_min_distance_m", "-1"), "line 3: best_min_distance_m is -1.0"),
+        (set_field("mean", "0.99"), "line 3: mean is 0.99, where evolve writes at most best"),
+        (set_field("worst", "0.99"), "line 3: worst is 0.99"),
+        (set_field("wall_s", "-5"), "line 3: wall_s is -5.0"),
+        (set_field("evaluations", "1"), "line 3: evaluations is 1, where"),
+        (set_field("evaluations", "15.5"), "evaluations is 15.5, where a run of 10 genomes a "),
+        (set_field("best_min_distance_m", "-1"), "line 3: best_min_distance_m is -1.0"),
     ],
 )
 def test_a_history_field_that_evolve_does_not_write_is_named_with_its_line(
     edit: Any, said: str, reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
-    _edit_line(run, 3, edit)
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 3, edit)
     with pytest.raises(RunDirError) as caught:
         open_run(run).history(0)
     assert said in str(caught.value)
@@ -345,7 +321,7 @@ def test_a_resume_checks_every_replication_before_the_first_generation(tmp_path:
 def test_a_config_toml_that_is_a_directory_is_named_on_resume(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "config.toml").unlink()
     (run / "config.toml").mkdir()
     argv = ["evolve", "--out", str(run), "--resume", "--no-progress"]
@@ -356,7 +332,7 @@ def test_a_config_toml_that_is_a_directory_is_named_on_resume(
 def test_a_summary_that_is_a_directory_is_refused_before_the_work(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "summary.json").unlink()
     (run / "summary.json").mkdir()
     history = (run / "rep_00" / "history.csv").read_text()
@@ -409,7 +385,7 @@ def test_hill_muscle_force_takes_an_activation_and_a_length_eq_1_defines(
 def test_a_run_inside_another_run_is_refused(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     inner = run / "sub"
     argv = ["evolve", "--preset", "quick", "--out", str(inner), "--no-progress"]
     assert main(argv) == 2
@@ -422,7 +398,7 @@ def test_a_study_into_a_run_directory_is_refused(
 ) -> None:
     from prehension_rs.study import load_study, run_study
 
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = tmp_path / "s.toml"
     path.write_text('[study]\npreset = "quick"\nreplications = 1\n[conditions.a]\n')
     before = sorted(p.name for p in run.iterdir())

@@ -5,14 +5,13 @@ written is refused."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import copy_run, one_error_line, tiny_config
 from prehension_rs import ConfigError, GAError, RunDirError, TruncationGA, load_config
 from prehension_rs._files import atomic_write_text
 from prehension_rs._toml import dumps
@@ -30,12 +29,6 @@ def _tripwire(monkeypatch: pytest.MonkeyPatch, *targets: tuple[Any, str]) -> Non
 
     for module, name in targets:
         monkeypatch.setattr(module, name, tripped)
-
-
-def _copy(reference: Path, tmp_path: Path) -> Path:
-    run = tmp_path / "run"
-    shutil.copytree(reference, run)
-    return run
 
 
 # --- outputs whose directory is missing: named, and refused before the work ---------------
@@ -217,7 +210,7 @@ def test_the_base_cannot_set_replications_which_study_replications_overrides(
 def test_a_history_with_a_non_finite_fitness_is_refused(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "history.csv"
     lines = path.read_text().splitlines()
     fields = lines[-1].split(",")
@@ -233,7 +226,7 @@ def test_a_history_with_a_non_finite_fitness_is_refused(
 def test_a_replication_whose_history_was_removed_is_an_error_not_left_out(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "rep_00" / "history.csv").unlink()
     with pytest.raises(RunDirError, match=r"is missing beside best_genomes\.npy"):
         open_run(run).histories()
@@ -248,7 +241,7 @@ def test_a_replication_whose_history_was_removed_is_an_error_not_left_out(
 
 
 def test_a_history_that_is_a_directory_is_named_as_such(reference: Path, tmp_path: Path) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "rep_00" / "history.csv").unlink()
     (run / "rep_00" / "history.csv").mkdir()
     with pytest.raises(RunDirError, match=r"is not a file: not a history\.csv"):
@@ -256,7 +249,7 @@ def test_a_history_that_is_a_directory_is_named_as_such(reference: Path, tmp_pat
 
 
 def test_a_file_named_like_a_replication_is_refused(reference: Path, tmp_path: Path) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     (run / "rep_01").write_text("")
     with pytest.raises(RunDirError, match=r"rep_01' is not a directory"):
         open_run(run)
@@ -271,7 +264,7 @@ def test_a_run_directory_that_is_a_file_says_so(
 
 
 def test_a_float_genome_file_is_refused_with_its_own_shape(reference: Path, tmp_path: Path) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     np.save(run / "rep_00" / "best_genomes.npy", np.zeros((2, 381)))
     with pytest.raises(RunDirError, match=r"float64 array of shape \(2, 381\)"):
         open_run(run).best_genome(0)
@@ -366,7 +359,7 @@ def test_the_reports_saved_command_never_blocks_on_or_breaks_at_a_damaged_summar
 
     from prehension_rs.report import _saved_command
 
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     summary = run / "summary.json"
     summary.write_text('{"command": ["prehension-rs", "evolve", "--out", "run"]}')
     assert _saved_command(run) == "prehension-rs evolve --out run"

@@ -8,38 +8,19 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import one_error_line, tiny_config
+from conftest import copy_run, edit_history_line, one_error_line, set_field, tiny_config
 from prehension_rs import Config, ConfigError, Evaluator, GAError, RunDirError, evolve
 from prehension_rs._native import max_genomes, merge_layers, thread_limit
 from prehension_rs.campaign import replication_table
 from prehension_rs.cli import main
 from prehension_rs.ga import GAState, TruncationGA
 from prehension_rs.run_dir import load_genome, open_run
-from prehension_rs.run_dir.history import COLUMN
 from prehension_rs.study import load_study
-
-
-def _copy(reference: Path, tmp_path: Path) -> Path:
-    run = tmp_path / "run"
-    shutil.copytree(reference, run)
-    return run
-
-
-def _edit_history(run: Path, line: int, column: str, value: str) -> None:
-    """Set one field of ``rep_00/history.csv`` (``line`` 1-based, the header is line 1)."""
-    path = run / "rep_00" / "history.csv"
-    lines = path.read_text().splitlines()
-    fields = lines[line - 1].split(",")
-    fields[COLUMN[column]] = value
-    lines[line - 1] = ",".join(fields)
-    path.write_text("\n".join(lines) + "\n")
-
 
 # --- a history as evolve writes it ------------------------------------------------------------
 
@@ -48,8 +29,8 @@ def _edit_history(run: Path, line: int, column: str, value: str) -> None:
 def test_a_generation_duplicated_or_out_of_order_is_refused(
     generation: str, reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
-    _edit_history(run, 3, "generation", generation)  # the second row: generation 1
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 3, set_field("generation", generation))  # the second row: generation 1
     with pytest.raises(RunDirError, match=rf"line 3: generation {generation}, where evolve "):
         open_run(run).history(0)
     assert main(["plot", str(run)]) == 2
@@ -75,8 +56,8 @@ def test_a_count_or_fraction_no_evaluation_gives_is_refused(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    run = _copy(reference, tmp_path)
-    _edit_history(run, 2, column, value)
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 2, set_field(column, value))
     expected = f"line 2: {column} is {float(value)!r}" if "." in value else f"{column} is {value}"
     with pytest.raises(RunDirError, match=rf"{expected}, where ") as caught:
         open_run(run).history(0)
@@ -88,9 +69,9 @@ def test_a_count_or_fraction_no_evaluation_gives_is_refused(
 
 
 def test_more_trials_held_than_grasped_is_refused(reference: Path, tmp_path: Path) -> None:
-    run = _copy(reference, tmp_path)
-    _edit_history(run, 2, "best_grasped_trials", "0")
-    _edit_history(run, 2, "best_held_trials", "1")
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 2, set_field("best_grasped_trials", "0"))
+    edit_history_line(run, 2, set_field("best_held_trials", "1"))
     with pytest.raises(
         RunDirError, match=r"held_trials is 1, .* at most best_grasped_trials \(0\)"
     ):
@@ -102,10 +83,10 @@ def test_a_history_is_checked_against_the_run_s_own_trials_not_the_overrides(
 ) -> None:
     """``--set trials.count=1`` changes what is evaluated now, not what a history of the
     run's 2 trials of 20 scored steps may hold."""
-    run = _copy(reference, tmp_path)
-    _edit_history(run, 2, "best_grasped_trials", "2")
-    _edit_history(run, 2, "best_held_trials", "2")
-    _edit_history(run, 2, "best_longest_grasp_run", "20")
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 2, set_field("best_grasped_trials", "2"))
+    edit_history_line(run, 2, set_field("best_held_trials", "2"))
+    edit_history_line(run, 2, set_field("best_longest_grasp_run", "20"))
     for overrides in (["trials.count=1"], ["trials.score_from_step=35"]):
         opened = open_run(run, overrides)
         assert opened.limits == (2, 20, 10)
@@ -115,8 +96,8 @@ def test_a_history_is_checked_against_the_run_s_own_trials_not_the_overrides(
 
 def test_a_count_not_measured_still_reads(reference: Path, tmp_path: Path) -> None:
     """An older layout's counts read as NaN: not measured, not out of range."""
-    run = _copy(reference, tmp_path)
-    _edit_history(run, 2, "best_held_trials", "nan")
+    run = copy_run(reference, tmp_path)
+    edit_history_line(run, 2, set_field("best_held_trials", "nan"))
     assert np.isnan(open_run(run).history(0)["best_held_trials"][0])
 
 
@@ -140,7 +121,7 @@ def test_files_one_generation_apart_are_paired_on_the_generations_they_share(
     """A run being written, or killed between its history and its best genomes, holds one
     more row in one of them: the table pairs the first generation's row and genome, never
     the logged F of one generation with the genes of another."""
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     rep = run / "rep_00"
     if longer == "history":  # best_genomes.npy cut back to generation 0
         np.save(rep / "best_genomes.npy", np.load(rep / "best_genomes.npy")[:1])
@@ -165,7 +146,7 @@ def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
     from prehension_rs.campaign import best_finished
     from prehension_rs.run_dir import best_replication
 
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "best_genomes.npy"
     rows = np.load(path)
     ahead = np.zeros_like(rows[:1])
@@ -181,7 +162,7 @@ def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
 def test_files_further_apart_are_refused(
     reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "best_genomes.npy"
     rows = np.load(path)
     np.save(path, np.concatenate([rows, rows]))  # 4 rows beside a history of 2
@@ -195,7 +176,7 @@ def test_files_further_apart_are_refused(
 def test_a_best_genomes_file_that_is_not_a_file_is_named_as_such(
     kind: str, reference: Path, tmp_path: Path
 ) -> None:
-    run = _copy(reference, tmp_path)
+    run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "best_genomes.npy"
     path.unlink()
     if kind == "fifo":
@@ -238,7 +219,7 @@ def seeded(tmp_path_factory: pytest.TempPathFactory, reference: Path) -> Path:
 def test_a_damaged_origin_record_is_named_not_the_config(
     text: str, said: str, seeded: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    run = _copy(seeded, tmp_path)
+    run = copy_run(seeded, tmp_path)
     (run / "origin.json").write_text(text)
     with pytest.raises(RunDirError, match=rf"origin\.json' {said}|{said} .*origin\.json") as caught:
         open_run(run)
@@ -250,7 +231,7 @@ def test_a_damaged_origin_record_is_named_not_the_config(
 def test_an_origin_record_of_another_population_names_both_files(
     seeded: Path, tmp_path: Path
 ) -> None:
-    run = _copy(seeded, tmp_path)
+    run = copy_run(seeded, tmp_path)
     record = json.loads((run / "origin.json").read_text())
     record["population_sha256"] = "0" * 64
     (run / "origin.json").write_text(json.dumps(record))
