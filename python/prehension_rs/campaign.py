@@ -97,9 +97,10 @@ def best_finished(run: RunData, n: int, threads: Optional[int] = None) -> list[d
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ConfigError(f"best_finished needs n, an integer >= 1, got {n!r}")
     budget = _budget(run)
-    # Only the finished ones are read again: one still running is no candidate.
-    finished = [rep for rep, h in run.histories().items() if h["best"].size >= budget]
-    reps, histories, genomes = _champions(run, finished)
+    # Only the finished ones are paired with their genomes: one still running is no candidate.
+    found = run.histories()
+    finished = [rep for rep, h in found.items() if h["best"].size >= budget]
+    reps, histories, genomes = _champions(run, finished, found)
     done = [i for i, h in enumerate(histories) if h["best"].size >= budget]
     if not done:
         raise RunDirError(
@@ -126,14 +127,18 @@ def _budget(run: RunData) -> int:
 
 
 def _champions(
-    run: RunData, reps: Optional[list[int]] = None
+    run: RunData,
+    reps: Optional[list[int]] = None,
+    found: Optional[dict[int, dict[str, Any]]] = None,
 ) -> tuple[list[int], list[dict[str, Any]], list[npt.NDArray[np.uint16]]]:
     """The replications ``reps`` of ``run`` (default: those with at least one generation in
     their history), their histories and the best genomes of their last generations, each
     history cut to the generations its best genomes were saved for
-    (:meth:`RunData.champion`)."""
-    reps = list(run.histories()) if reps is None else reps
-    pairs = [run.champion(rep) for rep in reps]
+    (:meth:`RunData.champion`). ``found``: :meth:`RunData.histories`, if already read; each
+    history is read once."""
+    found = run.histories() if found is None else found
+    reps = list(found) if reps is None else reps
+    pairs = [run.champion(rep, found.get(rep)) for rep in reps]
     return reps, [h for h, _ in pairs], [g for _, g in pairs]
 
 

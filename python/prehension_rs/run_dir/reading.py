@@ -9,7 +9,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -122,7 +122,9 @@ class RunData:
         return {k: np.array([r[k] for r in rows], dtype=np.float64) for k in names}
 
     def champion(
-        self, replication: int
+        self,
+        replication: int,
+        history: Optional[dict[str, npt.NDArray[np.float64]]] = None,
     ) -> tuple[dict[str, npt.NDArray[np.float64]], npt.NDArray[np.uint16]]:
         """The replication's history (:meth:`history`) and the best genome of its last
         generation, of the same generation: ``best_genomes.npy`` holds one row per
@@ -130,11 +132,13 @@ class RunData:
         the two) may hold one more row in either; both are cut to the generations they
         share. RunDirError if they differ by more, read twice (not written together, or a
         run of very short generations still being written), or there is no best genome
-        yet."""
+        yet. ``history``: the replication's :meth:`history`, already read (the first
+        attempt pairs it; a second one reads it again)."""
         replication = self._known(replication)
         path = self.rep_dir(replication) / BEST_GENOMES_FILE
-        for _ in range(2):  # a second read, if generations passed between the two files
-            history = self.history(replication)
+        for attempt in range(2):  # a second read, if generations passed between the two files
+            if history is None or attempt:
+                history = self.history(replication)
             genomes = self._genome_rows(path)
             logged, saved = len(history["best"]), genomes.shape[0]
             if abs(logged - saved) <= 1 and min(logged, saved) > 0:
