@@ -25,6 +25,7 @@ from prehension_rs import (
     Evaluator,
     GAError,
     GenomeError,
+    PrehensionError,
     RunDirError,
     TruncationGA,
     evolve,
@@ -105,8 +106,8 @@ def test_evaluator_arguments_raise_the_packages_errors() -> None:
 
 def test_api_arguments_of_the_wrong_type_raise_the_packages_errors(tmp_path: Path) -> None:
     """U10: wrong types are the package's own errors, never a TypeError or ValueError."""
-    for bad in (None, 123, b"[trials]", 1.5):
-        with pytest.raises(ConfigError, match=r"config must be TOML text .* got a"):
+    for bad, kind in ((None, "None"), (123, "an int"), (b"[trials]", "a bytes"), (1.5, "a float")):
+        with pytest.raises(ConfigError, match=rf"config must be TOML text .* got {kind}$"):
             Evaluator(bad)  # type: ignore[arg-type]
         with pytest.raises(ConfigError, match="config must be TOML text"):
             model_info(bad)  # type: ignore[arg-type]
@@ -120,7 +121,7 @@ def test_api_arguments_of_the_wrong_type_raise_the_packages_errors(tmp_path: Pat
         Evaluator(TINY, threads=True)  # type: ignore[arg-type]
     with pytest.raises(GenomeError, match=r"trial = True \(a bool\)"):
         evaluator.record(genes[0], True)  # type: ignore[arg-type]
-    with pytest.raises(RunDirError, match=r"--out must be a path .* got a NoneType"):
+    with pytest.raises(RunDirError, match=r"--out must be a path .* got None"):
         evolve(TINY, None)  # type: ignore[arg-type]
     rng = np.random.default_rng(0)
     with pytest.raises(GAError, match="population"):
@@ -297,7 +298,7 @@ def test_damaged_run_files_are_one_line(
     ("key", "value", "needle"),
     [
         ("format", np.array("one"), "'format' is a <U3 array of shape (), not an integer"),
-        ("replication", np.array([0, 1]), "'replication' is a int64 array of shape (2,)"),
+        ("replication", np.array([0, 1]), "'replication' is an int64 array of shape (2,)"),
         ("generation", np.array(1.5), "'generation'"),
         ("config_sha256", np.array(3), "'config_sha256'"),
         ("rng_state", np.array(["{}", "{}"]), "'rng_state'"),
@@ -414,3 +415,26 @@ def test_a_failing_standard_output_in_process_is_one_line(
     assert main(["config"]) == 2
     assert isinstance(sys.stdout, Broken)  # restored after the command
     one_error_line(capsys, "cannot write to standard output: Broken pipe")
+
+
+@pytest.mark.parametrize(
+    ("call", "said"),
+    [
+        (lambda: evolve(TINY, 7), "--out must be a path (a str or os.PathLike), got an int"),
+        (lambda: load_config("paper", ["x"]), "got a list"),
+        (lambda: Evaluator(TINY, threads=1).evaluate({}), "got a dict"),
+        (
+            lambda: TruncationGA(
+                4, population=4, parents=2, copies_per_parent=2, mutation_rate=0.1, rng=3
+            ),
+            "rng must be a numpy.random.Generator, got an int",
+        ),
+        (lambda: dumps({"a": {"b": object()}}), "cannot write an object as TOML"),
+    ],
+)
+def test_a_refused_arguments_type_is_named_with_its_article(call: Any, said: str) -> None:
+    """Both layers name a refused argument's type the way a sentence says it ("an int",
+    "a str", "None"), from one helper each (``errors.a_kind``, ``args::a_kind``)."""
+    with pytest.raises((PrehensionError, TypeError), match=re.escape(said)) as caught:
+        call()
+    assert " a int" not in str(caught.value) and " a object" not in str(caught.value)

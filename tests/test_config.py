@@ -115,7 +115,7 @@ def test_a_config_object_is_parsed_once_and_travels_as_it_is() -> None:
         config.get("evolution.sed")
     with pytest.raises(ConfigError, match="the sections: analysis, arm, body"):
         config.get("evolutions")
-    with pytest.raises(ConfigError, match=r"a config key is a str .*, not int"):
+    with pytest.raises(ConfigError, match=r"a config key is a str .*, not an int"):
         config.get(3)  # type: ignore[arg-type]
 
 

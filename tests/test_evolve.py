@@ -675,7 +675,8 @@ def test_without_bars_a_run_logs_its_budget_and_a_line_per_generation(
         assert line.startswith(
             f"prehension-rs: rep 00 gen {g} ({g + 1}/3): best F {row['best']:.5f}"
         )
-        assert f"held {int(row['best_held_trials'])}/2" in line and "time left about" in line
+        assert f"held {int(row['best_held_trials'])}/2" in line
+        assert f"; the run has {2 - g} generations left, about " in line
 
 
 # --- evolution.trial_order: the parent's weakest trials first -----------------------------

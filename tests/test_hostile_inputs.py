@@ -308,9 +308,9 @@ def test_ga_calls_with_wrong_kinds_are_ga_errors() -> None:
 def test_load_config_overrides_must_be_a_list_of_strings() -> None:
     with pytest.raises(ConfigError, match=r"got the string 'evolution\.seed=3'; wrap it"):
         load_config("quick", None, "evolution.seed=3")
-    with pytest.raises(ConfigError, match=r"got 3 \(int\)"):
+    with pytest.raises(ConfigError, match=r"got 3 \(an int\)"):
         load_config("quick", None, [3])  # type: ignore[list-item]
-    with pytest.raises(ConfigError, match="got int"):
+    with pytest.raises(ConfigError, match="got an int"):
         load_config("quick", None, 5)  # type: ignore[arg-type]
     assert load_config("quick", None, None).digest() == load_config("quick").digest()
 
@@ -318,7 +318,7 @@ def test_load_config_overrides_must_be_a_list_of_strings() -> None:
 def test_open_run_overrides_must_be_a_list_of_strings(reference: Path) -> None:
     with pytest.raises(ConfigError, match=r"got the string 'evolution\.seed=3'; wrap it"):
         open_run(reference, "evolution.seed=3")
-    with pytest.raises(ConfigError, match=r"got 3 \(int\)"):
+    with pytest.raises(ConfigError, match=r"got 3 \(an int\)"):
         open_run(reference, [3])  # type: ignore[list-item]
     assert open_run(reference, None).config == open_run(reference).config
 

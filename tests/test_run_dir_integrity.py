@@ -138,13 +138,46 @@ def test_files_one_generation_apart_are_paired_on_the_generations_they_share(
     assert row["best_f"] == row["f_again"]  # the same generation's genome and F
 
 
+def test_a_first_generation_caught_between_its_two_files_is_read_again(
+    reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``table`` on a live run, just as a replication logs its first generation: its
+    history row is there, its best genome not yet. The reader waits and reads again, and
+    pairs the genome once it is written; with none written it says there is none yet."""
+    from prehension_rs.run_dir import reading
+
+    run = copy_run(reference, tmp_path)
+    rep = run / "rep_00"
+    lines = (rep / "history.csv").read_text().splitlines()
+    (rep / "history.csv").write_text("\n".join(lines[:2]) + "\n")
+    first = np.load(rep / "best_genomes.npy")[:1]
+    (rep / "best_genomes.npy").unlink()
+    waits: list[float] = []
+
+    def writer_catches_up(seconds: float) -> None:
+        waits.append(seconds)
+        np.save(rep / "best_genomes.npy", first)
+
+    monkeypatch.setattr(reading.time, "sleep", writer_catches_up)
+    opened = open_run(run)
+    (row,) = replication_table(opened, threads=1)
+    assert waits == [reading._REREAD_S]
+    assert (row["generations"], row["best_f"]) == (1, row["f_again"])
+    np.testing.assert_array_equal(opened.champion(0)[1], first[0])
+
+    (rep / "best_genomes.npy").unlink()
+    monkeypatch.setattr(reading.time, "sleep", waits.append)
+    with pytest.raises(RunDirError, match=r"best_genomes.npy' does not exist: no best genome yet"):
+        opened.champion(0)
+    assert waits[1:] == [reading._REREAD_S] * (reading._READS - 1)
+
+
 def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
     reference: Path, tmp_path: Path
 ) -> None:
     """A best genome saved ahead of its history row (a write under way) is not the one that
-    ``test --best``, ``report`` or ``best_replication`` take for the last row's."""
+    ``test --best`` or ``report`` take for the last row's."""
     from prehension_rs.campaign import best_finished
-    from prehension_rs.run_dir import best_replication
 
     run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "best_genomes.npy"
@@ -156,7 +189,6 @@ def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
     (best,) = best_finished(opened, 1, threads=1)
     np.testing.assert_array_equal(best["genome"], rows[-1])
     assert best["f_again"] == opened.champion(0)[0]["best"][-1]
-    assert best_replication(opened) == 0
 
 
 def test_files_further_apart_are_refused(
@@ -252,11 +284,11 @@ def test_an_origin_record_of_another_population_names_both_files(
         (lambda: load_genome(b"x.npy"), RunDirError, "genome file must be a path"),
         (lambda: load_study(None), ConfigError, "study file must be a path"),
         (lambda: Config.from_layers("abc"), ConfigError, "got a str"),
-        (lambda: Config.from_layers(3), ConfigError, "got a int"),
-        (lambda: Config.from_layers([3]), ConfigError, "layer 0 is a int"),
+        (lambda: Config.from_layers(3), ConfigError, "got an int"),
+        (lambda: Config.from_layers([3]), ConfigError, "layer 0 is an int"),
         (lambda: Config.from_layers([("a", "")], "x"), ConfigError, "wrap it in a list"),
         (lambda: merge_layers(None), ConfigError, "layers must be a list of (origin, data)"),
-        (lambda: merge_layers([("a", "")], [3]), ConfigError, "got 3 (int)"),
+        (lambda: merge_layers([("a", "")], [3]), ConfigError, "got 3 (an int)"),
         (lambda: max_genomes(-1), ConfigError, "n_params must be an integer >= 0, got -1"),
         (lambda: max_genomes(True), ConfigError, "got True (a bool)"),
         (lambda: max_genomes(2.0), ConfigError, "got 2.0 (a float)"),

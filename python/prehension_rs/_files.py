@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any, Union
 
-from prehension_rs.errors import RunDirError
+from prehension_rs.errors import RunDirError, a_kind
 
 __all__ = [
     "atomic_write",
@@ -164,12 +164,11 @@ def check_path(value: object, what: str, error: type[Exception] = RunDirError) -
     not a str or os.PathLike of text, or is empty (``Path("")`` would be the current
     directory)."""
     if not isinstance(value, (str, os.PathLike)):
-        kind = type(value).__name__
-        raise error(f"{what} must be a path (a str or os.PathLike), got a {kind}")
+        raise error(f"{what} must be a path (a str or os.PathLike), got {a_kind(value)}")
     # An os.PathLike may still give bytes at run time, whatever its annotation says.
     raw: object = os.fspath(value)
     if not isinstance(raw, str):
-        raise error(f"{what} must be a path as text, got {type(raw).__name__}")
+        raise error(f"{what} must be a path as text, got {a_kind(raw)}")
     if not raw.strip():
         raise error(f"{what} must name a file or directory, got an empty string")
     return Path(raw)

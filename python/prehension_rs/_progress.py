@@ -196,7 +196,7 @@ class Progress:
             grasped = row[COLUMN["best_grasped_trials"]]
             LOG.info(
                 "rep %02d gen %d (%d/%d): best F %.5f (grasped %s/%d, held %s), mean %.5f; "
-                "%d evaluations in %.1f s (%.2f/s); time left about %s",
+                "%d evaluations in %.1f s (%.2f/s); the run has %d generations left, about %s",
                 rep.index,
                 int(row[0]),
                 int(row[0]) + 1,
@@ -209,6 +209,7 @@ class Progress:
                 int(evaluations),
                 seconds,
                 evaluations / seconds,
+                left,
                 duration(left * per_generation),
             )
 

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from prehension_rs.errors import a_kind
+
 if sys.version_info >= (3, 11):
     import tomllib
     from tomllib import TOMLDecodeError
@@ -82,4 +84,4 @@ def _plain(value: Any, path: tuple[str, ...]) -> Any:
     if isinstance(value, (list, tuple)):
         return [_plain(item, path) for item in value]
     where = ".".join(path)
-    raise TypeError(f"{where}: cannot write a {type(value).__name__} as TOML: {value}")
+    raise TypeError(f"{where}: cannot write {a_kind(value)} as TOML: {value}")

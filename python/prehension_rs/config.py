@@ -23,6 +23,7 @@ from prehension_rs import _toml
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError
 from prehension_rs._native import merge_layers as _merge_layers
+from prehension_rs.errors import a_kind
 
 __all__ = [
     "BUDGET_KEYS",
@@ -110,7 +111,7 @@ def config_layer(source: ConfigSource, origin: str = "config") -> tuple[str, Any
         return os.fspath(source), _read_file(source)
     raise ConfigError(
         "config must be TOML text (a str), a path (os.PathLike), a mapping or a Config, "
-        f"got a {type(source).__name__}"
+        f"got {a_kind(source)}"
     )
 
 
@@ -139,15 +140,13 @@ def override_list(overrides: Iterable[str] | None) -> list[str]:
     try:
         items = list(overrides)
     except TypeError:
-        kind = type(overrides).__name__
         raise ConfigError(
-            f"overrides must be a list of 'section.key=value' strings, got {kind}"
+            f"overrides must be a list of 'section.key=value' strings, got {a_kind(overrides)}"
         ) from None
     for item in items:
         if not isinstance(item, str):
             raise ConfigError(
-                f"overrides must be 'section.key=value' strings, got {item!r} "
-                f"({type(item).__name__})"
+                f"overrides must be 'section.key=value' strings, got {item!r} ({a_kind(item)})"
             )
     return items
 
@@ -217,8 +216,7 @@ def config_digest(config_toml: str) -> str:
 def _parsed(config_toml: object) -> dict[str, Any]:
     """Config text parsed for a digest; ConfigError if it is not TOML text."""
     if not isinstance(config_toml, str):
-        kind = type(config_toml).__name__
-        raise ConfigError(f"config_toml must be TOML text (a str), got a {kind}")
+        raise ConfigError(f"config_toml must be TOML text (a str), got {a_kind(config_toml)}")
     try:
         return _toml.loads(config_toml)
     except _toml.TOMLDecodeError as exc:
@@ -262,7 +260,7 @@ def merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]
     ConfigError unless both are mappings."""
     for name, value in (("base", base), ("overlay", overlay)):
         if not isinstance(value, Mapping):
-            raise ConfigError(f"merge: {name} must be a mapping, got a {type(value).__name__}")
+            raise ConfigError(f"merge: {name} must be a mapping, got {a_kind(value)}")
     out: dict[str, Any] = {
         k: (merge({}, v) if isinstance(v, Mapping) else v) for k, v in base.items()
     }

@@ -24,3 +24,16 @@ class TrialDivergedError(PrehensionError):
 class GAError(PrehensionError, ValueError):
     """A genetic algorithm's settings, fitness values or state are unusable (also a
     ``ValueError``, which it was before it had a class of its own)."""
+
+
+def with_article(name: object) -> str:
+    """``name`` (a type's or a dtype's) after its article, as a message says it: ``an
+    int``, ``a float``, ``an int64``, ``a uint16`` ("an" before a, e, i or o)."""
+    text = str(name)
+    return f"{'an' if text[:1].lower() in ('a', 'e', 'i', 'o') else 'a'} {text}"
+
+
+def a_kind(value: object) -> str:
+    """The type of ``value`` with its article (:func:`with_article`), ``None`` for None:
+    what a message says a refused argument was."""
+    return "None" if value is None else with_article(type(value).__name__)

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prehension_rs._native import max_genomes
-from prehension_rs.errors import GAError
+from prehension_rs.errors import GAError, a_kind, with_article
 
 __all__ = ["BITS_PER_GENE", "GAState", "TruncationGA", "make_rng", "mutate", "rank"]
 
@@ -67,7 +67,9 @@ def mutate(
     if given.dtype.kind not in "iu" or (
         given.size > 0 and not (given.min() >= 0 and given.max() < 1 << BITS_PER_GENE)
     ):
-        raise GAError(f"genes must be integers in [0, 65535], got a {given.dtype} array")
+        raise GAError(
+            f"genes must be integers in [0, 65535], got {with_article(given.dtype)} array"
+        )
     if (
         isinstance(rate, bool)
         or not isinstance(rate, (int, float, np.integer, np.floating))
@@ -75,7 +77,7 @@ def mutate(
     ):
         raise GAError(f"rate must be a number in [0, 1], got {rate!r}")
     if not isinstance(rng, np.random.Generator):
-        raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
+        raise GAError(f"rng must be a numpy.random.Generator, got {a_kind(rng)}")
     genes = given.astype(np.uint16, copy=False)
     replace = rng.random((*genes.shape, BITS_PER_GENE)) < rate
     mask = (replace * _BIT_WEIGHTS).sum(axis=-1, dtype=np.uint16)
@@ -139,7 +141,7 @@ class TruncationGA:
         ):
             raise GAError(f"mutation_rate must be a number in [0, 1], got {mutation_rate!r}")
         if not isinstance(rng, np.random.Generator):
-            raise GAError(f"rng must be a numpy.random.Generator, got a {type(rng).__name__}")
+            raise GAError(f"rng must be a numpy.random.Generator, got {a_kind(rng)}")
         if n_params <= 0:
             raise GAError(f"n_params must be >= 1, got {n_params}")
         most = max_genomes(int(n_params))
@@ -306,7 +308,7 @@ class TruncationGA:
         """Restore a state from :meth:`get_state`; GAError (a ValueError) if it does not fit
         this GA."""
         if not isinstance(state, GAState):
-            raise GAError(f"state must be a GAState (from get_state), got a {type(state).__name__}")
+            raise GAError(f"state must be a GAState (from get_state), got {a_kind(state)}")
         population = np.asarray(state.population)
         fitness = np.asarray(state.fitness)
         if population.dtype != np.uint16 or population.shape != (

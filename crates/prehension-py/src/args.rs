@@ -61,10 +61,7 @@ pub fn int_in(
         Err(_) if obj.call_method0("__index__").is_ok() => {
             Err(make_err(format!("{name} = {shown}: {allowed}")))
         }
-        Err(_) => {
-            let kind = obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
-            Err(make_err(format!("{name} = {shown} (a {kind}): {allowed}")))
-        }
+        Err(_) => Err(make_err(format!("{name} = {shown} ({}): {allowed}", a_kind(obj)))),
     }
 }
 
@@ -91,6 +88,21 @@ pub fn check_size(count: Option<usize>, item_bytes: usize, what: &str) -> Result
     }
 }
 
+/// The type of `obj` as an error message says it, with its article: "an int", "a str";
+/// "None" for None.
+pub fn a_kind(obj: &Bound<'_, PyAny>) -> String {
+    if obj.is_none() {
+        return "None".to_owned();
+    }
+    with_article(&obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string()))
+}
+
+/// `name` after its article, "an" before a, e, i or o: "an int", "a float", "a uint16".
+pub fn with_article(name: &str) -> String {
+    let an = name.chars().next().is_some_and(|c| "aeioAEIO".contains(c));
+    format!("{} {name}", if an { "an" } else { "a" })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,6 +115,16 @@ mod tests {
         assert!(err.contains("a population holds 381000000000 values, 709.7 GiB"), "{err}");
         assert!(check_size(Some(usize::MAX), 2, "x").unwrap_err().contains("values"));
         assert!(check_size(None, 8, "x").unwrap_err().contains("than memory can address"));
+    }
+
+    #[test]
+    fn a_type_name_takes_the_article_its_first_letter_sounds() {
+        let said: Vec<String> =
+            ["int", "float", "str", "object", "Element", "uint16", "list"].map(with_article).into();
+        assert_eq!(
+            said,
+            ["an int", "a float", "a str", "an object", "an Element", "a uint16", "a list"]
+        );
     }
 
     #[test]

@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::args::check_size;
+use crate::args::{a_kind, check_size};
 use crate::errors::GenomeError;
 
 /// The values of one or more genomes, row-major, as the caller gave them.
@@ -51,8 +51,7 @@ pub fn genomes(obj: &Bound<'_, PyAny>, n_params: usize, two_d: bool) -> PyResult
         format!("uint16 genes or float64 parameters of shape ({n_params},)")
     };
     let array = obj.cast::<PyUntypedArray>().map_err(|_| {
-        let kind = obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
-        GenomeError::new_err(format!("expected a numpy array of {expected}, got a {kind}"))
+        GenomeError::new_err(format!("expected a numpy array of {expected}, got {}", a_kind(obj)))
     })?;
     let shape = array.shape().to_vec();
     let fits = match shape.as_slice() {

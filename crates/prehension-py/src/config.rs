@@ -13,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use sha2::{Digest, Sha256};
 
+use crate::args::a_kind;
 use crate::errors::{to_py, ConfigError, PrehensionError};
 
 /// The deepest nesting of tables and arrays read from a layer. A config is at most 4 deep
@@ -68,7 +69,7 @@ pub fn config_arg(obj: &Bound<'_, PyAny>) -> PyResult<Arc<Config>> {
         return Ok(PyConfig::from_text(&text.to_cow()?)?.inner);
     }
     if obj.is_none() {
-        return Err(ConfigError::new_err(format!("{WRONG_TYPE}, got a NoneType")));
+        return Err(ConfigError::new_err(format!("{WRONG_TYPE}, got None")));
     }
     let made = obj.py().import("prehension_rs.config")?.getattr("as_config")?.call1((obj,))?;
     let cfg = made.cast::<PyConfig>().map_err(PyErr::from)?;
@@ -124,9 +125,9 @@ impl PyConfig {
     /// `ConfigError` naming the sections or keys there are, for an unknown name.
     fn get<'py>(&self, py: Python<'py>, key: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let Ok(key) = key.extract::<String>() else {
-            let kind = key.get_type().name()?;
             return Err(ConfigError::new_err(format!(
-                "a config key is a str ('trials' or 'trials.steps'), not {kind}"
+                "a config key is a str ('trials' or 'trials.steps'), not {}",
+                a_kind(key)
             )));
         };
         let key = key.as_str();
@@ -204,13 +205,11 @@ const LAYERS: &str = "layers must be a list of (origin, data) pairs: origin a st
 /// The layers argument as `(origin, data)` pairs; a `ConfigError` saying what it must be
 /// for anything else (a single string is refused, not read a character at a time).
 fn layer_list<'py>(layers: &Bound<'py, PyAny>) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let kind =
-        |obj: &Bound<'py, PyAny>| -> PyResult<String> { Ok(obj.get_type().name()?.to_string()) };
     if layers.is_instance_of::<PyString>() || layers.is_none() {
-        return Err(ConfigError::new_err(format!("{LAYERS}, got a {}", kind(layers)?)));
+        return Err(ConfigError::new_err(format!("{LAYERS}, got {}", a_kind(layers))));
     }
     let Ok(items) = layers.try_iter() else {
-        return Err(ConfigError::new_err(format!("{LAYERS}, got a {}", kind(layers)?)));
+        return Err(ConfigError::new_err(format!("{LAYERS}, got {}", a_kind(layers))));
     };
     let mut out = Vec::new();
     for (i, item) in items.enumerate() {
@@ -221,9 +220,9 @@ fn layer_list<'py>(layers: &Bound<'py, PyAny>) -> PyResult<Vec<(String, Bound<'p
                     out.push((origin, data));
                     continue;
                 }
-                Err(_) => format!("layer {i}'s origin is a {}", kind(&origin)?),
+                Err(_) => format!("layer {i}'s origin is {}", a_kind(&origin)),
             },
-            Err(_) => format!("layer {i} is a {}", kind(&item)?),
+            Err(_) => format!("layer {i} is {}", a_kind(&item)),
         };
         return Err(ConfigError::new_err(format!("{LAYERS}; {refused}")));
     }
@@ -373,10 +372,10 @@ fn plain_value(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> Result<toml:
             tuple.iter().map(|item| plain_value(&item, path, depth + 1)).collect();
         return items.map(toml::Value::Array);
     }
-    let kind = obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
     Err(format!(
-        "{path}: cannot write a {kind} as TOML: {}; config values are numbers, booleans, \
+        "{path}: cannot write {} as TOML: {}; config values are numbers, booleans, \
          strings, arrays and tables (a date or time is no config key's value)",
+        a_kind(obj),
         text(obj)
     ))
 }

@@ -13,7 +13,7 @@ use prehension_core::{Config, Result as CoreResult};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use crate::args::{self, int_in, max_threads};
+use crate::args::{self, a_kind, int_in, max_threads};
 use crate::arrays::{genomes, shape_str, Genomes, Values};
 use crate::config::config_arg;
 use crate::errors::{to_py, ConfigError, GenomeError, PrehensionError};
@@ -360,9 +360,9 @@ impl PyEvaluator {
 fn condition_configs(configs: &Bound<'_, PyAny>) -> PyResult<Vec<Config>> {
     let is_sequence = configs.is_instance_of::<PyList>() || configs.is_instance_of::<PyTuple>();
     if !is_sequence {
-        let kind = configs.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string());
         return Err(ConfigError::new_err(format!(
-            "configs must be a list of configs (TOML text, a path or a mapping each), got a {kind}"
+            "configs must be a list of configs (TOML text, a path or a mapping each), got {}",
+            a_kind(configs)
         )));
     }
     let mut out = Vec::new();

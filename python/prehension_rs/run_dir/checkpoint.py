@@ -33,7 +33,7 @@ from prehension_rs._files import atomic_write
 from prehension_rs._inputs import load_npz, read_text
 from prehension_rs._native import Config, ConfigError
 from prehension_rs.config import BUDGET_KEYS, SCHEDULE_KEYS, TRIAL_ORDERS, ConfigSource
-from prehension_rs.errors import CheckpointError
+from prehension_rs.errors import CheckpointError, with_article
 from prehension_rs.ga import GAState, TruncationGA
 from prehension_rs.run_dir.history import (
     COLUMN,
@@ -272,8 +272,8 @@ def _checkpoint_int(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: str
     value = arrays[key]
     if value.shape != () or value.dtype.kind not in "iu":
         raise CheckpointError(
-            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
-            f"{value.dtype} array of shape {value.shape}, not an integer"
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is "
+            f"{with_article(value.dtype)} array of shape {value.shape}, not an integer"
         )
     return int(value)
 
@@ -283,8 +283,8 @@ def _checkpoint_text(arrays: Mapping[str, npt.NDArray[Any]], key: str, where: st
     value = arrays[key]
     if value.shape != () or value.dtype.kind != "U":
         raise CheckpointError(
-            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is a "
-            f"{value.dtype} array of shape {value.shape}, not a string"
+            f"checkpoint {where!r} is not a checkpoint of this program: its {key!r} is "
+            f"{with_article(value.dtype)} array of shape {value.shape}, not a string"
         )
     return str(value)
 

@@ -28,7 +28,7 @@ import numpy.typing as npt
 from prehension_rs._files import atomic_write, atomic_write_text
 from prehension_rs._inputs import load_npy, load_npz, open_regular, read_text
 from prehension_rs.config import config_digest, run_digest
-from prehension_rs.errors import RunDirError
+from prehension_rs.errors import RunDirError, with_article
 from prehension_rs.run_dir.layout import (
     CHECKPOINT_FILE,
     CONFIG_FILE,
@@ -191,7 +191,7 @@ def _genes(array: npt.NDArray[Any], where: str, shape: tuple[int, int]) -> npt.N
     """``array`` if it is uint16 genes of ``shape``; RunDirError naming ``where`` otherwise."""
     if array.shape != shape or array.dtype != np.dtype("<u2"):
         raise RunDirError(
-            f"{where} holds a {array.dtype} array of shape {array.shape}; this run "
+            f"{where} holds {with_article(array.dtype)} array of shape {array.shape}; this run "
             f"needs uint16 genes of shape {shape} (population x parameters)"
         )
     return np.ascontiguousarray(array, dtype=np.uint16)

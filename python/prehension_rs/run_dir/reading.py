@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ from prehension_rs._files import check_path
 from prehension_rs._inputs import load_npy, load_npz, read_text
 from prehension_rs._native import Config, Evaluator
 from prehension_rs.config import TRIAL_ORDERS, override_list
-from prehension_rs.errors import RunDirError
+from prehension_rs.errors import RunDirError, with_article
 from prehension_rs.run_dir.history import HistoryLimits, check_rows, read_history
 from prehension_rs.run_dir.layout import (
     BEST_GENOMES_FILE,
@@ -38,6 +39,12 @@ from prehension_rs.run_dir.origin import (
 )
 
 __all__ = ["RunData", "best_replication", "load_genome", "open_run"]
+
+#: How many times :meth:`RunData.champion` reads a replication's history and best genomes
+#: before it refuses them as not written together, and the seconds between two reads: a
+#: generation's two files are written a few milliseconds apart.
+_READS = 3
+_REREAD_S = 0.1
 
 #: The columns of a history.csv that the analysis reads.
 _HISTORY_NEEDS = ("generation", "best", "mean", "worst")
@@ -129,27 +136,33 @@ class RunData:
         """The replication's history (:meth:`history`) and the best genome of its last
         generation, of the same generation: ``best_genomes.npy`` holds one row per
         generation, written after ``history.csv``, so a run being written (or killed between
-        the two) may hold one more row in either; both are cut to the generations they
-        share. RunDirError if they differ by more, read twice (not written together, or a
-        run of very short generations still being written), or there is no best genome
-        yet. ``history``: the replication's :meth:`history`, already read (the first
-        attempt pairs it; a second one reads it again)."""
+        the two) may hold one more row in either (or a first history row and no best genome
+        yet); both are cut to the generations they share. RunDirError if they differ by
+        more, or there is no best genome, after :data:`_READS` reads :data:`_REREAD_S`
+        apart (not written together, or a run of very short generations still being
+        written). ``history``: the replication's :meth:`history`, already read (the first
+        read pairs it; later ones read it again)."""
         replication = self._known(replication)
         path = self.rep_dir(replication) / BEST_GENOMES_FILE
-        for attempt in range(2):  # a second read, if generations passed between the two files
+        for attempt in range(_READS):  # read again, if a generation was being written
+            if attempt:
+                time.sleep(_REREAD_S)
             if history is None or attempt:
                 history = self.history(replication)
-            genomes = self._genome_rows(path)
-            logged, saved = len(history["best"]), genomes.shape[0]
+            genomes = self._genome_rows(path) if path.exists() or path.is_symlink() else None
+            logged, saved = len(history["best"]), 0 if genomes is None else genomes.shape[0]
             if abs(logged - saved) <= 1 and min(logged, saved) > 0:
                 break
         else:
+            if genomes is None:
+                raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
             raise RunDirError(
                 f"{os.fspath(path)!r} holds {saved} generations' best genomes but "
                 f"{HISTORY_FILE} {logged}: not written together by evolve (or still being "
                 "written: try again); resume the run (it rewrites both from its checkpoint), "
                 "or restore them"
             )
+        assert genomes is not None
         shared = min(logged, saved)
         return {k: v[:shared] for k, v in history.items()}, np.ascontiguousarray(
             genomes[shared - 1]
@@ -185,7 +198,8 @@ class RunData:
             if value is not None:
                 text = str(value) if value.shape == () and value.dtype.kind == "U" else None
                 if text not in TRIAL_ORDERS:
-                    shown = repr(text[:40]) if text is not None else f"a {value.dtype} array"
+                    array = f"{with_article(value.dtype)} array"
+                    shown = repr(text[:40]) if text is not None else array
                     raise RunDirError(
                         f"checkpoint {os.fspath(checkpoint)!r} records the trial order "
                         f"{shown}, none of {', '.join(TRIAL_ORDERS)}"
@@ -379,7 +393,8 @@ def _genome_array(path: Union[str, os.PathLike[str]]) -> npt.NDArray[np.uint16]:
         raise RunDirError(f"genome file {shown!r} holds no genome (shape {array.shape})")
     if array.ndim not in (1, 2) or array.dtype != np.uint16:
         raise RunDirError(
-            f"genome file {shown!r} holds a {array.dtype} array of shape {array.shape}; "
+            f"genome file {shown!r} holds {with_article(array.dtype)} array of shape "
+            f"{array.shape}; "
             "expected uint16 genes of shape (n_params,) or (generations, n_params)"
         )
     return array
