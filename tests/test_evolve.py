@@ -7,6 +7,7 @@ import csv
 import json
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -659,24 +660,32 @@ def test_evolve_ends_with_a_plain_summary_per_replication(
 def test_without_bars_a_run_logs_its_budget_and_a_line_per_generation(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    (tmp_path / "tiny.toml").write_text(dumps(tiny_config(generations=3)))
+    (tmp_path / "tiny.toml").write_text(dumps(tiny_config(generations=3, replications=2)))
     out = tmp_path / "run"
     argv = ["evolve", "--config", str(tmp_path / "tiny.toml"), "--out", str(out)]
     assert main([*argv, "--no-progress"]) == 0
     err = capsys.readouterr().err.splitlines()
     assert err[0].startswith(
-        "prehension-rs: budget: 1 replication(s) x 3 generations, population 10 (2 parents x 5 "
-        "copies), 2 trials per genome: at most 26 evaluations"
+        "prehension-rs: budget: 2 replication(s) x 3 generations, population 10 (2 parents x 5 "
+        "copies), 2 trials per genome: at most 52 evaluations"
     )
     assert "1/501 = 0.0020" in err[1] and "adds about 1/2 = 0.500" in err[1]
     lines = [line for line in err if " gen " in line]
-    assert len(lines) == 3
-    for g, (line, row) in enumerate(zip(lines, history(out))):
-        assert line.startswith(
-            f"prehension-rs: rep 00 gen {g} ({g + 1}/3): best F {row['best']:.5f}"
-        )
-        assert f"held {int(row['best_held_trials'])}/2" in line
-        assert f"; the run has {2 - g} generations left, about " in line
+    assert len(lines) == 6
+    for rep in (0, 1):
+        mine = [line for line in lines if line.startswith(f"prehension-rs: rep {rep:02d} gen ")]
+        assert len(mine) == 3
+        for g, (line, row) in enumerate(zip(mine, history(out, rep))):
+            assert line.startswith(
+                f"prehension-rs: rep {rep:02d} gen {g} ({g + 1}/3): best F {row['best']:.5f}"
+            )
+            assert f"held {int(row['best_held_trials'])}/2" in line
+    # The time left is the run's: both replications' generations, less those done so far.
+    said = [re.search(r"; the run has (\d+) (generations?) left, about ", line) for line in lines]
+    found = [(int(m.group(1)), m.group(2)) for m in said if m]
+    left = [n for n, _ in found]
+    assert left in ([5, 4, 3, 2, 1, 0], [4, 4, 2, 2, 0, 0])  # one after another, or together
+    assert all((word == "generation") == (n == 1) for n, word in found)
 
 
 # --- evolution.trial_order: the parent's weakest trials first -----------------------------

@@ -151,7 +151,7 @@ def _object_member(checkpoint: Path) -> None:
         (_rng_state('{"a":' * 200 + "0" + "}" * 200), "nested more than 3 levels deep"),
         (_rng_state(_pcg64_state(1 << 200)), "outside [0, 2**128)"),
         (_rng_state(_pcg64_state(-5)), "'state' = -5, outside [0, 2**128)"),
-        (_rng_state(_pcg64_state(1.5)), "holds float '1.5' at 'state'"),
+        (_rng_state(_pcg64_state(1.5)), "holds a float '1.5' at 'state'"),
         (_rng_state("[1, 2]"), "rng_state is not a JSON object"),
         (_plain_npy, "corrupted or truncated"),
         (_huge_member, "claims shape (1000000000000,) of float64"),

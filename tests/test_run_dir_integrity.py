@@ -167,17 +167,38 @@ def test_a_first_generation_caught_between_its_two_files_is_read_again(
 
     (rep / "best_genomes.npy").unlink()
     monkeypatch.setattr(reading.time, "sleep", waits.append)
-    with pytest.raises(RunDirError, match=r"best_genomes.npy' does not exist: no best genome yet"):
+    with pytest.raises(RunDirError, match=r"best_genomes\.npy' does not exist: no best genome"):
         opened.champion(0)
     assert waits[1:] == [reading._REREAD_S] * (reading._READS - 1)
+
+
+def test_files_written_together_are_read_once_without_waiting(
+    reference: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The common case reads each file once; best genomes lost beside a history of several
+    generations are refused at once, as lost: no writer will bring them."""
+    from prehension_rs.run_dir import reading
+
+    def no_wait(seconds: float) -> None:
+        raise AssertionError(f"waited {seconds} s")
+
+    monkeypatch.setattr(reading.time, "sleep", no_wait)
+    opened = open_run(reference)
+    assert opened.champion(0)[0]["generation"].tolist() == [0.0, 1.0]
+    assert [row["generations"] for row in replication_table(opened, threads=1)] == [2]
+    run = copy_run(reference, tmp_path)
+    (run / "rep_00" / "best_genomes.npy").unlink()
+    with pytest.raises(RunDirError, match=r"does not exist but history\.csv has 2 generations"):
+        open_run(run).champion(0)
 
 
 def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
     reference: Path, tmp_path: Path
 ) -> None:
     """A best genome saved ahead of its history row (a write under way) is not the one that
-    ``test --best`` or ``report`` take for the last row's."""
+    ``test --best``, ``report`` or ``best_replication`` take for the last row's."""
     from prehension_rs.campaign import best_finished
+    from prehension_rs.run_dir import best_replication
 
     run = copy_run(reference, tmp_path)
     path = run / "rep_00" / "best_genomes.npy"
@@ -189,6 +210,7 @@ def test_the_best_finished_are_ranked_and_tested_by_their_own_generations_genes(
     (best,) = best_finished(opened, 1, threads=1)
     np.testing.assert_array_equal(best["genome"], rows[-1])
     assert best["f_again"] == opened.champion(0)[0]["best"][-1]
+    assert best_replication(opened) == 0  # read, not refused
 
 
 def test_files_further_apart_are_refused(

@@ -196,7 +196,7 @@ class Progress:
             grasped = row[COLUMN["best_grasped_trials"]]
             LOG.info(
                 "rep %02d gen %d (%d/%d): best F %.5f (grasped %s/%d, held %s), mean %.5f; "
-                "%d evaluations in %.1f s (%.2f/s); the run has %d generations left, about %s",
+                "%d evaluations in %.1f s (%.2f/s); the run has %d generation%s left, about %s",
                 rep.index,
                 int(row[0]),
                 int(row[0]) + 1,
@@ -210,6 +210,7 @@ class Progress:
                 seconds,
                 evaluations / seconds,
                 left,
+                "" if left == 1 else "s",
                 duration(left * per_generation),
             )
 

@@ -23,7 +23,7 @@ from prehension_rs import _toml
 from prehension_rs._inputs import read_text
 from prehension_rs._native import Config, ConfigError
 from prehension_rs._native import merge_layers as _merge_layers
-from prehension_rs.errors import a_kind
+from prehension_rs.errors import a_kind, value_and_kind
 
 __all__ = [
     "BUDGET_KEYS",
@@ -146,7 +146,7 @@ def override_list(overrides: Iterable[str] | None) -> list[str]:
     for item in items:
         if not isinstance(item, str):
             raise ConfigError(
-                f"overrides must be 'section.key=value' strings, got {item!r} ({a_kind(item)})"
+                f"overrides must be 'section.key=value' strings, got {value_and_kind(item)}"
             )
     return items
 

@@ -188,7 +188,7 @@ class TruncationGA:
         if genes.dtype != np.uint16 or genes.shape != (self.population_size, self.n_params):
             raise GAError(
                 f"population must be uint16 of shape ({self.population_size}, {self.n_params}), "
-                f"got {genes.dtype} {genes.shape}"
+                f"got {with_article(genes.dtype)} array of shape {genes.shape}"
             )
         if self.generation != 0 or not np.isnan(self.fitness).all():
             raise GAError("start_from is only allowed before generation 0 is evaluated")
@@ -317,7 +317,7 @@ class TruncationGA:
         ):
             raise GAError(
                 f"population must be uint16 of shape ({self.population_size}, {self.n_params}), "
-                f"got {population.dtype} {population.shape}"
+                f"got {with_article(population.dtype)} array of shape {population.shape}"
             )
         if fitness.shape != (self.population_size,) or fitness.dtype != np.float64:
             raise GAError(f"fitness must be float64 of shape ({self.population_size},)")

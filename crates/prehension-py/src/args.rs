@@ -52,7 +52,7 @@ pub fn int_in(
 ) -> PyResult<i64> {
     let shown = obj.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
     if obj.is_instance_of::<PyBool>() {
-        return Err(make_err(format!("{name} = {shown} (a bool): {allowed}")));
+        return Err(make_err(format!("{name} = {}: {allowed}", value_and_kind(obj))));
     }
     match obj.extract::<i64>() {
         Ok(v) if (lo..=hi).contains(&v) => Ok(v),
@@ -61,7 +61,7 @@ pub fn int_in(
         Err(_) if obj.call_method0("__index__").is_ok() => {
             Err(make_err(format!("{name} = {shown}: {allowed}")))
         }
-        Err(_) => Err(make_err(format!("{name} = {shown} ({}): {allowed}", a_kind(obj)))),
+        Err(_) => Err(make_err(format!("{name} = {}: {allowed}", value_and_kind(obj)))),
     }
 }
 
@@ -97,9 +97,21 @@ pub fn a_kind(obj: &Bound<'_, PyAny>) -> String {
     with_article(&obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string()))
 }
 
-/// `name` after its article, "an" before a, e, i or o: "an int", "a float", "a uint16".
+/// A refused value as an error message shows it: its repr and its type, "2.0 (a float)";
+/// "None" alone.
+pub fn value_and_kind(obj: &Bound<'_, PyAny>) -> String {
+    let shown = obj.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string());
+    if obj.is_none() {
+        shown
+    } else {
+        format!("{shown} ({})", a_kind(obj))
+    }
+}
+
+/// `name` after its article, "an" before a, e, i or o and before "ndarray" (said
+/// "en-dee-array"): "an int", "a float", "a uint16", "an ndarray".
 pub fn with_article(name: &str) -> String {
-    let an = name.chars().next().is_some_and(|c| "aeioAEIO".contains(c));
+    let an = name.chars().next().is_some_and(|c| "aeioAEIO".contains(c)) || name == "ndarray";
     format!("{} {name}", if an { "an" } else { "a" })
 }
 
@@ -120,10 +132,21 @@ mod tests {
     #[test]
     fn a_type_name_takes_the_article_its_first_letter_sounds() {
         let said: Vec<String> =
-            ["int", "float", "str", "object", "Element", "uint16", "list"].map(with_article).into();
+            ["int", "float", "str", "object", "Element", "uint16", "list", "ndarray"]
+                .map(with_article)
+                .into();
         assert_eq!(
             said,
-            ["an int", "a float", "a str", "an object", "an Element", "a uint16", "a list"]
+            [
+                "an int",
+                "a float",
+                "a str",
+                "an object",
+                "an Element",
+                "a uint16",
+                "a list",
+                "an ndarray"
+            ]
         );
     }
 

@@ -33,9 +33,8 @@ pub fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
 pub fn max_genomes(n_params: &Bound<'_, PyAny>) -> PyResult<usize> {
     let refused = || -> PyResult<PyErr> {
         Ok(crate::errors::ConfigError::new_err(format!(
-            "n_params must be an integer >= 0, got {} ({})",
-            n_params.repr()?,
-            crate::args::a_kind(n_params)
+            "n_params must be an integer >= 0, got {}",
+            crate::args::value_and_kind(n_params)
         )))
     };
     if n_params.is_instance_of::<pyo3::types::PyBool>() {

@@ -33,7 +33,7 @@ from prehension_rs._files import atomic_write
 from prehension_rs._inputs import load_npz, read_text
 from prehension_rs._native import Config, ConfigError
 from prehension_rs.config import BUDGET_KEYS, SCHEDULE_KEYS, TRIAL_ORDERS, ConfigSource
-from prehension_rs.errors import CheckpointError, with_article
+from prehension_rs.errors import CheckpointError, a_kind, with_article
 from prehension_rs.ga import GAState, TruncationGA
 from prehension_rs.run_dir.history import (
     COLUMN,
@@ -323,7 +323,7 @@ def _rng_state_problem(value: Any, *, depth: int) -> Optional[str]:
             if found is not None:
                 return found
         elif isinstance(item, bool) or not isinstance(item, (int, str)):
-            return f"holds {type(item).__name__} {str(item)[:40]!r} at {key!r}"
+            return f"holds {a_kind(item)} {str(item)[:40]!r} at {key!r}"
         elif isinstance(item, int) and not 0 <= item < 1 << 128:
             return f"holds {key!r} = {str(item)[:40]}, outside [0, 2**128)"
     return None

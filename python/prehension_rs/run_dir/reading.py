@@ -140,8 +140,9 @@ class RunData:
         yet); both are cut to the generations they share. RunDirError if they differ by
         more, or there is no best genome, after :data:`_READS` reads :data:`_REREAD_S`
         apart (not written together, or a run of very short generations still being
-        written). ``history``: the replication's :meth:`history`, already read (the first
-        read pairs it; later ones read it again)."""
+        written); at once if the best genomes are missing beside a longer history (lost,
+        not yet to be written). ``history``: the replication's :meth:`history`, already
+        read (the first read pairs it; later ones read it again)."""
         replication = self._known(replication)
         path = self.rep_dir(replication) / BEST_GENOMES_FILE
         for attempt in range(_READS):  # read again, if a generation was being written
@@ -153,6 +154,12 @@ class RunData:
             logged, saved = len(history["best"]), 0 if genomes is None else genomes.shape[0]
             if abs(logged - saved) <= 1 and min(logged, saved) > 0:
                 break
+            if genomes is None and logged > 1:
+                raise RunDirError(
+                    f"{os.fspath(path)!r} does not exist but {HISTORY_FILE} has {logged} "
+                    "generations: it was lost; resume the run (it rewrites it from its "
+                    "checkpoint), or restore it"
+                )
         else:
             if genomes is None:
                 raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
