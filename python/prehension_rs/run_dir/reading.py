@@ -162,7 +162,7 @@ class RunData:
                 )
         else:
             if genomes is None:
-                raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
+                raise _no_best_genome(path)
             raise RunDirError(
                 f"{os.fspath(path)!r} holds {saved} generations' best genomes but "
                 f"{HISTORY_FILE} {logged}: not written together by evolve (or still being "
@@ -224,7 +224,7 @@ class RunData:
     def _genome_rows(self, path: Path) -> npt.NDArray[np.uint16]:
         """A ``best_genomes.npy``: one row of :attr:`n_params` genes per generation."""
         if not (path.exists() or path.is_symlink()):
-            raise RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
+            raise _no_best_genome(path)
         array = _genome_array(path)
         if array.shape[-1] != self.n_params:
             raise RunDirError(
@@ -248,6 +248,11 @@ class RunData:
                 f"needs {self.n_params}: it was made by an incompatible config"
             )
         return genome
+
+
+def _no_best_genome(path: Path) -> RunDirError:
+    """The error for a replication's ``best_genomes.npy`` not written yet."""
+    return RunDirError(f"{os.fspath(path)!r} does not exist: no best genome yet")
 
 
 def open_run(
